@@ -1,0 +1,71 @@
+//! Number density and interpolation (paper eq. 8).
+
+use crate::math::{Real, Vec2};
+use crate::pairs::{Discretisation, PairTable};
+use rayon::prelude::*;
+use std::ops::{Add, Mul, Sub};
+use tripsph_neighbor_search::NeighborList;
+
+/// Values an SPH sum can carry: scalars and 2-D vectors.
+pub trait FieldValue:
+    Copy + Send + Sync + Add<Output = Self> + Sub<Output = Self> + Mul<Real, Output = Self>
+{
+    /// The additive identity.
+    fn zero() -> Self;
+}
+
+impl FieldValue for Real {
+    fn zero() -> Self {
+        0.0
+    }
+}
+
+impl FieldValue for Vec2 {
+    fn zero() -> Self {
+        Vec2::zeros()
+    }
+}
+
+/// Number density ψ_i = Σ_j W_ij, the self term W(0) included, for every particle (fluid and
+/// boundary alike, since boundary volumes enter the sums too).
+pub fn number_density(neighbors: &NeighborList, pairs: &PairTable) -> Vec<Real> {
+    let offsets = neighbors.offsets();
+    (0..neighbors.len())
+        .into_par_iter()
+        .map(|i| pairs.w_self + pairs.w[offsets[i]..offsets[i + 1]].iter().sum::<Real>())
+        .collect()
+}
+
+/// Particle volumes 1/ψ_i from number densities.
+pub fn volumes(number_density: &[Real]) -> Vec<Real> {
+    number_density.par_iter().map(|psi| 1.0 / psi).collect()
+}
+
+/// SPH interpolation f_i = Σ_j f_j W_ij / ψ_j, self term included (paper eq. 8).
+pub fn interpolate<T: FieldValue>(disc: &Discretisation<'_>, field: &[T]) -> Vec<T> {
+    assert_eq!(field.len(), disc.volumes.len());
+    disc.map_rows(|i| {
+        let mut acc = field[i] * (disc.volumes[i] * disc.pairs.w_self);
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            acc = acc + field[j] * (disc.volumes[j] * disc.pairs.w[k]);
+        }
+        acc
+    })
+}
+
+/// Shepard-normalised interpolation Σ_j f_j W_ij V_j / Σ_j W_ij V_j: exact for constants even
+/// where the kernel support is truncated (free surfaces, walls without ghosts).
+pub fn interpolate_shepard<T: FieldValue>(disc: &Discretisation<'_>, field: &[T]) -> Vec<T> {
+    assert_eq!(field.len(), disc.volumes.len());
+    disc.map_rows(|i| {
+        let w0 = disc.volumes[i] * disc.pairs.w_self;
+        let (mut acc, mut norm) = (field[i] * w0, w0);
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let vw = disc.volumes[j as usize] * disc.pairs.w[k];
+            acc = acc + field[j as usize] * vw;
+            norm += vw;
+        }
+        acc * (1.0 / norm)
+    })
+}
