@@ -65,9 +65,10 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
 /// The validation studies, finest resolutions included. Each example prints its own table of
 /// measured against expected values and exits non-zero when a goal is missed.
 fn validate(root: &Path) -> Result<()> {
-    let studies: [(&str, &str, &str); 2] = [
+    let studies: [(&str, &str, &str); 3] = [
         ("kernel normalisation by quadrature", "tripsph-sph-kernels", "quadrature"),
         ("operator convergence on regular and perturbed lattices", "tripsph-operators", "convergence"),
+        ("projection step: Taylor–Green, Poiseuille, fluids at rest", "tripsph-projection", "validation"),
     ];
     let mut failed = Vec::new();
     for (title, package, example) in studies {

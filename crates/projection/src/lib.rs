@@ -1,14 +1,45 @@
-//! The incompressible SPH projection step (Cummins & Rudman 1999, as used by Shadloo et al. 2011
-//! and Zainali et al.).
+//! The incompressible SPH projection step (Cummins & Rudman 1999, in the form used by Shadloo
+//! et al. 2011 and Zainali et al.) for any number of fluid phases with their own density and
+//! viscosity.
 //!
-//! This crate will own the time integration of any number of fluid phases with their own density
-//! and viscosity: predictor, the variable-density pressure Poisson equation assembled from the
-//! neighbour lists and solved by preconditioned Krylov or direct sparse methods, the corrector,
-//! wall particles with slip and pressure conditions, explicit and implicit viscosity, particle
-//! shifting, and the adaptive time step with its named stability limits. Surface tension enters
-//! as an external force field supplied by `tripsph-multiphase-tension`.
+//! This crate owns the time integration: predictor, the variable-density pressure Poisson
+//! equation assembled from the neighbour lists and solved by preconditioned Krylov or direct
+//! sparse methods ([`linear`]), the corrector, wall particles with slip and pressure conditions
+//! ([`walls`]), explicit and implicit viscosity, particle shifting, and the adaptive time step
+//! with its named stability limits. Surface tension enters as an [`InterfaceForce`] supplied by
+//! the caller (the tension model of `tripsph-multiphase-tension`).
 //!
-//! It depends on `tripsph-operators` and `tripsph-multiphase-tension` only. It must never read or
-//! write files, parse scenes or print: those belong to `tripsph-io` and the command line.
+//! It depends on `tripsph-operators` and the crates below. It must never read or write files,
+//! parse scenes or print: those belong to `tripsph-io` and the command line.
+//!
+//! Results are bit-identical for any number of threads: every loop is a gather over particles
+//! and every reduction runs in a fixed order.
 
 #![forbid(unsafe_code)]
+
+pub mod cases;
+mod config;
+pub mod diagnostics;
+pub mod linear;
+pub mod pair_density;
+mod pressure;
+mod shifting;
+mod state;
+mod step;
+pub mod timestep;
+mod viscosity;
+pub mod walls;
+
+pub use config::{
+    Numerics, Physics, PressureGradient, PressureSettings, ShiftingKind, ShiftingSettings, TimeStepFactors,
+    TimeStepMode, ViscosityMode, ViscositySettings,
+};
+pub use diagnostics::Integrals;
+pub use pair_density::PairDensity;
+pub use pressure::{PressureSystem, WallPressure, assemble as assemble_pressure_system, pressure_gradient};
+pub use shifting::{MAX_SHIFT_OVER_DX, displacement as shifting_displacement};
+pub use state::{ParticleState, PhaseId, PhaseProperties};
+pub use step::{ForceContext, InterfaceForce, SetupError, Simulation, StepError, StepInfo, StepTimings};
+pub use timestep::{Limit, TimeStepLimits};
+pub use viscosity::harmonic_mean;
+pub use walls::{PressureCondition, SlipCondition, WallSides};

@@ -1,0 +1,110 @@
+//! Criterion benchmarks of the sparse linear solvers on the 2-D five-point Poisson matrix at
+//! 100² and 400² unknowns (10⁴ and 1.6·10⁵), solved from x = 0 to rel_tol 1e-8.
+//!
+//! Each configuration's iteration count and final residual are printed once before it is
+//! timed, so the numbers can be quoted next to the medians. A timed solve includes building
+//! the preconditioner or factors, as every time step must, with the solver kept between
+//! solves; so `direct` redoes only the numeric LU, while `direct_new_pattern` uses a fresh
+//! solver (ordering, symbolic and numeric LU: a step whose neighbour lists changed). Sampling
+//! is flat with few samples to keep the whole run to a couple of minutes on two cores.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
+use tripsph_projection::linear::{CsMat, LinearSolver, Method, Preconditioner, SolverParams};
+
+/// −h² Δ_h on an nx × nx grid with Dirichlet boundaries: 4 on the diagonal, −1 for neighbours.
+fn poisson(nx: usize) -> CsMat<f64> {
+    let n = nx * nx;
+    let mut indptr = Vec::with_capacity(n + 1);
+    let mut indices = Vec::with_capacity(5 * n);
+    let mut data = Vec::with_capacity(5 * n);
+    indptr.push(0);
+    for i in 0..n {
+        let (ix, iy) = (i % nx, i / nx);
+        let mut push = |j: usize, v: f64| {
+            indices.push(j);
+            data.push(v);
+        };
+        if iy > 0 {
+            push(i - nx, -1.0);
+        }
+        if ix > 0 {
+            push(i - 1, -1.0);
+        }
+        push(i, 4.0);
+        if ix + 1 < nx {
+            push(i + 1, -1.0);
+        }
+        if iy + 1 < nx {
+            push(i + nx, -1.0);
+        }
+        indptr.push(indices.len());
+    }
+    CsMat::new((n, n), indptr, indices, data)
+}
+
+/// The configurations timed, by name.
+const CONFIGS: [(&str, Method, Preconditioner); 5] = [
+    ("cg_jacobi", Method::ConjugateGradient, Preconditioner::Jacobi),
+    ("cg_ilu0", Method::ConjugateGradient, Preconditioner::Ilu0),
+    ("bicgstab_jacobi", Method::BiCgStab, Preconditioner::Jacobi),
+    ("bicgstab_ilu0", Method::BiCgStab, Preconditioner::Ilu0),
+    ("direct", Method::Direct, Preconditioner::None),
+];
+
+fn params(method: Method, preconditioner: Preconditioner) -> SolverParams {
+    SolverParams { method, preconditioner, rel_tol: 1e-8, abs_tol: 0.0, max_iter: 20_000 }
+}
+
+fn bench_poisson(c: &mut Criterion) {
+    for nx in [100, 400] {
+        let a = poisson(nx);
+        let n = a.rows();
+        // A right-hand side with every mode in it, not an eigenvector.
+        let b: Vec<f64> = (0..n).map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0).collect();
+        let mut group = c.benchmark_group(format!("poisson_{nx}x{nx}"));
+        group.sampling_mode(SamplingMode::Flat);
+        group.sample_size(10);
+        group.warm_up_time(Duration::from_millis(200));
+        group.measurement_time(Duration::from_secs(if nx > 100 { 8 } else { 2 }));
+
+        for (name, method, preconditioner) in CONFIGS {
+            let p = params(method, preconditioner);
+            let mut solver = LinearSolver::new(p);
+            let mut x = vec![0.0; n];
+            match solver.solve(&a, &b, &mut x) {
+                Ok(info) => eprintln!(
+                    "poisson {nx}x{nx} {name}: {} iterations, relative residual {:.2e}",
+                    info.iterations, info.residual
+                ),
+                Err(e) => eprintln!("poisson {nx}x{nx} {name}: failed: {e}"),
+            }
+            // The solver is kept, as a time-stepping code keeps it: scratch and factor storage
+            // are reused (and, for `direct`, the symbolic analysis of the unchanged pattern).
+            group.bench_function(BenchmarkId::from_parameter(name), |bench| {
+                bench.iter(|| {
+                    x.fill(0.0);
+                    black_box(solver.solve(black_box(&a), black_box(&b), &mut x).is_ok())
+                })
+            });
+        }
+
+        // A fresh solver per solve: ordering and symbolic analysis are redone, as after a
+        // change of neighbour lists.
+        let p = params(Method::Direct, Preconditioner::None);
+        let mut x = vec![0.0; n];
+        group.bench_function(BenchmarkId::from_parameter("direct_new_pattern"), |bench| {
+            bench.iter(|| {
+                x.fill(0.0);
+                let mut solver = LinearSolver::new(p);
+                black_box(solver.solve(black_box(&a), black_box(&b), &mut x).is_ok())
+            })
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench_poisson);
+criterion_main!(benches);

@@ -1,0 +1,132 @@
+//! The projection step's validation for `cargo xtask validate`: each case printed as measured
+//! against its analytic value and goal, with pass or fail; exits non-zero if a goal is missed.
+//! Cases (../shared/reference/NOTES.md §3): Taylor–Green decay at Re = 100 (25², 50², 100², and
+//! the time-step factor table), Poiseuille flow at 40 across (steady profile and transient),
+//! fluids at rest under gravity (one fluid, and densities 1 and 1000).
+
+use std::f64::consts::PI;
+use std::time::Instant;
+use tripsph_projection::cases::*;
+use tripsph_projection::*;
+
+fn run_to(sim: &mut Simulation, t_end: f64, mut each: impl FnMut(&Simulation, &StepInfo)) -> usize {
+    let mut steps = 0;
+    while sim.state().time < t_end - 1e-12 {
+        let cap = t_end - sim.state().time;
+        let info = sim.step_capped(None, cap).unwrap_or_else(|e| {
+            eprintln!("{e}");
+            std::process::exit(1)
+        });
+        each(sim, &info);
+        steps += 1;
+    }
+    steps
+}
+
+fn taylor_green_error(n: usize, advection: f64) -> (f64, usize, f64) {
+    let (physics, mut numerics, state) = taylor_green(n, 100.0);
+    numerics.time_step = TimeStepMode::Adaptive {
+        factors: TimeStepFactors { advection, ..Default::default() },
+        max: f64::INFINITY,
+    };
+    let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
+    let mut series = vec![(0.0, sim.integrals().kinetic_energy)];
+    let t0 = Instant::now();
+    let steps = run_to(&mut sim, 0.2, |s, _| series.push((s.state().time, s.integrals().kinetic_energy)));
+    let wall = t0.elapsed().as_secs_f64();
+    let m = series.len() as f64;
+    let (mt, ml) = series.iter().fold((0.0, 0.0), |(a, b), &(t, e)| (a + t / m, b + e.ln() / m));
+    let (num, den) = series
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(t, e)| (a + (t - mt) * (e.ln() - ml), b + (t - mt).powi(2)));
+    let exact = 16.0 * PI * PI / 100.0;
+    ((-num / den - exact) / exact, steps, wall)
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok { "pass" } else { "FAIL" }
+}
+
+fn main() {
+    let mut all_ok = true;
+
+    println!("Taylor–Green vortex, Re = 100, periodic unit box: kinetic-energy decay rate against 16π²ν");
+    println!(
+        "  (quintic, h = 1.3Δx, implicit viscosity, Xu shifting; signed relative error of the fitted rate)"
+    );
+    println!("  {:>5} {:>6} {:>11} {:>6} {:>8}", "n²", "C_adv", "rate error", "steps", "wall s");
+    let mut errs = Vec::new();
+    for n in [25, 50, 100] {
+        for c in [0.25, 0.1, 0.05] {
+            let (e, steps, wall) = taylor_green_error(n, c);
+            println!("  {:>5} {c:>6} {e:>+11.3e} {steps:>6} {wall:>8.2}", format!("{n}²"));
+            if c == 0.1 {
+                errs.push(e.abs());
+            }
+        }
+    }
+    let orders: Vec<String> = errs.windows(2).map(|w| format!("{:.2}", (w[0] / w[1]).log2())).collect();
+    let ok = errs[2] <= 0.01;
+    all_ok &= ok;
+    println!(
+        "  goal: |error| ≤ 1 % at 100² (C_adv = 0.1): {:.3e} {}; observed orders 25²→50²→100²: {}",
+        errs[2],
+        verdict(ok),
+        orders.join(", ")
+    );
+
+    println!("\nPoiseuille flow, 40 particles across, u_max = 1, Re = 1, Δt = 0.0025 (implicit viscosity)");
+    let (physics, mut numerics, state) = poiseuille(40, 0.5);
+    numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
+    let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
+    let l2 = |sim: &Simulation, t: f64| {
+        let s = sim.state();
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..s.n_fluid {
+            let e = poiseuille_velocity(s.position[i].y, t);
+            num += (s.velocity[i].x - e).powi(2);
+            den += e * e;
+        }
+        (num / den).sqrt()
+    };
+    for t in [0.05, 0.1, 0.2] {
+        run_to(&mut sim, t, |_, _| {});
+        println!("  transient t = {t:<4}: L2 error against the series solution {:.3e}", l2(&sim, t));
+    }
+    run_to(&mut sim, 1.5, |_, _| {});
+    let steady = l2(&sim, 1.5);
+    let ok = steady <= 0.01;
+    all_ok &= ok;
+    println!("  steady (t = 1.5): L2 error {steady:.3e}; goal ≤ 1 %: {}", verdict(ok));
+
+    println!("\nFluids at rest in a closed box under gravity (0, −1), Neumann walls, 40², to t = 1");
+    for heavy in [1.0, 1000.0] {
+        let (physics, mut numerics, state) = stratified(40, heavy, 0.05);
+        numerics.time_step = TimeStepMode::Adaptive { factors: Default::default(), max: 0.02 };
+        let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
+        let mut vmax: f64 = 0.0;
+        run_to(&mut sim, 1.0, |s, info| {
+            if s.state().time >= 0.5 {
+                vmax = vmax.max(info.max_speed);
+            }
+        });
+        let s = sim.state();
+        let top = (0..s.n_fluid).max_by(|&a, &b| s.position[a].y.total_cmp(&s.position[b].y)).unwrap_or(0);
+        let p_ref = s.pressure[top] - stratified_pressure(s.position[top].y, heavy);
+        let scale = stratified_pressure(0.0, heavy);
+        let perr = (0..s.n_fluid)
+            .map(|i| (s.pressure[i] - p_ref - stratified_pressure(s.position[i].y, heavy)).abs() / scale)
+            .fold(0.0, f64::max);
+        let (okv, okp) = (vmax <= 1e-6, perr <= 0.01);
+        all_ok &= okv && okp;
+        println!(
+            "  densities {heavy} | 1: max|v|/√(gH) over t ≥ 0.5 {vmax:.3e} (goal 1e-6: {}), max hydrostatic pressure error {perr:.3e} (goal 1 %: {})",
+            verdict(okv),
+            verdict(okp)
+        );
+    }
+
+    if !all_ok {
+        std::process::exit(1);
+    }
+}

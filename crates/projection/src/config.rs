@@ -1,0 +1,225 @@
+//! Every setting of the projection step, with its default, in one place.
+//!
+//! Physics (phases, gravity, walls) and numerics (kernel, solvers, shifting, time step) are kept
+//! apart so that a sweep over numerics never touches the physics. Defaults are the values the
+//! validation cases were measured with.
+
+use crate::linear::{Method, Preconditioner, SolverParams};
+use crate::pair_density::PairDensity;
+use crate::state::PhaseProperties;
+use crate::walls::{PressureCondition, SlipCondition, WallSides};
+use serde::{Deserialize, Serialize};
+use tripsph_neighbor_search::Domain;
+use tripsph_operators::{PressureLaplacianForm, Vec2};
+use tripsph_sph_kernels::KernelKind;
+
+/// What is being simulated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Physics {
+    /// The box and its periodic axes.
+    pub domain: Domain,
+    /// Properties of each phase, indexed by [`crate::PhaseId`].
+    pub phases: Vec<PhaseProperties>,
+    /// Body-force acceleration; `None` means no gravity pass at all.
+    pub gravity: Option<Vec2>,
+    /// Which sides of the box are solid walls.
+    pub walls: WallSides,
+    /// Velocity condition at the walls.
+    pub slip: SlipCondition,
+    /// Pressure condition at the walls.
+    pub wall_pressure: PressureCondition,
+}
+
+/// How the viscous term is integrated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscosityMode {
+    /// Forward Euler: cheap, limited by Δt ≤ 0.125 ρ h²/μ.
+    Explicit,
+    /// Backward Euler, one sparse solve per velocity component: no viscous Δt limit.
+    Implicit,
+}
+
+/// How the corrector computes ∇p/ρ.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureGradient {
+    /// a_i^{-1} Σ_j V_j 2(p_j − p_i)/(ρ_i + ρ_j) ∇W_ij: exact for linear pressure in one phase,
+    /// with the density averaged pairwise so that large density ratios stay bounded.
+    Corrected,
+    /// (2V_i/(ρ_i V0_i)) Σ_j V_j p̃_ij ∇W_ij, p̃_ij = (ρ_j p_i + ρ_i p_j)/(ρ_i + ρ_j) (Hu & Adams
+    /// 2006): pairwise antisymmetric, so total momentum is conserved to round-off.
+    Conservative,
+}
+
+/// Pressure Poisson equation settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PressureSettings {
+    /// Linear solver for the PPE.
+    pub solver: SolverParams,
+    /// Discretisation of ∇·(∇p/ρ).
+    pub laplacian: PressureLaplacianForm,
+    /// Discretisation of ∇p/ρ in the corrector.
+    pub gradient: PressureGradient,
+    /// Density between particles of different phases.
+    pub pair_density: PairDensity,
+}
+
+impl Default for PressureSettings {
+    fn default() -> Self {
+        Self {
+            solver: SolverParams {
+                method: Method::BiCgStab,
+                preconditioner: Preconditioner::Ilu0,
+                rel_tol: 1e-8,
+                abs_tol: 1e-14,
+                max_iter: 2000,
+            },
+            laplacian: PressureLaplacianForm::NumberDensity,
+            gradient: PressureGradient::Corrected,
+            pair_density: PairDensity::InterfaceFraction,
+        }
+    }
+}
+
+/// Viscous term settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViscositySettings {
+    /// Explicit or implicit.
+    pub mode: ViscosityMode,
+    /// Linear solver for the implicit mode (the matrix is symmetric positive definite).
+    pub solver: SolverParams,
+}
+
+impl Default for ViscositySettings {
+    fn default() -> Self {
+        Self {
+            mode: ViscosityMode::Implicit,
+            solver: SolverParams {
+                method: Method::ConjugateGradient,
+                preconditioner: Preconditioner::Jacobi,
+                rel_tol: 1e-10,
+                abs_tol: 1e-14,
+                max_iter: 1000,
+            },
+        }
+    }
+}
+
+/// Artificial particle displacement that keeps the particle arrangement regular.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShiftingKind {
+    /// Xu, Stansby & Laurence (2009), as used by Shadloo et al. (2011):
+    /// δr_i = β r̄_i² v_max Δt Σ_j r_ij/|r_ij|³.
+    Xu {
+        /// β, of order 0.01–0.1.
+        beta: f64,
+    },
+    /// Fickian shifting (Lind et al. 2012, with Skillen et al.'s 2013 scaling):
+    /// δr_i = −A h |v_i| Δt ∇C_i, C_i = Σ_j V_j W_ij.
+    Fickian {
+        /// A, of order 1–6.
+        coefficient: f64,
+    },
+}
+
+/// Shifting settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShiftingSettings {
+    /// Which law.
+    pub kind: ShiftingKind,
+    /// Remove the interface-normal part of the shift near an interface, so phases do not mix.
+    pub tangential_at_interfaces: bool,
+    /// Correct the velocity to the shifted position to first order, v += (∇v)·δr.
+    pub correct_velocity: bool,
+}
+
+impl Default for ShiftingSettings {
+    fn default() -> Self {
+        Self { kind: ShiftingKind::Xu { beta: 0.04 }, tangential_at_interfaces: true, correct_velocity: true }
+    }
+}
+
+/// The factors C in the time-step limits Δt ≤ C·(limit scale); see [`crate::TimeStepLimits`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimeStepFactors {
+    /// Δt ≤ C h / max|v| (default 0.25).
+    pub advection: f64,
+    /// Δt ≤ C ρ h²/μ, explicit viscosity only (default 0.125).
+    pub viscous: f64,
+    /// Δt ≤ C √(ρ̄ Δx³/(2πγ)) (default 1).
+    pub capillary: f64,
+    /// Δt ≤ C √(h/|g|) (default 0.25).
+    pub body_force: f64,
+}
+
+impl Default for TimeStepFactors {
+    fn default() -> Self {
+        Self { advection: 0.25, viscous: 0.125, capillary: 1.0, body_force: 0.25 }
+    }
+}
+
+/// How Δt is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeStepMode {
+    /// The smallest of the limits, each with its factor, and at most `max`.
+    Adaptive {
+        /// Factors of the limits.
+        factors: TimeStepFactors,
+        /// Upper bound (also used when no limit binds, e.g. a fluid at rest).
+        max: f64,
+    },
+    /// A fixed Δt; a value above a limit is allowed but reported as a warning naming the limit.
+    Fixed {
+        /// Δt.
+        dt: f64,
+    },
+}
+
+impl Default for TimeStepMode {
+    fn default() -> Self {
+        Self::Adaptive { factors: TimeStepFactors::default(), max: f64::INFINITY }
+    }
+}
+
+/// Numerics of the step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Numerics {
+    /// Initial particle spacing Δx.
+    pub dx: f64,
+    /// Kernel function.
+    pub kernel: KernelKind,
+    /// h/Δx.
+    pub h_over_dx: f64,
+    /// Pressure equation.
+    pub pressure: PressureSettings,
+    /// Viscous term.
+    pub viscosity: ViscositySettings,
+    /// Shifting; `None` switches it off.
+    pub shifting: Option<ShiftingSettings>,
+    /// Time step.
+    pub time_step: TimeStepMode,
+}
+
+impl Numerics {
+    /// Defaults for spacing `dx`: quintic spline, h = 1.3Δx, BiCGSTAB + ILU(0) to 1e-8,
+    /// implicit viscosity, Xu shifting β = 0.04, adaptive Δt.
+    pub fn with_spacing(dx: f64) -> Self {
+        Self {
+            dx,
+            kernel: KernelKind::QuinticSpline,
+            h_over_dx: 1.3,
+            pressure: PressureSettings::default(),
+            viscosity: ViscositySettings::default(),
+            shifting: Some(ShiftingSettings::default()),
+            time_step: TimeStepMode::default(),
+        }
+    }
+
+    /// Smoothing length h.
+    pub fn h(&self) -> f64 {
+        self.h_over_dx * self.dx
+    }
+}

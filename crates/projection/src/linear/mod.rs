@@ -1,0 +1,314 @@
+//! Sparse linear solvers for the projection step: the pressure Poisson equation (diagonally
+//! dominant, M-matrix-like, sometimes non-symmetric, sometimes with identity rows for Dirichlet
+//! particles) and implicit viscosity (I − Δt ν L, strongly diagonally dominant).
+//!
+//! The shape follows faer: [`SolverParams`] say what to do, [`SolveInfo`] reports what was
+//! done (iterations, final residual), and every [`SolveError`] carries that report. A
+//! [`LinearSolver`] owns its scratch vectors, preconditioner and factor storage, so a
+//! time-stepping code keeps one per system and solves every step without reallocating.
+//!
+//! Methods:
+//! - [`Method::ConjugateGradient`] for symmetric positive definite matrices, with a symmetric
+//!   preconditioner (Jacobi; ILU(0) of a symmetric matrix is L D Lᵀ, incomplete-Cholesky-like).
+//! - [`Method::BiCgStab`], right-preconditioned, for anything else.
+//! - [`Method::Direct`], faer's sparse LU; the reference the iterative methods are tested
+//!   against, and the robust choice for small or awkward systems.
+//!
+//! Convergence is always judged on the unpreconditioned residual: a solve succeeds when
+//! ‖b − A x‖₂ ≤ max(rel_tol ‖b‖₂, abs_tol), and the residual in [`SolveInfo`] is the true
+//! relative residual ‖b − A x‖₂ / ‖b‖₂ recomputed from the returned x.
+//!
+//! Every vector operation and the SpMV run on rayon, and every reduction sums fixed chunks in
+//! a fixed order ([`dot`]), so results are bit-identical for any number of threads. ILU(0)
+//! triangular solves are sequential.
+//!
+//! ```
+//! use tripsph_projection::linear::{CsMat, LinearSolver, SolverParams};
+//!
+//! // 1-D Poisson matrix tridiag(−1, 2, −1) of size 3.
+//! let a = CsMat::new(
+//!     (3, 3),
+//!     vec![0, 2, 5, 7],
+//!     vec![0, 1, 0, 1, 2, 1, 2],
+//!     vec![2.0, -1.0, -1.0, 2.0, -1.0, -1.0, 2.0],
+//! );
+//! let b = [1.0, 0.0, 1.0];
+//! let mut x = [0.0_f64; 3]; // initial guess; a previous step's solution is a better one
+//! let mut solver = LinearSolver::new(SolverParams::default());
+//! let info = solver.solve(&a, &b, &mut x)?;
+//! assert!(info.converged && info.residual <= 1e-8);
+//! assert!(x.iter().all(|xi| (xi - 1.0).abs() < 1e-8));
+//! # Ok::<(), tripsph_projection::linear::SolveError>(())
+//! ```
+
+mod direct;
+mod krylov;
+mod parallel;
+mod precond;
+
+use std::fmt;
+
+pub use parallel::{dot, norm2, spmv};
+pub use sprs::CsMat;
+
+use parallel::{CsrView, csr_parts};
+
+/// Which algorithm solves the system.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Preconditioned conjugate gradients: symmetric positive definite matrices only.
+    ConjugateGradient,
+    /// Right-preconditioned BiCGSTAB: general square matrices.
+    #[serde(alias = "bicgstab")]
+    BiCgStab,
+    /// Sparse LU (faer) with iterative refinement: any non-singular matrix; ignores the
+    /// preconditioner and `max_iter`.
+    Direct,
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Method::ConjugateGradient => "conjugate gradient",
+            Method::BiCgStab => "BiCGSTAB",
+            Method::Direct => "direct sparse LU",
+        })
+    }
+}
+
+/// Which preconditioner M ≈ A the Krylov methods apply (ignored by [`Method::Direct`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preconditioner {
+    /// M = I.
+    None,
+    /// M = diag(A): cheap, parallel, symmetric.
+    Jacobi,
+    /// Incomplete LU with zero fill on A's own pattern (Saad 2003, Alg. 10.4): far fewer
+    /// iterations than Jacobi on Poisson matrices, but its triangular solves are sequential.
+    Ilu0,
+}
+
+/// What a [`LinearSolver`] is asked to do.
+///
+/// Missing fields take their [`Default`] values when deserialised, so a scene may name only
+/// what it changes.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct SolverParams {
+    /// The algorithm.
+    pub method: Method,
+    /// The preconditioner for the Krylov methods.
+    pub preconditioner: Preconditioner,
+    /// Relative tolerance: stop when ‖b − A x‖ ≤ rel_tol ‖b‖ (or the absolute test passes).
+    pub rel_tol: f64,
+    /// Absolute tolerance: stop when ‖b − A x‖ ≤ abs_tol, whatever ‖b‖ is; keeps a nearly
+    /// zero right-hand side (a fluid at rest) from demanding digits rounding cannot give.
+    pub abs_tol: f64,
+    /// Iteration limit of the Krylov methods; a BiCGSTAB iteration costs two SpMVs.
+    pub max_iter: usize,
+}
+
+impl Default for SolverParams {
+    /// BiCGSTAB with ILU(0), rel_tol 1e-8, abs_tol 1e-14, max_iter 1000: safe for every
+    /// matrix the projection step assembles.
+    fn default() -> Self {
+        Self {
+            method: Method::BiCgStab,
+            preconditioner: Preconditioner::Ilu0,
+            rel_tol: 1e-8,
+            abs_tol: 1e-14,
+            max_iter: 1000,
+        }
+    }
+}
+
+/// What a solve did, returned on success and carried by every error but
+/// [`SolveError::DimensionMismatch`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveInfo {
+    /// The method that ran.
+    pub method: Method,
+    /// Krylov iterations done (for [`Method::Direct`], triangular-solve passes: 1, or more
+    /// with iterative refinement; 0 when the initial guess already met the tolerance).
+    pub iterations: usize,
+    /// Final true relative residual ‖b − A x‖₂ / ‖b‖₂ of the returned x (0 if b = 0).
+    pub residual: f64,
+    /// Whether `residual` meets the tolerance.
+    pub converged: bool,
+    /// The relative residual that had to be reached: max(rel_tol, abs_tol / ‖b‖₂).
+    pub tolerance: f64,
+}
+
+/// Why a solve failed. `x` then holds the last iterate, whose true residual is in the info.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    /// The iteration limit was reached first.
+    #[error(
+        "{} did not converge in {} iterations: relative residual {:.3e} is above the \
+         tolerance {:.3e}; {}",
+        .0.method, .0.iterations, .0.residual, .0.tolerance, not_converged_hint(.0.method)
+    )]
+    NotConverged(SolveInfo),
+    /// A quantity the recurrence divides by vanished, or an assumption of the method (such as
+    /// positive definiteness for CG) was proved false.
+    #[error(
+        "{} broke down after {} iterations ({reason}); relative residual {:.3e}; try \
+         bi_cg_stab for non-symmetric or indefinite matrices, another preconditioner, or the \
+         direct solver",
+        .info.method, .info.iterations, .info.residual
+    )]
+    Breakdown {
+        /// The report at the breakdown.
+        info: SolveInfo,
+        /// What vanished or was violated.
+        reason: &'static str,
+    },
+    /// The direct factorisation, Jacobi or ILU(0) met a zero pivot (or a missing diagonal).
+    #[error(
+        "the matrix is singular or has a zero pivot ({}); check for empty rows, a missing \
+         diagonal entry, or a pressure problem with only Neumann conditions and no reference \
+         pressure",
+        .info.method
+    )]
+    SingularMatrix {
+        /// The report when the pivot was met.
+        info: SolveInfo,
+    },
+    /// A NaN or infinity appeared in the matrix, the right-hand side, the initial guess or
+    /// the iteration.
+    #[error(
+        "a NaN or infinite value appeared ({}, after {} iterations); check the matrix, the \
+         right-hand side and the initial guess",
+        .info.method, .info.iterations
+    )]
+    NonFinite {
+        /// The report when the value appeared.
+        info: SolveInfo,
+    },
+    /// The matrix is not square, or `b` or `x` does not have as many entries as it has rows.
+    #[error(
+        "dimension mismatch: the matrix is {rows}×{cols} but a vector has {rhs} entries; the \
+         matrix must be square and b and x must each have one entry per row"
+    )]
+    DimensionMismatch {
+        /// Matrix rows.
+        rows: usize,
+        /// Matrix columns.
+        cols: usize,
+        /// Length of the offending vector (b if it is wrong, else x).
+        rhs: usize,
+    },
+}
+
+/// What to try when `method` did not reach the tolerance.
+fn not_converged_hint(method: Method) -> &'static str {
+    match method {
+        Method::Direct => "the matrix is too ill-conditioned for that tolerance: loosen rel_tol or abs_tol",
+        Method::ConjugateGradient | Method::BiCgStab => {
+            "raise max_iter, use the ilu0 preconditioner, use bi_cg_stab if the matrix is not \
+             symmetric, or use the direct solver"
+        }
+    }
+}
+
+impl SolveError {
+    /// The solve report, for every error that has one.
+    pub fn info(&self) -> Option<&SolveInfo> {
+        match self {
+            SolveError::NotConverged(info)
+            | SolveError::Breakdown { info, .. }
+            | SolveError::SingularMatrix { info }
+            | SolveError::NonFinite { info } => Some(info),
+            SolveError::DimensionMismatch { .. } => None,
+        }
+    }
+}
+
+/// Reusable solver: owns its scratch vectors (and, for ILU(0)/direct, factor storage) so a
+/// time-stepping code solves every step without reallocating.
+///
+/// Each call to [`solve`](Self::solve) rebuilds the preconditioner or factors from the matrix
+/// it is given (the values change every step); the direct solver additionally keeps its
+/// symbolic analysis while the sparsity pattern stays identical.
+#[derive(Default)]
+pub struct LinearSolver {
+    params: SolverParams,
+    krylov: krylov::Workspace,
+    preconditioner: precond::PreconditionerStorage,
+    direct: direct::DirectSolver,
+}
+
+impl fmt::Debug for LinearSolver {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("LinearSolver").field("params", &self.params).finish_non_exhaustive()
+    }
+}
+
+impl LinearSolver {
+    /// A solver with these parameters and no storage yet (it grows on the first solve).
+    pub fn new(params: SolverParams) -> Self {
+        Self { params, ..Self::default() }
+    }
+
+    /// The parameters every solve uses.
+    pub fn params(&self) -> &SolverParams {
+        &self.params
+    }
+
+    /// Solves A x = b; `x` holds the initial guess on entry (warm start) and the solution on
+    /// exit.
+    ///
+    /// `a` should be CSR with sorted rows; a CSC matrix is accepted but converted first, which
+    /// allocates. If b = 0 the answer x = 0 is returned at once with 0 iterations. If the
+    /// initial guess already meets the tolerance it is returned untouched with 0 iterations.
+    /// On error, `x` holds the last iterate (see [`SolveError`]).
+    pub fn solve(&mut self, a: &CsMat<f64>, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
+        let (rows, cols) = (a.rows(), a.cols());
+        if rows != cols || b.len() != rows || x.len() != rows {
+            let rhs = if b.len() == rows { x.len() } else { b.len() };
+            return Err(SolveError::DimensionMismatch { rows, cols, rhs });
+        }
+        let converted;
+        let a = if a.is_csr() {
+            a
+        } else {
+            converted = a.to_csr();
+            &converted
+        };
+        let (indptr, indices, data) = csr_parts(a);
+        let view = CsrView { n_rows: rows, n_cols: cols, indptr: &indptr, indices, data };
+
+        let params = self.params;
+        let b_norm = norm2(b);
+        let trivial = |residual: f64, converged: bool| SolveInfo {
+            method: params.method,
+            iterations: 0,
+            residual,
+            converged,
+            tolerance: params.rel_tol,
+        };
+        if !b_norm.is_finite() {
+            return Err(SolveError::NonFinite { info: trivial(f64::NAN, false) });
+        }
+        if b_norm == 0.0 {
+            x.fill(0.0);
+            return Ok(trivial(0.0, true));
+        }
+        let problem = krylov::Problem {
+            a: view,
+            b,
+            b_norm,
+            target: (params.rel_tol * b_norm).max(params.abs_tol),
+            params,
+        };
+        match params.method {
+            Method::ConjugateGradient => {
+                krylov::conjugate_gradient(&problem, x, &mut self.preconditioner, &mut self.krylov)
+            }
+            Method::BiCgStab => krylov::bicgstab(&problem, x, &mut self.preconditioner, &mut self.krylov),
+            Method::Direct => self.direct.solve(&problem, x),
+        }
+    }
+}

@@ -1,0 +1,231 @@
+//! Preconditioners M ≈ A for the Krylov methods: Jacobi (M = diag A) and ILU(0) (M = L U with
+//! L and U restricted to the sparsity pattern of A).
+//!
+//! Both keep their storage between solves: a time-stepping code refactors every step on a
+//! matrix of about the same size, and the vectors are reused rather than reallocated. The
+//! ILU(0) factor shares the pattern of A, so only the values (one per stored entry) and the
+//! position of each row's diagonal are stored; the pattern is read from A itself when the
+//! factor is applied, and the caller must apply it with the same matrix it was built from.
+
+use rayon::prelude::*;
+
+use super::Preconditioner;
+use super::parallel::{CHUNK, CsrView};
+
+/// Why a preconditioner could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum SetupError {
+    /// A zero (or missing) diagonal entry or ILU(0) pivot in this row.
+    ZeroPivot,
+    /// A NaN or infinite pivot: the matrix holds non-finite values.
+    NonFinite,
+}
+
+/// Storage for whichever preconditioner the parameters ask for.
+#[derive(Debug, Default)]
+pub(crate) struct PreconditionerStorage {
+    /// 1 / a_ii, for Jacobi.
+    inverse_diagonal: Vec<f64>,
+    /// ILU(0) factor, for `Ilu0`.
+    ilu: Ilu0,
+}
+
+impl PreconditionerStorage {
+    /// Builds the preconditioner `kind` for `a`, reusing storage from earlier solves.
+    pub(crate) fn setup(&mut self, kind: Preconditioner, a: CsrView<'_>) -> Result<(), SetupError> {
+        match kind {
+            Preconditioner::None => Ok(()),
+            Preconditioner::Jacobi => jacobi_setup(a, &mut self.inverse_diagonal),
+            Preconditioner::Ilu0 => self.ilu.factor(a),
+        }
+    }
+
+    /// z = M⁻¹ r for the preconditioner last built by [`setup`](Self::setup) with the same `a`.
+    pub(crate) fn apply(&self, kind: Preconditioner, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
+        match kind {
+            Preconditioner::None => super::parallel::copy(r, z),
+            Preconditioner::Jacobi => {
+                z.par_iter_mut()
+                    .zip(r.par_iter())
+                    .zip(self.inverse_diagonal.par_iter())
+                    .with_min_len(CHUNK)
+                    .for_each(|((zi, ri), di)| *zi = ri * di);
+            }
+            Preconditioner::Ilu0 => self.ilu.solve(a, r, z),
+        }
+    }
+}
+
+/// Position of the diagonal entry in each row, found by binary search in the sorted columns.
+fn find_diagonals(a: CsrView<'_>, diag: &mut Vec<usize>) -> Result<(), SetupError> {
+    diag.clear();
+    diag.reserve(a.n_rows);
+    for i in 0..a.n_rows {
+        let range = a.row_range(i);
+        match a.indices[range.clone()].binary_search(&i) {
+            Ok(k) => diag.push(range.start + k),
+            Err(_) => return Err(SetupError::ZeroPivot),
+        }
+    }
+    Ok(())
+}
+
+/// Jacobi: stores 1 / a_ii, failing on a zero or missing diagonal.
+fn jacobi_setup(a: CsrView<'_>, inverse_diagonal: &mut Vec<f64>) -> Result<(), SetupError> {
+    inverse_diagonal.clear();
+    inverse_diagonal.reserve(a.n_rows);
+    for i in 0..a.n_rows {
+        let range = a.row_range(i);
+        let aii = match a.indices[range.clone()].binary_search(&i) {
+            Ok(k) => a.data[range.start + k],
+            Err(_) => 0.0,
+        };
+        if !aii.is_finite() {
+            return Err(SetupError::NonFinite);
+        }
+        if aii == 0.0 {
+            return Err(SetupError::ZeroPivot);
+        }
+        inverse_diagonal.push(1.0 / aii);
+    }
+    Ok(())
+}
+
+/// Incomplete LU factorisation with zero fill, ILU(0) (Saad 2003, *Iterative Methods for Sparse
+/// Linear Systems*, 2nd ed., Algorithm 10.4, the IKJ variant).
+///
+/// `values` holds L (unit diagonal, not stored) strictly left of each row's diagonal and U from
+/// the diagonal on, entry for entry aligned with A's CSR arrays.
+#[derive(Debug, Default)]
+struct Ilu0 {
+    values: Vec<f64>,
+    diag: Vec<usize>,
+    inverse_pivot: Vec<f64>,
+    /// For the row being factored, the entry position of each column present, else `usize::MAX`.
+    marker: Vec<usize>,
+}
+
+impl Ilu0 {
+    /// Factors A: for each row i and each k < i in row i, l_ik = a_ik / u_kk and
+    /// a_ij −= l_ik u_kj for every j > k that is in row i's pattern.
+    fn factor(&mut self, a: CsrView<'_>) -> Result<(), SetupError> {
+        let n = a.n_rows;
+        find_diagonals(a, &mut self.diag)?;
+        self.values.clear();
+        self.values.extend_from_slice(a.data);
+        self.inverse_pivot.clear();
+        self.inverse_pivot.resize(n, 0.0);
+        self.marker.clear();
+        self.marker.resize(a.n_cols, usize::MAX);
+
+        let values = &mut self.values;
+        let marker = &mut self.marker;
+        for i in 0..n {
+            let row = a.row_range(i);
+            for p in row.clone() {
+                marker[a.indices[p]] = p;
+            }
+            for p in row.start..self.diag[i] {
+                let k = a.indices[p];
+                let l_ik = values[p] * self.inverse_pivot[k];
+                values[p] = l_ik;
+                // Row k's U part (columns > k) updates row i wherever the pattern allows.
+                for q in self.diag[k] + 1..a.indptr[k + 1] {
+                    let target = marker[a.indices[q]];
+                    if target != usize::MAX {
+                        values[target] -= l_ik * values[q];
+                    }
+                }
+            }
+            let pivot = values[self.diag[i]];
+            if !pivot.is_finite() {
+                return Err(SetupError::NonFinite);
+            }
+            if pivot == 0.0 {
+                return Err(SetupError::ZeroPivot);
+            }
+            self.inverse_pivot[i] = 1.0 / pivot;
+            for p in row {
+                marker[a.indices[p]] = usize::MAX;
+            }
+        }
+        Ok(())
+    }
+
+    /// z = U⁻¹ L⁻¹ r by forward then backward substitution (sequential by nature).
+    fn solve(&self, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
+        let n = a.n_rows;
+        for i in 0..n {
+            let start = a.indptr[i];
+            let d = self.diag[i];
+            let mut sum = r[i];
+            for (&j, &l) in a.indices[start..d].iter().zip(&self.values[start..d]) {
+                sum -= l * z[j];
+            }
+            z[i] = sum;
+        }
+        for i in (0..n).rev() {
+            let d = self.diag[i];
+            let end = a.indptr[i + 1];
+            let mut sum = z[i];
+            for (&j, &u) in a.indices[d + 1..end].iter().zip(&self.values[d + 1..end]) {
+                sum -= u * z[j];
+            }
+            z[i] = sum * self.inverse_pivot[i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Tridiagonal [-1 2 -1]: ILU(0) has no fill to drop, so it is the exact LU.
+    fn tridiagonal(n: usize) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let mut indptr = vec![0];
+        let mut indices = Vec::new();
+        let mut data = Vec::new();
+        for i in 0..n {
+            if i > 0 {
+                indices.push(i - 1);
+                data.push(-1.0);
+            }
+            indices.push(i);
+            data.push(2.0);
+            if i + 1 < n {
+                indices.push(i + 1);
+                data.push(-1.0);
+            }
+            indptr.push(indices.len());
+        }
+        (indptr, indices, data)
+    }
+
+    #[test]
+    fn ilu0_of_a_tridiagonal_matrix_is_its_exact_inverse() {
+        let n = 20;
+        let (indptr, indices, data) = tridiagonal(n);
+        let a = CsrView { n_rows: n, n_cols: n, indptr: &indptr, indices: &indices, data: &data };
+        let mut storage = PreconditionerStorage::default();
+        assert_eq!(storage.setup(Preconditioner::Ilu0, a), Ok(()));
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+        let mut b = vec![0.0; n];
+        super::super::parallel::spmv_view(a, &x, &mut b);
+        let mut z = vec![0.0; n];
+        storage.apply(Preconditioner::Ilu0, a, &b, &mut z);
+        for i in 0..n {
+            assert!((z[i] - x[i]).abs() < 1e-12, "row {i}: {} vs {}", z[i], x[i]);
+        }
+    }
+
+    #[test]
+    fn missing_diagonal_is_a_zero_pivot() {
+        let indptr = [0, 1, 2];
+        let indices = [1, 0];
+        let data = [1.0, 1.0];
+        let a = CsrView { n_rows: 2, n_cols: 2, indptr: &indptr, indices: &indices, data: &data };
+        let mut storage = PreconditionerStorage::default();
+        assert_eq!(storage.setup(Preconditioner::Ilu0, a), Err(SetupError::ZeroPivot));
+        assert_eq!(storage.setup(Preconditioner::Jacobi, a), Err(SetupError::ZeroPivot));
+    }
+}

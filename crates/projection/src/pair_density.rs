@@ -1,0 +1,94 @@
+//! The density a pair of particles sees between them, for the pressure equation and the
+//! corrector: 1/ρ̄_ij per CSR entry of the fluid rows.
+//!
+//! The pairwise flux (p_j − p_i)/ρ̄_ij is exact for a hydrostatic pressure only if ρ̄_ij is the
+//! density averaged along the segment from i to j. Within one phase that is ρ; across an
+//! interface it is ρ_i f + ρ_j (1 − f), f the part of the segment on i's side. The arithmetic
+//! mean (ρ_i + ρ_j)/2 assumes the interface halfway, which on a lattice is wrong for most pairs
+//! and leaves spurious currents of order gΔt at a density jump. [`PairDensity::InterfaceFraction`]
+//! locates the crossing where the smoothed colour of i's phase, interpolated linearly along the
+//! segment, passes ½: f = (C_i − ½)/(C_i − C_j), clamped to [0, 1].
+//!
+//! Walls are seen with the fluid particle's own density.
+
+use crate::state::PhaseId;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use tripsph_operators::{Discretisation, PressureLaplacianForm, split_rows_mut};
+
+/// How the density between two particles of different phases is estimated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PairDensity {
+    /// The form of the pressure Laplacian as written (arithmetic mean for the number-density
+    /// form, Cummins & Rudman's weighting for the mass form).
+    Form,
+    /// Segment average with the crossing located from the smoothed colours (see module docs).
+    InterfaceFraction,
+}
+
+/// Shepard-smoothed colour of every phase at every fluid particle, fluid neighbours only:
+/// `out[i * n_phases + a]` = Σ_j V_j W_ij [phase_j = a] / Σ_j V_j W_ij, self included.
+pub fn smoothed_colours(disc: &Discretisation<'_>, phase: &[PhaseId], n_phases: usize) -> Vec<f64> {
+    let n = disc.n_updated;
+    let mut out = vec![0.0; n * n_phases];
+    out.par_chunks_mut(n_phases).enumerate().for_each(|(i, c)| {
+        let w0 = disc.volumes[i] * disc.pairs.w_self;
+        c[phase[i] as usize] += w0;
+        let mut norm = w0;
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            if j < n {
+                let vw = disc.volumes[j] * disc.pairs.w[k];
+                c[phase[j] as usize] += vw;
+                norm += vw;
+            }
+        }
+        c.iter_mut().for_each(|x| *x /= norm);
+    });
+    out
+}
+
+/// 1/ρ̄_ij for every CSR entry of the fluid rows (walls: 1/ρ_i). `density` covers the fluid.
+pub fn inverse_pair_density(
+    disc: &Discretisation<'_>,
+    phase: &[PhaseId],
+    density: &[f64],
+    n_phases: usize,
+    form: PressureLaplacianForm,
+    pair: PairDensity,
+) -> Vec<f64> {
+    let n = disc.n_updated;
+    let colours = match pair {
+        PairDensity::InterfaceFraction if n_phases > 1 => Some(smoothed_colours(disc, phase, n_phases)),
+        _ => None,
+    };
+    let offsets = &disc.neighbors.offsets()[..=n];
+    let mut inv = vec![0.0; offsets[n]];
+    split_rows_mut(&mut inv, offsets).into_par_iter().enumerate().for_each(|(i, row)| {
+        let rho_i = density[i];
+        for (out, &j) in row.iter_mut().zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            *out = if j >= n || phase[j] == phase[i] {
+                if j < n && density[j] != rho_i { form_inverse(form, rho_i, density[j]) } else { 1.0 / rho_i }
+            } else if let Some(c) = &colours {
+                let a = phase[i] as usize;
+                let (ci, cj) = (c[i * n_phases + a], c[j * n_phases + a]);
+                let f = if ci > cj { ((ci - 0.5) / (ci - cj)).clamp(0.0, 1.0) } else { 0.5 };
+                1.0 / (rho_i * f + density[j] * (1.0 - f))
+            } else {
+                form_inverse(form, rho_i, density[j])
+            };
+        }
+    });
+    inv
+}
+
+/// The pair factor of the chosen form: w_ij = −2 V_j F_ij × this.
+fn form_inverse(form: PressureLaplacianForm, rho_i: f64, rho_j: f64) -> f64 {
+    let sum = rho_i + rho_j;
+    match form {
+        PressureLaplacianForm::NumberDensity => 2.0 / sum,
+        PressureLaplacianForm::MassWeighted => 4.0 * rho_j / (sum * sum),
+    }
+}

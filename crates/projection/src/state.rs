@@ -1,0 +1,90 @@
+//! The particle state the step advances, and the fluid properties of each phase.
+//!
+//! Struct of arrays, fluid particles first and boundary (wall) particles after them, so that the
+//! operators' `n_updated` convention applies directly: rows `0..n_fluid` are updated, walls only
+//! contribute to sums.
+
+use serde::{Deserialize, Serialize};
+use tripsph_operators::Vec2;
+
+/// Density and dynamic viscosity of one fluid phase.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhaseProperties {
+    /// ρ, mass per unit area (2-D); must be positive.
+    pub density: f64,
+    /// μ, dynamic viscosity; zero (inviscid) is allowed, negative is not.
+    pub viscosity: f64,
+}
+
+/// Index of a phase in the scene's phase list.
+pub type PhaseId = u8;
+
+/// Every particle's state. Fluid particles occupy `0..n_fluid`; wall particles `n_fluid..`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ParticleState {
+    /// Positions r_i (fluid and wall).
+    pub position: Vec<Vec2>,
+    /// Velocities v_i. For wall particles this is the velocity used in the sums, set each step
+    /// from the slip condition.
+    pub velocity: Vec<Vec2>,
+    /// Pressure p_i from the last projection (walls: the boundary value used).
+    pub pressure: Vec<f64>,
+    /// Phase of each fluid particle (length `n_fluid`).
+    pub phase: Vec<PhaseId>,
+    /// Inward unit normal of the wall each wall particle belongs to (length `n_wall`), used by
+    /// the free-slip condition.
+    pub wall_normal: Vec<Vec2>,
+    /// Reference volume V0_i = Δx² of each particle (all particles): with the phase density it
+    /// fixes the particle's mass m_i = ρ V0_i, which is what momentum is counted in.
+    pub reference_volume: Vec<f64>,
+    /// Number of fluid particles.
+    pub n_fluid: usize,
+    /// Simulated time.
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+}
+
+impl ParticleState {
+    /// Total number of particles, fluid and wall.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// True when there are no particles at all.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Number of wall particles.
+    pub fn n_wall(&self) -> usize {
+        self.position.len() - self.n_fluid
+    }
+
+    /// Fluid particles from positions, velocities and phases, each with reference volume `dx²`.
+    pub fn fluid(position: Vec<Vec2>, velocity: Vec<Vec2>, phase: Vec<PhaseId>, dx: f64) -> Self {
+        let n = position.len();
+        assert_eq!(velocity.len(), n);
+        assert_eq!(phase.len(), n);
+        Self {
+            position,
+            velocity,
+            pressure: vec![0.0; n],
+            phase,
+            wall_normal: Vec::new(),
+            reference_volume: vec![dx * dx; n],
+            n_fluid: n,
+            time: 0.0,
+            step: 0,
+        }
+    }
+
+    /// Appends wall particles (after every fluid particle).
+    pub fn push_walls(&mut self, walls: &crate::walls::WallParticles) {
+        self.position.extend_from_slice(&walls.position);
+        self.velocity.extend(std::iter::repeat_n(Vec2::zeros(), walls.position.len()));
+        self.pressure.extend(std::iter::repeat_n(0.0, walls.position.len()));
+        self.wall_normal.extend_from_slice(&walls.normal);
+        self.reference_volume.extend(std::iter::repeat_n(walls.dx * walls.dx, walls.position.len()));
+    }
+}

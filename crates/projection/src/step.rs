@@ -1,0 +1,678 @@
+//! The time step of the paper's §2.1 for any number of phases, and the [`Simulation`] that owns
+//! the state and every reusable buffer.
+//!
+//! One step, with n the old and * the intermediate level:
+//! 1. Δt from the limits (or fixed);
+//! 2. predictor r* = rⁿ + vⁿΔt;
+//! 3. neighbour lists, kernel pairs, ψ, volumes, correction tensors and wall stencils at r*;
+//! 4. v* = vⁿ + Δt (viscous + body + interface forces), viscous explicit or implicit;
+//! 5. the PPE ∇·(∇p/ρ) = ∇·v*/Δt, assembled from the lists and solved;
+//! 6. corrector vⁿ⁺¹ = v* − Δt ∇p/ρ;
+//! 7. rⁿ⁺¹ = rⁿ + ½(vⁿ + vⁿ⁺¹)Δt, then shifting.
+//!
+//! The plan of terms is fixed when the simulation is built: no gravity pass without gravity, no
+//! viscous pass for inviscid phases, no interface force unless a model is handed in, no
+//! shifting unless asked for.
+
+use crate::config::{Numerics, Physics, ViscosityMode};
+use crate::diagnostics::{Integrals, integrals};
+use crate::linear::{LinearSolver, SolveError, SolveInfo};
+use crate::pair_density::inverse_pair_density;
+use crate::pressure::{self, WallPressure};
+use crate::shifting;
+use crate::state::ParticleState;
+use crate::timestep::{self, Limit, TimeStepLimits};
+use crate::viscosity;
+use crate::walls::{PressureCondition, WallStencils, box_walls, layers_for_support};
+use std::time::{Duration, Instant};
+use tripsph_neighbor_search::{NeighborList, NeighborSearch, SearchError};
+use tripsph_operators::{
+    Discretisation, GradientCorrection, PairTable, Vec2, corrected_vector_gradient, number_density,
+};
+use tripsph_sph_kernels::{Kernel, KernelError};
+
+/// What an interface force model (surface tension) sees of the step: the state at r* and the
+/// discretisation built there.
+pub struct ForceContext<'a> {
+    /// The state, positions at r*.
+    pub state: &'a ParticleState,
+    /// Lists, pairs and volumes at r*.
+    pub disc: &'a Discretisation<'a>,
+    /// Correction tensors at r*.
+    pub corr: &'a GradientCorrection,
+    /// The kernel.
+    pub kernel: &'a Kernel,
+    /// Density of every particle (walls: the Shepard average of their fluid neighbours).
+    pub density: &'a [f64],
+}
+
+/// A force per unit volume on the fluid particles, computed at r* each step (surface tension).
+pub trait InterfaceForce {
+    /// Writes the force per unit volume of each fluid particle into `out` (length n_fluid).
+    fn force(&mut self, ctx: &ForceContext<'_>, out: &mut [Vec2]);
+    /// √(ρ̄Δx³/(2πγ)) for the most restrictive pair, or infinity: the capillary time-step scale.
+    fn capillary_time_scale(&self) -> f64;
+}
+
+/// Wall-clock time spent in each part of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimings {
+    /// Neighbour lists.
+    pub neighbor_search: Duration,
+    /// Kernel pairs, ψ, correction tensors, wall stencils.
+    pub operators: Duration,
+    /// Viscous, body and interface forces (including the implicit viscous solves).
+    pub forces: Duration,
+    /// PPE assembly (divergence, stencil, matrix).
+    pub assembly: Duration,
+    /// PPE solve.
+    pub pressure_solve: Duration,
+    /// Corrector and position update.
+    pub corrector: Duration,
+    /// Shifting.
+    pub shifting: Duration,
+    /// The whole step.
+    pub total: Duration,
+}
+
+impl std::ops::AddAssign for StepTimings {
+    fn add_assign(&mut self, o: Self) {
+        self.neighbor_search += o.neighbor_search;
+        self.operators += o.operators;
+        self.forces += o.forces;
+        self.assembly += o.assembly;
+        self.pressure_solve += o.pressure_solve;
+        self.corrector += o.corrector;
+        self.shifting += o.shifting;
+        self.total += o.total;
+    }
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepInfo {
+    /// The Δt taken.
+    pub dt: f64,
+    /// The limit that set it.
+    pub limit: Limit,
+    /// The pressure solve.
+    pub pressure: SolveInfo,
+    /// The two implicit viscous solves, when viscosity is implicit.
+    pub viscosity: Option<[SolveInfo; 2]>,
+    /// max |v| after the step.
+    pub max_speed: f64,
+    /// Time spent per part.
+    pub timings: StepTimings,
+}
+
+/// Why a simulation could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// A phase property is out of range.
+    #[error("phase {index}: {what}")]
+    InvalidPhase {
+        /// Phase index.
+        index: usize,
+        /// What is wrong.
+        what: String,
+    },
+    /// A particle names a phase that does not exist.
+    #[error("particle {particle} has phase {phase}, but only {count} phases are defined")]
+    UnknownPhase {
+        /// Particle index.
+        particle: usize,
+        /// Its phase.
+        phase: u8,
+        /// Number of phases.
+        count: usize,
+    },
+    /// There are no fluid particles.
+    #[error("the state has no fluid particles")]
+    NoFluid,
+    /// A numerical setting is out of range.
+    #[error("numerics: {0}")]
+    InvalidNumerics(String),
+    /// Walls cannot be laid on this box.
+    #[error(
+        "walls: the box {lengths:?} is not a whole number of spacings Δx = {dx} across; resize the box or choose Δx so that it is"
+    )]
+    WallLattice {
+        /// Box lengths.
+        lengths: [f64; 2],
+        /// Spacing.
+        dx: f64,
+    },
+    /// The kernel could not be built.
+    #[error(transparent)]
+    Kernel(#[from] KernelError),
+    /// The neighbour search could not be built.
+    #[error(transparent)]
+    Search(#[from] SearchError),
+}
+
+/// Why a step failed. The state is left as it was when the failure was detected.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    /// Adaptive Δt with nothing to bound it.
+    #[error(
+        "no time-step limit applies (fluid at rest, implicit viscosity, no tension, no gravity) and no maximum Δt was set; set time_step max or use a fixed Δt"
+    )]
+    NoTimeStep,
+    /// Neighbour search failed (e.g. a non-finite position).
+    #[error("step {step}: neighbour search failed: {source}")]
+    Search {
+        /// Step number.
+        step: u64,
+        /// Cause.
+        source: SearchError,
+    },
+    /// The pressure solve failed.
+    #[error("step {step}: pressure solve failed: {source}")]
+    PressureSolve {
+        /// Step number.
+        step: u64,
+        /// Cause.
+        source: SolveError,
+    },
+    /// An implicit viscous solve failed.
+    #[error("step {step}: implicit viscosity solve failed: {source}")]
+    ViscositySolve {
+        /// Step number.
+        step: u64,
+        /// Cause.
+        source: SolveError,
+    },
+    /// The solution is no longer trustworthy.
+    #[error("step {step}, t = {time:.6e}: the run diverged: {reason}")]
+    Diverged {
+        /// Step number.
+        step: u64,
+        /// Time.
+        time: f64,
+        /// Diagnosis and hint.
+        reason: String,
+    },
+}
+
+/// The terms a scene needs, fixed at set-up.
+#[derive(Clone, Debug, PartialEq)]
+struct Plan {
+    viscous: bool,
+    gravity: Option<Vec2>,
+}
+
+/// A running simulation: state, settings and every buffer reused between steps.
+pub struct Simulation {
+    physics: Physics,
+    numerics: Numerics,
+    kernel: Kernel,
+    plan: Plan,
+    state: ParticleState,
+    search: NeighborSearch,
+    lists: NeighborList,
+    pairs: PairTable,
+    volumes: Vec<f64>,
+    pressure_solver: LinearSolver,
+    viscosity_solver: LinearSolver,
+    warnings: Vec<String>,
+}
+
+impl Simulation {
+    /// Validates the set-up, lays walls if the state has none and `physics.walls` asks for
+    /// them, and builds the reusable search and solvers.
+    pub fn new(physics: Physics, numerics: Numerics, mut state: ParticleState) -> Result<Self, SetupError> {
+        for (index, p) in physics.phases.iter().enumerate() {
+            if !(p.density.is_finite() && p.density > 0.0) {
+                return Err(SetupError::InvalidPhase {
+                    index,
+                    what: format!("density must be positive, got {}", p.density),
+                });
+            }
+            if !(p.viscosity.is_finite() && p.viscosity >= 0.0) {
+                return Err(SetupError::InvalidPhase {
+                    index,
+                    what: format!("viscosity must be zero or positive, got {}", p.viscosity),
+                });
+            }
+        }
+        if state.n_fluid == 0 {
+            return Err(SetupError::NoFluid);
+        }
+        if let Some((particle, &phase)) =
+            state.phase.iter().enumerate().find(|&(_, &p)| p as usize >= physics.phases.len())
+        {
+            return Err(SetupError::UnknownPhase { particle, phase, count: physics.phases.len() });
+        }
+        if !(numerics.dx.is_finite() && numerics.dx > 0.0) {
+            return Err(SetupError::InvalidNumerics(format!("dx must be positive, got {}", numerics.dx)));
+        }
+        if !(numerics.h_over_dx >= 0.5 && numerics.h_over_dx <= 4.0) {
+            return Err(SetupError::InvalidNumerics(format!(
+                "h/dx = {} is outside [0.5, 4]; SPH sums need h/dx of about 1 to 2",
+                numerics.h_over_dx
+            )));
+        }
+        let kernel = Kernel::new(numerics.kernel, numerics.h())?;
+        if state.n_wall() == 0 && physics.walls.any() {
+            let layers = layers_for_support(kernel.support_radius(), numerics.dx);
+            let walls = box_walls(physics.domain.min, physics.domain.max, numerics.dx, layers, physics.walls)
+                .ok_or(SetupError::WallLattice { lengths: physics.domain.lengths(), dx: numerics.dx })?;
+            state.push_walls(&walls);
+        }
+        let search = NeighborSearch::new(physics.domain, kernel.support_radius())?;
+        let plan = Plan {
+            viscous: physics.phases.iter().any(|p| p.viscosity > 0.0),
+            gravity: physics.gravity.filter(|g| g.norm() > 0.0),
+        };
+        let mut warnings = Vec::new();
+        if let crate::config::TimeStepMode::Fixed { dt } = numerics.time_step {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(SetupError::InvalidNumerics(format!("fixed dt must be positive, got {dt}")));
+            }
+            let limits = Self::limits_for(&physics, &numerics, &plan, &state, f64::INFINITY);
+            for (limit, value) in limits.exceeded_by(dt) {
+                warnings.push(format!(
+                    "fixed Δt = {dt:.3e} exceeds the {limit} limit {value:.3e}; the run may be unstable"
+                ));
+            }
+        }
+        Ok(Self {
+            pressure_solver: LinearSolver::new(numerics.pressure.solver),
+            viscosity_solver: LinearSolver::new(numerics.viscosity.solver),
+            physics,
+            numerics,
+            kernel,
+            plan,
+            state,
+            search,
+            lists: NeighborList::default(),
+            pairs: PairTable::default(),
+            volumes: Vec::new(),
+            warnings,
+        })
+    }
+
+    /// Warnings found at set-up (e.g. a fixed Δt above a stability limit).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &ParticleState {
+        &self.state
+    }
+
+    /// The current state, for initial conditions and tests.
+    pub fn state_mut(&mut self) -> &mut ParticleState {
+        &mut self.state
+    }
+
+    /// The physics.
+    pub fn physics(&self) -> &Physics {
+        &self.physics
+    }
+
+    /// The numerics.
+    pub fn numerics(&self) -> &Numerics {
+        &self.numerics
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    /// Volumes 1/ψ from the last step (empty before the first).
+    pub fn volumes(&self) -> &[f64] {
+        &self.volumes
+    }
+
+    /// Kinetic energy, momentum, max speed, per-phase areas.
+    pub fn integrals(&self) -> Integrals {
+        integrals(&self.state, &self.physics.phases, &self.volumes)
+    }
+
+    fn limits_for(
+        physics: &Physics,
+        numerics: &Numerics,
+        plan: &Plan,
+        state: &ParticleState,
+        capillary: f64,
+    ) -> TimeStepLimits {
+        let factors = match numerics.time_step {
+            crate::config::TimeStepMode::Adaptive { factors, .. } => factors,
+            crate::config::TimeStepMode::Fixed { .. } => Default::default(),
+        };
+        let max_speed = state.velocity[..state.n_fluid].iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let rho_over_mu = if plan.viscous {
+            physics
+                .phases
+                .iter()
+                .filter(|p| p.viscosity > 0.0)
+                .map(|p| p.density / p.viscosity)
+                .fold(f64::INFINITY, f64::min)
+        } else {
+            f64::INFINITY
+        };
+        TimeStepLimits::evaluate(
+            &factors,
+            numerics.h(),
+            max_speed,
+            rho_over_mu,
+            numerics.viscosity.mode,
+            capillary,
+            plan.gravity.map_or(0.0, |g| g.norm()),
+        )
+    }
+
+    /// The limits for the current state.
+    pub fn limits(&self, force: Option<&dyn InterfaceForce>) -> TimeStepLimits {
+        let cap = force.map_or(f64::INFINITY, |f| f.capillary_time_scale());
+        Self::limits_for(&self.physics, &self.numerics, &self.plan, &self.state, cap)
+    }
+
+    /// One step without an interface force.
+    pub fn step(&mut self) -> Result<StepInfo, StepError> {
+        self.step_with(None)
+    }
+
+    /// One step, with an optional interface force model (surface tension).
+    pub fn step_with(&mut self, force: Option<&mut dyn InterfaceForce>) -> Result<StepInfo, StepError> {
+        self.step_capped(force, f64::INFINITY)
+    }
+
+    /// One step whose Δt is at most `dt_cap` (to land exactly on an output or end time).
+    pub fn step_capped(
+        &mut self,
+        force: Option<&mut dyn InterfaceForce>,
+        dt_cap: f64,
+    ) -> Result<StepInfo, StepError> {
+        let t_start = Instant::now();
+        let mut timings = StepTimings::default();
+        let step = self.state.step;
+        let nf = self.state.n_fluid;
+        let n_all = self.state.len();
+        let domain = self.physics.domain;
+        let h = self.numerics.h();
+
+        let limits = self.limits(force.as_deref());
+        let (dt, limit) = timestep::choose(&self.numerics.time_step, &limits).ok_or(StepError::NoTimeStep)?;
+        let (dt, limit) = if dt_cap < dt { (dt_cap, Limit::User) } else { (dt, limit) };
+
+        // Predictor positions.
+        let r_n: Vec<Vec2> = self.state.position[..nf].to_vec();
+        let v_n: Vec<Vec2> = self.state.velocity[..nf].to_vec();
+        for i in 0..nf {
+            self.state.position[i] = wrap(&domain, r_n[i] + v_n[i] * dt);
+        }
+
+        // Neighbours and operators at r*.
+        let t = Instant::now();
+        self.search
+            .build_into(&self.state.position, &mut self.lists)
+            .map_err(|source| StepError::Search { step, source })?;
+        timings.neighbor_search = t.elapsed();
+        let t = Instant::now();
+        self.pairs.update(&self.state.position, &domain, &self.lists, &self.kernel);
+        self.volumes = tripsph_operators::volumes(&number_density(&self.lists, &self.pairs));
+        // Wall particles keep their lattice volume Δx²: the outer wall layers have a cut support,
+        // and 1/ψ there would unbalance the sums of the fluid particles next to the wall (a
+        // hydrostatic pressure would no longer be an exact solution of the PPE).
+        self.volumes[nf..].copy_from_slice(&self.state.reference_volume[nf..]);
+        let disc = Discretisation::with_boundary(&self.lists, &self.pairs, &self.volumes, nf);
+        let corr = GradientCorrection::new(&disc);
+        let walls = WallStencils::new(&self.state, &self.lists, &self.pairs);
+        let phases = &self.physics.phases;
+        let mut density = Vec::with_capacity(n_all);
+        let mut viscosity_field = Vec::with_capacity(n_all);
+        for &p in &self.state.phase[..nf] {
+            density.push(phases[p as usize].density);
+            viscosity_field.push(phases[p as usize].viscosity);
+        }
+        for w in 0..self.state.n_wall() {
+            let (mut rho, mut mu) = (0.0, 0.0);
+            for k in walls.row(w) {
+                let f = walls.fluid[k] as usize;
+                rho += walls.weight[k] * density[f];
+                mu += walls.weight[k] * viscosity_field[f];
+            }
+            density.push(if rho > 0.0 { rho } else { 1.0 });
+            viscosity_field.push(mu);
+        }
+        let mass: Vec<f64> = (0..nf).map(|i| density[i] * self.state.reference_volume[i]).collect();
+        let inv_pair = inverse_pair_density(
+            &disc,
+            &self.state.phase,
+            &density,
+            phases.len(),
+            self.numerics.pressure.laplacian,
+            self.numerics.pressure.pair_density,
+        );
+        walls.apply_velocity(&mut self.state, self.physics.slip);
+        timings.operators = t.elapsed();
+
+        // Forces and the intermediate velocity.
+        let t = Instant::now();
+        let mut acc = vec![self.plan.gravity.unwrap_or_else(Vec2::zeros); nf];
+        if let Some(model) = force {
+            let mut f = vec![Vec2::zeros(); nf];
+            let ctx = ForceContext {
+                state: &self.state,
+                disc: &disc,
+                corr: &corr,
+                kernel: &self.kernel,
+                density: &density,
+            };
+            model.force(&ctx, &mut f);
+            for i in 0..nf {
+                acc[i] += f[i] / density[i];
+            }
+        }
+        let mut viscous_info = None;
+        if self.plan.viscous {
+            let c = viscosity::coefficients(&disc, &viscosity_field);
+            match self.numerics.viscosity.mode {
+                ViscosityMode::Explicit => {
+                    let a_v = viscosity::explicit_acceleration(&disc, &c, &mass, &self.state.velocity);
+                    for i in 0..nf {
+                        self.state.velocity[i] = v_n[i] + (acc[i] + a_v[i]) * dt;
+                    }
+                }
+                ViscosityMode::Implicit => {
+                    // Backward Euler acts on the whole physical acceleration, the old pressure
+                    // gradient included, which is added back before the projection. Without it
+                    // the viscous solve would diffuse the gravity increment near no-slip walls
+                    // and a fluid at rest would not stay at rest (a splitting error of order gΔt).
+                    let g = self.plan.gravity.unwrap_or_else(Vec2::zeros);
+                    let hydrostatic_only = vec![g * dt; nf];
+                    let old_walls = WallPressure {
+                        condition: self.physics.wall_pressure,
+                        gravity: g,
+                        v_star: &hydrostatic_only,
+                        normals: &self.state.wall_normal,
+                        n_fluid: nf,
+                        dt,
+                    };
+                    let grad_old = pressure::pressure_gradient(
+                        &disc,
+                        &corr,
+                        self.numerics.pressure.gradient,
+                        &inv_pair,
+                        &density,
+                        &self.state.pressure,
+                        &self.state.reference_volume,
+                        old_walls,
+                    );
+                    let acc_total: Vec<Vec2> = (0..nf).map(|i| acc[i] - grad_old[i]).collect();
+                    let (k, [bx, by]) =
+                        viscosity::implicit_system(&disc, &c, &mass, dt, &self.state.velocity, &acc_total);
+                    let mut x: Vec<f64> = (0..nf).map(|i| v_n[i].x + acc_total[i].x * dt).collect();
+                    let mut y: Vec<f64> = (0..nf).map(|i| v_n[i].y + acc_total[i].y * dt).collect();
+                    let ix = self
+                        .viscosity_solver
+                        .solve(&k, &bx, &mut x)
+                        .map_err(|source| StepError::ViscositySolve { step, source })?;
+                    let iy = self
+                        .viscosity_solver
+                        .solve(&k, &by, &mut y)
+                        .map_err(|source| StepError::ViscositySolve { step, source })?;
+                    for i in 0..nf {
+                        self.state.velocity[i] = Vec2::new(x[i], y[i]) + grad_old[i] * dt;
+                    }
+                    viscous_info = Some([ix, iy]);
+                }
+            }
+        } else {
+            for i in 0..nf {
+                self.state.velocity[i] = v_n[i] + acc[i] * dt;
+            }
+        }
+        // The mirrored wall velocities serve the viscous term only; continuity and the
+        // corrector see the walls as they are, at rest (Adami, Hu & Adams 2012).
+        self.state.velocity[nf..].iter_mut().for_each(|v| *v = Vec2::zeros());
+        timings.forces = t.elapsed();
+
+        // Pressure Poisson equation.
+        let t = Instant::now();
+        let v_star: Vec<Vec2> = self.state.velocity[..nf].to_vec();
+        let wall_normal = self.state.wall_normal.clone();
+        let wall_pressure = WallPressure {
+            condition: self.physics.wall_pressure,
+            gravity: self.plan.gravity.unwrap_or_else(Vec2::zeros),
+            v_star: &v_star,
+            normals: &wall_normal,
+            n_fluid: nf,
+            dt,
+        };
+        let div = pressure::divergence(&disc, &corr, &self.state.velocity, wall_pressure.condition);
+        let system =
+            pressure::assemble(&disc, &self.state.position, &inv_pair, &density, &div, dt, wall_pressure);
+        timings.assembly = t.elapsed();
+        let t = Instant::now();
+        let n_unknown = system.rhs.len();
+        let mut p: Vec<f64> = self.state.pressure[..n_unknown].to_vec();
+        if let Some(k) = system.pinned {
+            p[k] = 0.0;
+        }
+        let pressure_info = self
+            .pressure_solver
+            .solve(&system.matrix, &system.rhs, &mut p)
+            .map_err(|source| StepError::PressureSolve { step, source })?;
+        self.state.pressure[..n_unknown].copy_from_slice(&p);
+        set_wall_pressures(&mut self.state, &self.physics, &walls);
+        timings.pressure_solve = t.elapsed();
+
+        // Corrector and positions.
+        let t = Instant::now();
+        let grad_p = pressure::pressure_gradient(
+            &disc,
+            &corr,
+            self.numerics.pressure.gradient,
+            &inv_pair,
+            &density,
+            &self.state.pressure,
+            &self.state.reference_volume,
+            wall_pressure,
+        );
+        for i in 0..nf {
+            let v_new = self.state.velocity[i] - grad_p[i] * dt;
+            self.state.velocity[i] = v_new;
+            self.state.position[i] = wrap(&domain, r_n[i] + (v_n[i] + v_new) * (0.5 * dt));
+        }
+        timings.corrector = t.elapsed();
+
+        // Shifting.
+        let t = Instant::now();
+        if let Some(settings) = &self.numerics.shifting {
+            let v_max = self.state.velocity[..nf].iter().map(|v| v.norm()).fold(0.0, f64::max);
+            let shift = shifting::displacement(
+                &disc,
+                &corr,
+                settings,
+                &self.state.phase,
+                &self.state.velocity,
+                v_max,
+                dt,
+                h,
+                self.numerics.dx,
+            );
+            if settings.correct_velocity {
+                let grad_v = corrected_vector_gradient(&disc, &corr, &self.state.velocity);
+                for i in 0..nf {
+                    self.state.velocity[i] += grad_v[i] * shift[i];
+                }
+            }
+            for (i, s) in shift.iter().enumerate() {
+                self.state.position[i] = wrap(&domain, self.state.position[i] + s);
+            }
+        }
+        timings.shifting = t.elapsed();
+
+        self.state.time += dt;
+        self.state.step += 1;
+        let max_speed = self.check_health(dt, h)?;
+        timings.total = t_start.elapsed();
+        Ok(StepInfo { dt, limit, pressure: pressure_info, viscosity: viscous_info, max_speed, timings })
+    }
+
+    /// Stops a run that has gone wrong, with a diagnosis, instead of returning garbage.
+    fn check_health(&self, dt: f64, h: f64) -> Result<f64, StepError> {
+        let s = &self.state;
+        let diverged = |reason: String| StepError::Diverged { step: s.step, time: s.time, reason };
+        let nf = s.n_fluid;
+        if let Some(i) =
+            (0..nf).find(|&i| !(s.velocity[i].iter().all(|x| x.is_finite()) && s.pressure[i].is_finite()))
+        {
+            return Err(diverged(format!(
+                "particle {i} has a non-finite velocity or pressure; reduce the time-step factors or use a fixed smaller Δt"
+            )));
+        }
+        let max_speed = s.velocity[..nf].iter().map(|v| v.norm()).fold(0.0, f64::max);
+        if max_speed * dt > h {
+            return Err(diverged(format!(
+                "particles moved {:.2} smoothing lengths in one step (max|v| = {max_speed:.3e}, Δt = {dt:.3e}); the time step is above the stability limit: lower the advection factor or the fixed Δt",
+                max_speed * dt / h
+            )));
+        }
+        let d = &self.physics.domain;
+        let margin = h;
+        for i in 0..nf {
+            let p = s.position[i];
+            for axis in 0..2 {
+                if !d.periodic[axis] && (p[axis] < d.min[axis] - margin || p[axis] > d.max[axis] + margin) {
+                    return Err(diverged(format!(
+                        "fluid particle {i} left the box through a wall at {:?}; the wall condition failed, usually from a too-large Δt",
+                        [p.x, p.y]
+                    )));
+                }
+            }
+        }
+        Ok(max_speed)
+    }
+}
+
+/// Wall pressures for output: zero under Dirichlet, the Shepard average of what the fluid
+/// neighbours see under Neumann.
+fn set_wall_pressures(state: &mut ParticleState, physics: &Physics, walls: &WallStencils) {
+    let nf = state.n_fluid;
+    let g = physics.gravity.unwrap_or_else(Vec2::zeros);
+    for w in 0..state.n_wall() {
+        let p = match physics.wall_pressure {
+            PressureCondition::Dirichlet => 0.0,
+            PressureCondition::Neumann => walls
+                .row(w)
+                .map(|k| {
+                    let f = walls.fluid[k] as usize;
+                    let rho = physics.phases[state.phase[f] as usize].density;
+                    walls.weight[k] * (state.pressure[f] + rho * g.dot(&walls.r_wf[k]))
+                })
+                .sum(),
+        };
+        state.pressure[nf + w] = p;
+    }
+}
+
+fn wrap(domain: &tripsph_neighbor_search::Domain, p: Vec2) -> Vec2 {
+    let w = domain.wrap([p.x, p.y]);
+    Vec2::new(w[0], w[1])
+}

@@ -1,0 +1,208 @@
+//! Solid walls as layers of boundary particles, and the boundary conditions they carry.
+//!
+//! Walls continue the fluid lattice outward by as many layers as the kernel support needs, so a
+//! fluid particle next to a wall sees a full support. Their values are set every step from the
+//! fluid, following Adami, Hu & Adams (2012): for the viscous term, the wall velocity from the
+//! Shepard average ṽ_w of the fluid velocity (no-slip: 2v_wall − ṽ_w, free-slip: ṽ_w with its
+//! normal part reversed), s_wf = W_wf / Σ_f W_wf; for continuity and the corrector, the wall's
+//! own velocity (at rest). The pressure conditions are applied pairwise in `pressure`.
+
+use crate::state::ParticleState;
+use serde::{Deserialize, Serialize};
+use tripsph_neighbor_search::NeighborList;
+use tripsph_operators::{PairTable, Vec2};
+
+/// How the wall acts on the tangential velocity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SlipCondition {
+    /// Zero velocity at the wall.
+    NoSlip,
+    /// Zero normal velocity, zero shear.
+    FreeSlip,
+}
+
+/// The pressure condition at walls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureCondition {
+    /// p = 0 on the wall particles (the paper's choice).
+    Dirichlet,
+    /// ∂p/∂n = ρ g·n through the Adami extrapolation; a closed box then has a pressure defined
+    /// up to a constant, fixed by pinning one particle (see [`crate::PressureSystem`]).
+    Neumann,
+}
+
+/// Which sides of the box carry walls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct WallSides {
+    /// x = x_min
+    pub left: bool,
+    /// x = x_max
+    pub right: bool,
+    /// y = y_min
+    pub bottom: bool,
+    /// y = y_max
+    pub top: bool,
+}
+
+impl WallSides {
+    /// All four sides.
+    pub const ALL: Self = Self { left: true, right: true, bottom: true, top: true };
+    /// Bottom and top only (a channel periodic in x).
+    pub const BOTTOM_TOP: Self = Self { left: false, right: false, bottom: true, top: true };
+    /// No walls.
+    pub const NONE: Self = Self { left: false, right: false, bottom: false, top: false };
+
+    /// True when at least one side has a wall.
+    pub fn any(&self) -> bool {
+        self.left || self.right || self.bottom || self.top
+    }
+}
+
+/// Wall particles, ready to be appended after the fluid.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WallParticles {
+    /// Positions.
+    pub position: Vec<Vec2>,
+    /// Inward unit normal (corners: the diagonal).
+    pub normal: Vec<Vec2>,
+    /// Lattice spacing they were laid at.
+    pub dx: f64,
+}
+
+/// Number of wall layers needed for a kernel support radius at spacing `dx`.
+pub fn layers_for_support(support_radius: f64, dx: f64) -> usize {
+    // A fluid particle half a spacing from the wall needs walls out to one support beyond it.
+    ((support_radius - 0.5 * dx) / dx).ceil().max(1.0) as usize
+}
+
+/// Lays wall particles outside the box `[min, max]` on the given sides, continuing the
+/// cell-centred fluid lattice of spacing `dx` (fluid at min + (i + ½)Δx), `layers` deep. Corners
+/// are filled where two walled sides meet. Returns `None` when the box is not a whole number of
+/// spacings across (the wall lattice would not line up with the fluid's).
+pub fn box_walls(
+    min: [f64; 2],
+    max: [f64; 2],
+    dx: f64,
+    layers: usize,
+    sides: WallSides,
+) -> Option<WallParticles> {
+    let count = |len: f64| {
+        let n = (len / dx).round();
+        ((len / dx - n).abs() < 1e-6 && n >= 1.0).then_some(n as i64)
+    };
+    let nx = count(max[0] - min[0])?;
+    let ny = count(max[1] - min[1])?;
+    let l = layers as i64;
+    let mut walls = WallParticles { dx, ..Default::default() };
+    for j in -l..ny + l {
+        for i in -l..nx + l {
+            let (left, right, bottom, top) = (i < 0, i >= nx, j < 0, j >= ny);
+            if (left && !sides.left)
+                || (right && !sides.right)
+                || (bottom && !sides.bottom)
+                || (top && !sides.top)
+            {
+                continue;
+            }
+            if !(left || right || bottom || top) {
+                continue;
+            }
+            let n = Vec2::new(
+                f64::from(u8::from(left)) - f64::from(u8::from(right)),
+                f64::from(u8::from(bottom)) - f64::from(u8::from(top)),
+            );
+            walls.position.push(Vec2::new(min[0] + (i as f64 + 0.5) * dx, min[1] + (j as f64 + 0.5) * dx));
+            walls.normal.push(n.normalize());
+        }
+    }
+    Some(walls)
+}
+
+/// Shepard weights s_wf of the fluid neighbours of each wall particle, computed once per step.
+#[derive(Clone, Debug, Default)]
+pub struct WallStencils {
+    /// CSR offsets per wall particle into `fluid` and `weight`.
+    pub offsets: Vec<usize>,
+    /// Fluid neighbour indices.
+    pub fluid: Vec<u32>,
+    /// s_wf = W_wf / Σ_f W_wf.
+    pub weight: Vec<f64>,
+    /// r_w − r_f, for the hydrostatic wall pressure written to the output.
+    pub r_wf: Vec<Vec2>,
+}
+
+impl WallStencils {
+    /// Gathers the fluid neighbours of every wall particle from the full neighbour lists.
+    pub fn new(state: &ParticleState, lists: &NeighborList, pairs: &PairTable) -> Self {
+        let n_fluid = state.n_fluid;
+        let mut s = Self { offsets: vec![0], ..Default::default() };
+        for w in n_fluid..state.len() {
+            let o = lists.offsets();
+            let start = s.fluid.len();
+            let mut total = 0.0;
+            for (k, &j) in (o[w]..o[w + 1]).zip(lists.neighbors(w)) {
+                if (j as usize) < n_fluid {
+                    s.fluid.push(j);
+                    s.weight.push(pairs.w[k]);
+                    s.r_wf.push(pairs.r_ij[k]);
+                    total += pairs.w[k];
+                }
+            }
+            if total > 0.0 {
+                s.weight[start..].iter_mut().for_each(|x| *x /= total);
+            }
+            s.offsets.push(s.fluid.len());
+        }
+        s
+    }
+
+    /// Range of wall particle `w` (counted from the first wall particle).
+    pub fn row(&self, w: usize) -> std::ops::Range<usize> {
+        self.offsets[w]..self.offsets[w + 1]
+    }
+
+    /// Sets wall velocities from the slip condition (static walls).
+    pub fn apply_velocity(&self, state: &mut ParticleState, slip: SlipCondition) {
+        let n_fluid = state.n_fluid;
+        for w in 0..state.n_wall() {
+            let mut avg = Vec2::zeros();
+            for k in self.row(w) {
+                avg += state.velocity[self.fluid[k] as usize] * self.weight[k];
+            }
+            let n = state.wall_normal[w];
+            state.velocity[n_fluid + w] = match slip {
+                SlipCondition::NoSlip => -avg,
+                SlipCondition::FreeSlip => avg - n * (2.0 * avg.dot(&n)),
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_walls_count_and_normals() {
+        let w = box_walls([0.0, 0.0], [1.0, 1.0], 0.1, 3, WallSides::ALL).unwrap();
+        // (10 + 6)² − 10² cells around the box
+        assert_eq!(w.position.len(), 16 * 16 - 100);
+        for (p, n) in w.position.iter().zip(&w.normal) {
+            assert!((n.norm() - 1.0).abs() < 1e-15);
+            // The normal points back into the box.
+            let inside = p + n * 0.5;
+            assert!((inside - Vec2::new(0.5, 0.5)).norm() < (p - Vec2::new(0.5, 0.5)).norm());
+        }
+        let channel = box_walls([0.0, 0.0], [1.0, 0.5], 0.1, 2, WallSides::BOTTOM_TOP).unwrap();
+        assert_eq!(channel.position.len(), 2 * 2 * 10);
+        assert!(box_walls([0.0, 0.0], [1.05, 1.0], 0.1, 2, WallSides::ALL).is_none());
+    }
+
+    #[test]
+    fn layers_cover_the_support() {
+        assert_eq!(layers_for_support(3.0 * 0.013, 0.01), 4);
+        assert_eq!(layers_for_support(0.02, 0.01), 2);
+    }
+}

@@ -1,0 +1,248 @@
+//! Behaviour of the projection step on cases with analytic answers, at resolutions that run in
+//! seconds (the finer ones run in `cargo xtask validate`): Taylor–Green decay, Poiseuille
+//! profile and transient, a stratified two-layer fluid at rest, conservation, determinism, and
+//! clear failures at the extremes.
+
+use std::f64::consts::PI;
+use tripsph_operators::Vec2;
+use tripsph_projection::cases::*;
+use tripsph_projection::*;
+
+/// Runs to time `t_end` (landing on it exactly), calling `each` after every step.
+fn run_to(sim: &mut Simulation, t_end: f64, mut each: impl FnMut(&Simulation, &StepInfo)) {
+    while sim.state().time < t_end - 1e-12 {
+        let cap = t_end - sim.state().time;
+        let info = sim.step_capped(None, cap).unwrap_or_else(|e| panic!("{e}"));
+        each(sim, &info);
+    }
+}
+
+/// Least-squares slope of ln KE against t.
+fn decay_rate(series: &[(f64, f64)]) -> f64 {
+    let n = series.len() as f64;
+    let (st, sl) = series.iter().fold((0.0, 0.0), |(a, b), &(t, e)| (a + t, b + e.ln()));
+    let (mt, ml) = (st / n, sl / n);
+    let (num, den) = series
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(t, e)| (a + (t - mt) * (e.ln() - ml), b + (t - mt).powi(2)));
+    -num / den
+}
+
+/// Decay-rate error of the Taylor–Green vortex at Re = 100 over t ∈ [0, 0.2], advection factor 0.1
+/// (the scheme is first order in time: at 0.25 the time error alone is 3 % at 100², see the
+/// table of `cargo xtask validate`).
+fn taylor_green_rate_error(n: usize) -> f64 {
+    let (physics, mut numerics, state) = taylor_green(n, 100.0);
+    numerics.time_step = TimeStepMode::Adaptive {
+        factors: TimeStepFactors { advection: 0.1, ..Default::default() },
+        max: f64::INFINITY,
+    };
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    let mut series = vec![(0.0, sim.integrals().kinetic_energy)];
+    run_to(&mut sim, 0.2, |s, _| series.push((s.state().time, s.integrals().kinetic_energy)));
+    let exact = 16.0 * PI * PI / 100.0;
+    (decay_rate(&series) - exact).abs() / exact
+}
+
+#[test]
+fn taylor_green_decay_rate_converges() {
+    // Goal at 100² is 1 % (xtask validate); here 25² and 50² must show the error falling.
+    let e25 = taylor_green_rate_error(25);
+    let e50 = taylor_green_rate_error(50);
+    eprintln!(
+        "Taylor–Green Re = 100 decay-rate error: 25² {e25:.3e}, 50² {e50:.3e}, order {:.2}",
+        (e25 / e50).log2()
+    );
+    assert!(e50 < e25, "no convergence: {e25} → {e50}");
+    assert!(e50 < 0.05, "50²: {e50}");
+}
+
+/// L2 error of the particle velocities u_x against `exact(y)`, relative to the exact norm.
+fn profile_error(sim: &Simulation, exact: impl Fn(f64) -> f64) -> f64 {
+    let s = sim.state();
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..s.n_fluid {
+        let e = exact(s.position[i].y);
+        num += (s.velocity[i].x - e).powi(2);
+        den += e * e;
+    }
+    (num / den).sqrt()
+}
+
+#[test]
+fn poiseuille_transient_and_steady_profile() {
+    // 20 particles across here; 40 in xtask validate, where the goal is 1 %. Δt = 0.0025: the
+    // transient error is first order in Δt (measured 3.3 % at Δt = 0.01, 1.1 % at 0.0025, 0.35 %
+    // at 0.0002 explicit), the steady one is spatial (0.15 % at 20 across).
+    let (physics, mut numerics, state) = poiseuille(20, 0.6);
+    numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    let mut transient = Vec::new();
+    for t in [0.05, 0.1, 0.2] {
+        run_to(&mut sim, t, |_, _| {});
+        transient.push(profile_error(&sim, |y| poiseuille_velocity(y, t)));
+    }
+    run_to(&mut sim, 1.5, |_, _| {});
+    let steady = profile_error(&sim, |y| 4.0 * y * (1.0 - y));
+    eprintln!("Poiseuille 20 across: transient L2 errors {transient:?}, steady {steady:.3e}");
+    assert!(steady < 0.005, "steady L2 error {steady}");
+    assert!(transient.iter().all(|&e| e < 0.02), "transient {transient:?}");
+    // Transverse velocity stays negligible.
+    let vmax = sim.state().velocity[..sim.state().n_fluid].iter().map(|v| v.y.abs()).fold(0.0, f64::max);
+    assert!(vmax < 1e-3, "transverse velocity {vmax}");
+}
+
+/// Runs the stratified box to t = 1 and returns (max|v|/√(gH) over t ≥ 0.5, once the start from
+/// p = 0 has been damped, and the max pressure error relative to the bottom pressure).
+fn stratified_rest(heavy: f64) -> (f64, f64) {
+    let (physics, mut numerics, state) = stratified(20, heavy, 0.05);
+    numerics.time_step = TimeStepMode::Adaptive { factors: Default::default(), max: 0.02 };
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    let mut worst_after_start: f64 = 0.0;
+    run_to(&mut sim, 1.0, |s, info| {
+        if s.state().time >= 0.5 {
+            worst_after_start = worst_after_start.max(info.max_speed);
+        }
+    });
+    let s = sim.state();
+    let top = (0..s.n_fluid).max_by(|&a, &b| s.position[a].y.total_cmp(&s.position[b].y)).unwrap();
+    let p_ref = s.pressure[top] - stratified_pressure(s.position[top].y, heavy);
+    let scale = stratified_pressure(0.0, heavy);
+    let worst_p = (0..s.n_fluid)
+        .map(|i| (s.pressure[i] - p_ref - stratified_pressure(s.position[i].y, heavy)).abs() / scale)
+        .fold(0.0, f64::max);
+    (worst_after_start, worst_p)
+}
+
+#[test]
+fn one_fluid_at_rest_under_gravity_is_a_discrete_equilibrium() {
+    // Hydrostatic walls, zero-divergence v* = gΔt and the corrected gradient make rest exact up
+    // to the pressure solver's tolerance (1e-8) and the first steps' start from p = 0.
+    let (v, p) = stratified_rest(1.0);
+    eprintln!("one fluid, 20²: max|v|/√(gH) after the start {v:.3e}, max pressure error {p:.3e}");
+    assert!(v < 1e-4, "spurious velocity {v}");
+    assert!(p < 1e-3, "hydrostatic pressure error {p}");
+}
+
+#[test]
+fn stratified_layers_stay_at_rest_with_hydrostatic_pressure() {
+    // Density 1000 below 1. The goal, max|v| ≤ 1e-6 √(gH), is NOT met: pairs that cross
+    // the density jump see a segment-averaged density estimated from smoothed colours, which is
+    // not exact on a lattice, and leave spurious currents of about 0.06 gΔt (1.3e-3 here; 4.7e-3
+    // with the arithmetic mean). This bound pins today's behaviour so a regression shows.
+    let (v, p) = stratified_rest(1000.0);
+    eprintln!("stratified 1:1000, 20²: max|v|/√(gH) after the start {v:.3e}, max pressure error {p:.3e}");
+    assert!(p < 0.01, "hydrostatic pressure error {p}");
+    assert!(v < 2e-3, "spurious velocity {v}");
+}
+
+#[test]
+fn periodic_box_conserves_momentum_and_phase_volumes() {
+    // Two phases (ρ 1 and 3, μ 0.01 and 0.05) in a periodic box with a Taylor–Green start and a
+    // uniform drift. With the conservative pressure gradient, explicit viscosity and no shifting
+    // velocity correction every pairwise force cancels, so Σ m v is constant to round-off.
+    let (mut physics, mut numerics, mut state) = taylor_green(30, 100.0);
+    physics.phases = vec![
+        PhaseProperties { density: 1.0, viscosity: 0.01 },
+        PhaseProperties { density: 3.0, viscosity: 0.05 },
+    ];
+    for i in 0..state.n_fluid {
+        let p = state.position[i];
+        state.phase[i] = u8::from((p - Vec2::new(0.5, 0.5)).norm() < 0.25);
+        state.velocity[i] += Vec2::new(0.3, -0.2);
+    }
+    numerics.pressure.gradient = PressureGradient::Conservative;
+    numerics.viscosity.mode = ViscosityMode::Explicit;
+    numerics.shifting = Some(ShiftingSettings { correct_velocity: false, ..Default::default() });
+    let n0 = state.n_fluid;
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    let start = sim.integrals();
+    sim.step().unwrap();
+    let vol0 = sim.integrals().phase_volume;
+    run_to(&mut sim, 0.1, |_, _| {});
+    let end = sim.integrals();
+    let scale = start.momentum.norm() + 1e-300;
+    let drift = (end.momentum - start.momentum).norm() / scale;
+    eprintln!("momentum drift {drift:.3e}, phase volumes {:?} → {:?}", vol0, end.phase_volume);
+    // Round-off: each step adds O(N ε) relative error to the sum; 20 steps of 900 particles.
+    assert!(drift < 1e-12, "momentum drift {drift}");
+    assert_eq!(sim.state().n_fluid, n0);
+    assert_eq!(start.phase_area, end.phase_area);
+    for (a, b) in vol0.iter().zip(&end.phase_volume) {
+        // Incompressibility keeps ψ at its initial value to the solver's accuracy and the
+        // O(Δx²) SPH error of the divergence: well under 0.5 % over 20 steps.
+        assert!((a - b).abs() / a < 5e-3, "phase volume {a} → {b}");
+    }
+}
+
+#[test]
+fn a_step_is_bit_identical_for_one_and_two_threads() {
+    let run = || {
+        let (physics, numerics, state) = stratified(16, 10.0, 0.05);
+        let mut sim = Simulation::new(physics, numerics, state).unwrap();
+        for _ in 0..3 {
+            sim.step().unwrap();
+        }
+        let s = sim.state();
+        let mut bits: Vec<u64> = s.position.iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits()]).collect();
+        bits.extend(s.velocity.iter().flat_map(|v| [v.x.to_bits(), v.y.to_bits()]));
+        bits.extend(s.pressure.iter().map(|p| p.to_bits()));
+        bits
+    };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(run);
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(run);
+    assert_eq!(one, two);
+}
+
+#[test]
+fn fixed_time_step_above_a_limit_warns_and_names_it() {
+    let (physics, mut numerics, state) = taylor_green(20, 100.0);
+    numerics.viscosity.mode = ViscosityMode::Explicit;
+    numerics.time_step = TimeStepMode::Fixed { dt: 0.1 };
+    let sim = Simulation::new(physics, numerics, state).unwrap();
+    let w = sim.warnings().join("\n");
+    assert!(w.contains("explicit viscous"), "{w}");
+    assert!(w.contains("advection"), "{w}");
+}
+
+#[test]
+fn a_time_step_far_above_the_limit_stops_with_a_diagnosis() {
+    let (physics, mut numerics, state) = taylor_green(20, 100.0);
+    numerics.time_step = TimeStepMode::Fixed { dt: 0.5 };
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    let err = (0..20).find_map(|_| sim.step().err()).expect("the run must be stopped");
+    let msg = err.to_string();
+    assert!(matches!(err, StepError::Diverged { .. }), "{msg}");
+    assert!(msg.contains("time step") || msg.contains("Δt"), "{msg}");
+}
+
+#[test]
+fn bad_set_ups_are_refused_with_the_reason() {
+    let (mut physics, numerics, state) = taylor_green(10, 100.0);
+    physics.phases[0].density = 0.0;
+    let e = Simulation::new(physics.clone(), numerics.clone(), state.clone()).err().unwrap();
+    assert!(e.to_string().contains("density must be positive"), "{e}");
+    physics.phases[0] = PhaseProperties { density: 1.0, viscosity: -1.0 };
+    let e = Simulation::new(physics.clone(), numerics.clone(), state.clone()).err().unwrap();
+    assert!(e.to_string().contains("viscosity"), "{e}");
+    physics.phases[0].viscosity = 0.01;
+    let mut s = state.clone();
+    s.phase[3] = 4;
+    let e = Simulation::new(physics.clone(), numerics.clone(), s).err().unwrap();
+    assert!(e.to_string().contains("phase 4"), "{e}");
+    let mut walled = physics.clone();
+    walled.walls = WallSides::ALL;
+    walled.domain = tripsph_neighbor_search::Domain::new([0.0, 0.0], [1.05, 1.0]);
+    let e = Simulation::new(walled, numerics, state).err().unwrap();
+    assert!(e.to_string().contains("whole number of spacings"), "{e}");
+}
+
+#[test]
+fn inviscid_scene_without_gravity_plans_no_viscous_or_body_force_pass() {
+    // A fluid at rest with nothing acting: no limit binds, which is reported, not guessed.
+    let (mut physics, numerics, mut state) = taylor_green(20, 100.0);
+    physics.phases[0].viscosity = 0.0;
+    state.velocity.iter_mut().for_each(|v| *v = Vec2::zeros());
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    assert!(matches!(sim.step(), Err(StepError::NoTimeStep)));
+}
