@@ -68,8 +68,11 @@ pub struct PressureSettings {
 impl Default for PressureSettings {
     fn default() -> Self {
         Self {
+            // The number-density form scaled by V_i is symmetric, and ILU(0) of a symmetric
+            // matrix is symmetric, so CG applies at half BiCGSTAB's cost per iteration. A set-up
+            // whose matrix is not symmetric is switched to BiCGSTAB (see `Simulation::new`).
             solver: SolverParams {
-                method: Method::BiCgStab,
+                method: Method::ConjugateGradient,
                 preconditioner: Preconditioner::Ilu0,
                 rel_tol: 1e-8,
                 abs_tol: 1e-14,
@@ -204,7 +207,7 @@ pub struct Numerics {
 }
 
 impl Numerics {
-    /// Defaults for spacing `dx`: quintic spline, h = 1.3Δx, BiCGSTAB + ILU(0) to 1e-8,
+    /// Defaults for spacing `dx`: quintic spline, h = 1.3Δx, CG + ILU(0) to 1e-8,
     /// implicit viscosity, Xu shifting β = 0.04, adaptive Δt.
     pub fn with_spacing(dx: f64) -> Self {
         Self {

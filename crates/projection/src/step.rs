@@ -16,8 +16,8 @@
 
 use crate::config::{Numerics, Physics, ViscosityMode};
 use crate::diagnostics::{Integrals, integrals};
-use crate::linear::{LinearSolver, SolveError, SolveInfo};
-use crate::pair_density::inverse_pair_density;
+use crate::linear::{LinearSolver, Method, SolveError, SolveInfo};
+use crate::pair_density::{PairDensity, inverse_pair_density};
 use crate::pressure::{self, WallPressure};
 use crate::shifting;
 use crate::state::ParticleState;
@@ -27,7 +27,8 @@ use crate::walls::{PressureCondition, WallStencils, box_walls, layers_for_suppor
 use std::time::{Duration, Instant};
 use tripsph_neighbor_search::{NeighborList, NeighborSearch, SearchError};
 use tripsph_operators::{
-    Discretisation, GradientCorrection, PairTable, Vec2, corrected_vector_gradient, number_density,
+    Discretisation, GradientCorrection, PairTable, PressureLaplacianForm, Vec2, corrected_vector_gradient,
+    number_density,
 };
 use tripsph_sph_kernels::{Kernel, KernelError};
 
@@ -265,6 +266,15 @@ impl Simulation {
             gravity: physics.gravity.filter(|g| g.norm() > 0.0),
         };
         let mut warnings = Vec::new();
+        let mut numerics = numerics;
+        let symmetric = numerics.pressure.laplacian == PressureLaplacianForm::NumberDensity
+            && (physics.phases.len() <= 2 || numerics.pressure.pair_density == PairDensity::Form);
+        if numerics.pressure.solver.method == Method::ConjugateGradient && !symmetric {
+            numerics.pressure.solver.method = Method::BiCgStab;
+            warnings.push(
+                "the pressure matrix of this set-up is not symmetric (mass-weighted Laplacian, or three phases with interface-fraction pair densities): conjugate gradients replaced by BiCGSTAB".to_string(),
+            );
+        }
         if let crate::config::TimeStepMode::Fixed { dt } = numerics.time_step {
             if !(dt.is_finite() && dt > 0.0) {
                 return Err(SetupError::InvalidNumerics(format!("fixed dt must be positive, got {dt}")));
@@ -448,6 +458,19 @@ impl Simulation {
             self.numerics.pressure.laplacian,
             self.numerics.pressure.pair_density,
         );
+        let gradient_form = self.numerics.pressure.gradient;
+        let pressure_gradient = |pressure: &[f64], walls: WallPressure<'_>, reference_volume: &[f64]| {
+            pressure::pressure_gradient(
+                &disc,
+                &corr,
+                gradient_form,
+                &inv_pair,
+                &density,
+                pressure,
+                reference_volume,
+                walls,
+            )
+        };
         walls.apply_velocity(&mut self.state, self.physics.slip);
         timings.operators = t.elapsed();
 
@@ -493,16 +516,8 @@ impl Simulation {
                         n_fluid: nf,
                         dt,
                     };
-                    let grad_old = pressure::pressure_gradient(
-                        &disc,
-                        &corr,
-                        self.numerics.pressure.gradient,
-                        &inv_pair,
-                        &density,
-                        &self.state.pressure,
-                        &self.state.reference_volume,
-                        old_walls,
-                    );
+                    let grad_old =
+                        pressure_gradient(&self.state.pressure, old_walls, &self.state.reference_volume);
                     let acc_total: Vec<Vec2> = (0..nf).map(|i| acc[i] - grad_old[i]).collect();
                     let (k, [bx, by]) =
                         viscosity::implicit_system(&disc, &c, &mass, dt, &self.state.velocity, &acc_total);
@@ -564,16 +579,7 @@ impl Simulation {
 
         // Corrector and positions.
         let t = Instant::now();
-        let grad_p = pressure::pressure_gradient(
-            &disc,
-            &corr,
-            self.numerics.pressure.gradient,
-            &inv_pair,
-            &density,
-            &self.state.pressure,
-            &self.state.reference_volume,
-            wall_pressure,
-        );
+        let grad_p = pressure_gradient(&self.state.pressure, wall_pressure, &self.state.reference_volume);
         for i in 0..nf {
             let v_new = self.state.velocity[i] - grad_p[i] * dt;
             self.state.velocity[i] = v_new;
