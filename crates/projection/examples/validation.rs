@@ -24,15 +24,28 @@ fn run_to(sim: &mut Simulation, t_end: f64, mut each: impl FnMut(&Simulation, &S
 }
 
 fn taylor_green_error(n: usize, advection: f64) -> (f64, usize, f64) {
+    let (e, steps, wall, _) = taylor_green_run(n, |numerics| {
+        numerics.time_step = TimeStepMode::Adaptive {
+            factors: TimeStepFactors { advection, ..Default::default() },
+            max: f64::INFINITY,
+        };
+    });
+    (e, steps, wall)
+}
+
+/// Taylor–Green at Re = 100 to t = 0.2 with the numerics changed by `tune`: (signed decay-rate
+/// error, steps, wall seconds, mean PPE iterations).
+fn taylor_green_run(n: usize, tune: impl FnOnce(&mut Numerics)) -> (f64, usize, f64, f64) {
     let (physics, mut numerics, state) = taylor_green(n, 100.0);
-    numerics.time_step = TimeStepMode::Adaptive {
-        factors: TimeStepFactors { advection, ..Default::default() },
-        max: f64::INFINITY,
-    };
+    tune(&mut numerics);
     let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
     let mut series = vec![(0.0, sim.integrals().kinetic_energy)];
+    let mut iterations = 0usize;
     let t0 = Instant::now();
-    let steps = run_to(&mut sim, 0.2, |s, _| series.push((s.state().time, s.integrals().kinetic_energy)));
+    let steps = run_to(&mut sim, 0.2, |s, info| {
+        series.push((s.state().time, s.integrals().kinetic_energy));
+        iterations += info.pressure.iterations;
+    });
     let wall = t0.elapsed().as_secs_f64();
     let m = series.len() as f64;
     let (mt, ml) = series.iter().fold((0.0, 0.0), |(a, b), &(t, e)| (a + t / m, b + e.ln() / m));
@@ -40,7 +53,66 @@ fn taylor_green_error(n: usize, advection: f64) -> (f64, usize, f64) {
         .iter()
         .fold((0.0, 0.0), |(a, b), &(t, e)| (a + (t - mt) * (e.ln() - ml), b + (t - mt).powi(2)));
     let exact = 16.0 * PI * PI / 100.0;
-    ((-num / den - exact) / exact, steps, wall)
+    ((-num / den - exact) / exact, steps, wall, iterations as f64 / steps.max(1) as f64)
+}
+
+/// The speed–accuracy table: each knob changed alone from the defaults, Taylor–Green 50²,
+/// advection factor 0.1.
+fn trade_offs() {
+    use tripsph_projection::linear::{Method, Preconditioner};
+    use tripsph_sph_kernels::KernelKind;
+    println!(
+        "\nSpeed–accuracy trade-offs, Taylor–Green 50², Re = 100, t = 0 … 0.2, C_adv = 0.1, one knob at a time"
+    );
+    println!("  {:<40} {:>11} {:>6} {:>8} {:>9}", "setting", "rate error", "steps", "wall s", "PPE it.");
+    let base = |n: &mut Numerics| {
+        n.time_step = TimeStepMode::Adaptive {
+            factors: TimeStepFactors { advection: 0.1, ..Default::default() },
+            max: f64::INFINITY,
+        };
+    };
+    type Tune = Box<dyn Fn(&mut Numerics)>;
+    let mut rows: Vec<(String, Tune)> = Vec::new();
+    rows.push(("defaults (quintic, h=1.3Δx, CG+ILU0 1e-8)".into(), Box::new(|_| {})));
+    for tol in [1e-4, 1e-6, 1e-10] {
+        rows.push((format!("PPE rel_tol {tol:e}"), Box::new(move |n| n.pressure.solver.rel_tol = tol)));
+    }
+    for (name, m, p) in [
+        ("PPE CG + Jacobi", Method::ConjugateGradient, Preconditioner::Jacobi),
+        ("PPE BiCGSTAB + ILU(0)", Method::BiCgStab, Preconditioner::Ilu0),
+    ] {
+        rows.push((
+            name.into(),
+            Box::new(move |n| {
+                n.pressure.solver.method = m;
+                n.pressure.solver.preconditioner = p;
+            }),
+        ));
+    }
+    for k in [KernelKind::CubicSpline, KernelKind::WendlandC2, KernelKind::WendlandC4] {
+        rows.push((format!("kernel {k}"), Box::new(move |n| n.kernel = k)));
+    }
+    for r in [1.0, 1.6] {
+        rows.push((format!("h/Δx {r}"), Box::new(move |n| n.h_over_dx = r)));
+    }
+    rows.push(("explicit viscosity".into(), Box::new(|n| n.viscosity.mode = ViscosityMode::Explicit)));
+    rows.push(("no shifting".into(), Box::new(|n| n.shifting = None)));
+    rows.push((
+        "Fickian shifting (A = 2)".into(),
+        Box::new(|n| {
+            n.shifting = Some(ShiftingSettings {
+                kind: ShiftingKind::Fickian { coefficient: 2.0 },
+                ..Default::default()
+            })
+        }),
+    ));
+    for (name, tune) in rows {
+        let (e, steps, wall, it) = taylor_green_run(50, |n| {
+            base(n);
+            tune(n);
+        });
+        println!("  {name:<40} {e:>+11.3e} {steps:>6} {wall:>8.2} {it:>9.1}");
+    }
 }
 
 fn verdict(ok: bool) -> &'static str {
@@ -125,6 +197,8 @@ fn main() {
             verdict(okp)
         );
     }
+
+    trade_offs();
 
     if !all_ok {
         std::process::exit(1);

@@ -204,6 +204,9 @@ pub struct Numerics {
     pub shifting: Option<ShiftingSettings>,
     /// Time step.
     pub time_step: TimeStepMode,
+    /// Reorder fluid particles by cell every this many steps, and once at set-up (cache locality
+    /// as particles mix); `None` never reorders.
+    pub reorder_every: Option<u64>,
 }
 
 impl Numerics {
@@ -218,6 +221,7 @@ impl Numerics {
             viscosity: ViscositySettings::default(),
             shifting: Some(ShiftingSettings::default()),
             time_step: TimeStepMode::default(),
+            reorder_every: Some(25),
         }
     }
 

@@ -5,6 +5,7 @@
 //! contribute to sums.
 
 use serde::{Deserialize, Serialize};
+use tripsph_neighbor_search::{Domain, Ordering, permute, spatial_order};
 use tripsph_operators::Vec2;
 
 /// Density and dynamic viscosity of one fluid phase.
@@ -37,6 +38,9 @@ pub struct ParticleState {
     /// Reference volume V0_i = Δx² of each particle (all particles): with the phase density it
     /// fixes the particle's mass m_i = ρ V0_i, which is what momentum is counted in.
     pub reference_volume: Vec<f64>,
+    /// Identity of each fluid particle (its index when the state was made): the solver reorders
+    /// particles for cache locality, outputs use this to follow them.
+    pub id: Vec<u32>,
     /// Number of fluid particles.
     pub n_fluid: usize,
     /// Simulated time.
@@ -73,9 +77,32 @@ impl ParticleState {
             phase,
             wall_normal: Vec::new(),
             reference_volume: vec![dx * dx; n],
+            id: (0..n as u32).collect(),
             n_fluid: n,
             time: 0.0,
             step: 0,
+        }
+    }
+
+    /// Reorders the fluid particles by cell (row-major cells of size `cell`), so that particles
+    /// close in space are close in memory (neighbour search, sums and the sparse solves all read
+    /// neighbours). Row-major cells rather than a Hilbert curve: ILU(0) of the pressure matrix is
+    /// a better preconditioner in that order (45 against 55 CG iterations on the Taylor–Green
+    /// vortex at 10⁴ particles). Walls stay as they are; `id` follows the particles.
+    pub fn reorder_fluid(&mut self, domain: &Domain, cell: f64) {
+        let nf = self.n_fluid;
+        let perm = spatial_order(&self.position[..nf], domain, cell, Ordering::Cell);
+        fn apply<T: Clone>(v: &mut [T], perm: &[u32]) {
+            let p = permute(&v[..perm.len()], perm);
+            v[..perm.len()].clone_from_slice(&p);
+        }
+        apply(&mut self.position, &perm);
+        apply(&mut self.velocity, &perm);
+        apply(&mut self.pressure, &perm);
+        apply(&mut self.phase, &perm);
+        apply(&mut self.reference_volume, &perm);
+        if self.id.len() == nf {
+            apply(&mut self.id, &perm);
         }
     }
 

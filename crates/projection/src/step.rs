@@ -261,6 +261,11 @@ impl Simulation {
             state.push_walls(&walls);
         }
         let search = NeighborSearch::new(physics.domain, kernel.support_radius())?;
+        if numerics.reorder_every.is_some() {
+            // Whatever order the particles came in (painted regions, a reread snapshot), start
+            // with neighbours close in memory.
+            state.reorder_fluid(&physics.domain, kernel.support_radius());
+        }
         let plan = Plan {
             viscous: physics.phases.iter().any(|p| p.viscosity > 0.0),
             gravity: physics.gravity.filter(|g| g.norm() > 0.0),
@@ -616,6 +621,9 @@ impl Simulation {
 
         self.state.time += dt;
         self.state.step += 1;
+        if self.numerics.reorder_every.is_some_and(|k| k > 0 && self.state.step.is_multiple_of(k)) {
+            self.state.reorder_fluid(&domain, self.kernel.support_radius());
+        }
         let max_speed = self.check_health(dt, h)?;
         timings.total = t_start.elapsed();
         Ok(StepInfo { dt, limit, pressure: pressure_info, viscosity: viscous_info, max_speed, timings })

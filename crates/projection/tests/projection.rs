@@ -246,3 +246,34 @@ fn inviscid_scene_without_gravity_plans_no_viscous_or_body_force_pass() {
     let mut sim = Simulation::new(physics, numerics, state).unwrap();
     assert!(matches!(sim.step(), Err(StepError::NoTimeStep)));
 }
+
+#[test]
+fn reordering_particles_changes_nothing_but_round_off() {
+    let run = |reorder: Option<u64>| {
+        let (physics, mut numerics, mut state) = taylor_green(24, 100.0);
+        // Start from a scrambled order, as after long mixing.
+        let n = state.n_fluid;
+        let perm: Vec<u32> = (0..n as u32).map(|i| (i * 7919) % n as u32).collect();
+        let scramble = |v: &mut Vec<Vec2>| *v = perm.iter().map(|&k| v[k as usize]).collect();
+        scramble(&mut state.position);
+        scramble(&mut state.velocity);
+        state.id = perm.clone();
+        numerics.reorder_every = reorder;
+        let mut sim = Simulation::new(physics, numerics, state).unwrap();
+        for _ in 0..12 {
+            sim.step().unwrap();
+        }
+        let s = sim.state();
+        let mut by_id = vec![Vec2::zeros(); n];
+        for i in 0..n {
+            by_id[s.id[i] as usize] = s.position[i];
+        }
+        (by_id, sim.integrals().kinetic_energy)
+    };
+    let (a, ka) = run(None);
+    let (b, kb) = run(Some(4));
+    let worst = a.iter().zip(&b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+    // Only the summation order differs: positions agree to round-off amplified over 12 steps.
+    assert!(worst < 1e-9, "positions differ by {worst}");
+    assert!((ka - kb).abs() < 1e-10 * ka, "kinetic energy {ka} vs {kb}");
+}
