@@ -4,6 +4,37 @@
 //! It depends on `tripsph-projection` (for the state it serialises) and below. It must never hold
 //! physics: it turns files into solver inputs and solver state into files, atomically.
 //!
-//! Status: built in issue 4; nothing is here yet.
+//! Status: outputs are built — atomic file replacement ([`write_atomic`]), format-neutral
+//! [`Snapshot`]s, VTU files and PVD collections ([`VtuSeries`]) and CSV time series
+//! ([`CsvWriter`]). Scenes, PNG pictures and checkpoints are not built yet.
+//!
+//! A run's outputs, in short:
+//!
+//! ```
+//! use tripsph_io::{CsvWriter, Encoding, Field, Snapshot, VtuSeries};
+//! # fn main() -> Result<(), tripsph_io::Error> {
+//! # let dir = std::env::temp_dir().join(format!("tripsph-io-doc-{}", std::process::id()));
+//! let mut series = VtuSeries::create(&dir, "lens", Encoding::Binary)?; // dir/lens.pvd
+//! let mut diagnostics = CsvWriter::create(dir.join("diagnostics.csv"), &["time", "kinetic_energy"])?;
+//! let snapshot = Snapshot::new(0.5, 10, vec![[0.0, 0.0], [0.1, 0.0]], vec![])?
+//!     .with(Field::scalar("pressure", vec![1.0, 2.0]))?;
+//! series.write(&snapshot)?; // dir/lens_00000010.vtu, then dir/lens.pvd rewritten
+//! diagnostics.write_row(&[0.5, 1.25e-3])?;
+//! # std::fs::remove_dir_all(&dir).ok();
+//! # Ok(())
+//! # }
+//! ```
 
 #![forbid(unsafe_code)]
+
+pub mod atomic;
+pub mod csv;
+mod error;
+pub mod snapshot;
+pub mod vtk;
+
+pub use atomic::{write_atomic, write_atomic_with};
+pub use csv::CsvWriter;
+pub use error::{Error, Result};
+pub use snapshot::{Field, FieldValues, Snapshot};
+pub use vtk::{Encoding, Pvd, PvdEntry, VtuSeries, write_vtu, write_vtu_to};

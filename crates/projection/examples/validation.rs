@@ -9,18 +9,27 @@ use std::time::Instant;
 use tripsph_projection::cases::*;
 use tripsph_projection::*;
 
-fn run_to(sim: &mut Simulation, t_end: f64, mut each: impl FnMut(&Simulation, &StepInfo)) -> usize {
+fn try_run_to(
+    sim: &mut Simulation,
+    t_end: f64,
+    mut each: impl FnMut(&Simulation, &StepInfo),
+) -> Result<usize, StepError> {
     let mut steps = 0;
     while sim.state().time < t_end - 1e-12 {
         let cap = t_end - sim.state().time;
-        let info = sim.step_capped(None, cap).unwrap_or_else(|e| {
-            eprintln!("{e}");
-            std::process::exit(1)
-        });
+        let info = sim.step_capped(None, cap)?;
         each(sim, &info);
         steps += 1;
     }
-    steps
+    Ok(steps)
+}
+
+/// Like [`try_run_to`], for the cases with goals: a failure there ends the validation.
+fn run_to(sim: &mut Simulation, t_end: f64, each: impl FnMut(&Simulation, &StepInfo)) -> usize {
+    try_run_to(sim, t_end, each).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(1)
+    })
 }
 
 fn taylor_green_error(n: usize, advection: f64) -> (f64, usize, f64) {
@@ -29,23 +38,27 @@ fn taylor_green_error(n: usize, advection: f64) -> (f64, usize, f64) {
             factors: TimeStepFactors { advection, ..Default::default() },
             max: f64::INFINITY,
         };
+    })
+    .unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(1)
     });
     (e, steps, wall)
 }
 
 /// Taylor–Green at Re = 100 to t = 0.2 with the numerics changed by `tune`: (signed decay-rate
 /// error, steps, wall seconds, mean PPE iterations).
-fn taylor_green_run(n: usize, tune: impl FnOnce(&mut Numerics)) -> (f64, usize, f64, f64) {
+fn taylor_green_run(n: usize, tune: impl FnOnce(&mut Numerics)) -> Result<(f64, usize, f64, f64), StepError> {
     let (physics, mut numerics, state) = taylor_green(n, 100.0);
     tune(&mut numerics);
     let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
     let mut series = vec![(0.0, sim.integrals().kinetic_energy)];
     let mut iterations = 0usize;
     let t0 = Instant::now();
-    let steps = run_to(&mut sim, 0.2, |s, info| {
+    let steps = try_run_to(&mut sim, 0.2, |s, info| {
         series.push((s.state().time, s.integrals().kinetic_energy));
         iterations += info.pressure.iterations;
-    });
+    })?;
     let wall = t0.elapsed().as_secs_f64();
     let m = series.len() as f64;
     let (mt, ml) = series.iter().fold((0.0, 0.0), |(a, b), &(t, e)| (a + t / m, b + e.ln() / m));
@@ -53,7 +66,7 @@ fn taylor_green_run(n: usize, tune: impl FnOnce(&mut Numerics)) -> (f64, usize, 
         .iter()
         .fold((0.0, 0.0), |(a, b), &(t, e)| (a + (t - mt) * (e.ln() - ml), b + (t - mt).powi(2)));
     let exact = 16.0 * PI * PI / 100.0;
-    ((-num / den - exact) / exact, steps, wall, iterations as f64 / steps.max(1) as f64)
+    Ok(((-num / den - exact) / exact, steps, wall, iterations as f64 / steps.max(1) as f64))
 }
 
 /// The speed–accuracy table: each knob changed alone from the defaults, Taylor–Green 50²,
@@ -107,11 +120,13 @@ fn trade_offs() {
         }),
     ));
     for (name, tune) in rows {
-        let (e, steps, wall, it) = taylor_green_run(50, |n| {
+        match taylor_green_run(50, |n| {
             base(n);
             tune(n);
-        });
-        println!("  {name:<40} {e:>+11.3e} {steps:>6} {wall:>8.2} {it:>9.1}");
+        }) {
+            Ok((e, steps, wall, it)) => println!("  {name:<40} {e:>+11.3e} {steps:>6} {wall:>8.2} {it:>9.1}"),
+            Err(e) => println!("  {name:<40} unstable: {e}"),
+        }
     }
 }
 

@@ -216,6 +216,8 @@ pub struct Simulation {
     pressure_solver: LinearSolver,
     viscosity_solver: LinearSolver,
     warnings: Vec<String>,
+    /// Δt of the first step, to detect a collapsing adaptive step (a run blowing up slowly).
+    first_dt: Option<f64>,
 }
 
 impl Simulation {
@@ -304,6 +306,7 @@ impl Simulation {
             pairs: PairTable::default(),
             volumes: Vec::new(),
             warnings,
+            first_dt: None,
         })
     }
 
@@ -413,6 +416,16 @@ impl Simulation {
         let limits = self.limits(force.as_deref());
         let (dt, limit) = timestep::choose(&self.numerics.time_step, &limits).ok_or(StepError::NoTimeStep)?;
         let (dt, limit) = if dt_cap < dt { (dt_cap, Limit::User) } else { (dt, limit) };
+        let first_dt = *self.first_dt.get_or_insert(dt);
+        if limit != Limit::User && dt < 1e-4 * first_dt {
+            return Err(StepError::Diverged {
+                step,
+                time: self.state.time,
+                reason: format!(
+                    "the {limit} limit has shrunk Δt to {dt:.3e}, 1e-4 of the first step's {first_dt:.3e}: the velocity is growing without bound; lower the time-step factors, or use the quintic kernel or a larger h/Δx"
+                ),
+            });
+        }
 
         // Predictor positions.
         let r_n: Vec<Vec2> = self.state.position[..nf].to_vec();
@@ -574,10 +587,21 @@ impl Simulation {
         if let Some(k) = system.pinned {
             p[k] = 0.0;
         }
-        let pressure_info = self
-            .pressure_solver
-            .solve(&system.matrix, &system.rhs, &mut p)
-            .map_err(|source| StepError::PressureSolve { step, source })?;
+        let time = self.state.time;
+        let pressure_info = self.pressure_solver.solve(&system.matrix, &system.rhs, &mut p).map_err(|source| {
+            if matches!(source, SolveError::NonFinite { .. }) {
+                // Non-finite data in the PPE means v* already blew up: say so, not "solver failed".
+                StepError::Diverged {
+                    step,
+                    time,
+                    reason: format!(
+                        "the intermediate velocity is no longer finite ({source}); the particle arrangement or the time step is unstable: lower the time-step factors, or use the quintic kernel or a larger h/Δx"
+                    ),
+                }
+            } else {
+                StepError::PressureSolve { step, source }
+            }
+        })?;
         self.state.pressure[..n_unknown].copy_from_slice(&p);
         set_wall_pressures(&mut self.state, &self.physics, &walls);
         timings.pressure_solve = t.elapsed();
