@@ -35,10 +35,10 @@ pub enum Limit {
 impl fmt::Display for Limit {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
-            Limit::Advection => "advection (0.25 h/max|v|)",
-            Limit::Viscous => "explicit viscous (0.125 ρh²/μ)",
-            Limit::Capillary => "capillary (√(ρ̄Δx³/(2πγ)))",
-            Limit::BodyForce => "body force (0.25 √(h/|g|))",
+            Limit::Advection => "advection (C h/max|v|)",
+            Limit::Viscous => "explicit viscous (C ρh²/μ)",
+            Limit::Capillary => "capillary (C √(ρ̄Δx³/(2πγ)))",
+            Limit::BodyForce => "body force (C √(h/|g|))",
             Limit::User => "user",
         })
     }
