@@ -35,7 +35,8 @@ use tripsph_operators::{Discretisation, GradientCorrection, Vec2, split_rows_mut
 pub struct WallPressure<'a> {
     /// Dirichlet or Neumann.
     pub condition: PressureCondition,
-    /// Gravity (zero without gravity).
+    /// The body force the walls hold up (its components along non-periodic axes; zero without
+    /// gravity).
     pub gravity: Vec2,
     /// v* of the fluid particles.
     pub v_star: &'a [Vec2],

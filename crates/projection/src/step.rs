@@ -195,6 +195,9 @@ pub enum StepError {
     },
 }
 
+/// Fixed-point passes of the implicit viscous solve over the wall velocities.
+const WALL_VELOCITY_PASSES: usize = 3;
+
 /// The terms a scene needs, fixed at set-up.
 #[derive(Clone, Debug, PartialEq)]
 struct Plan {
@@ -524,7 +527,7 @@ impl Simulation {
                     // gradient included, which is added back before the projection. Without it
                     // the viscous solve would diffuse the gravity increment near no-slip walls
                     // and a fluid at rest would not stay at rest (a splitting error of order gΔt).
-                    let g = self.plan.gravity.unwrap_or_else(Vec2::zeros);
+                    let g = balanced_gravity(&self.physics, &self.plan);
                     let hydrostatic_only = vec![g * dt; nf];
                     let old_walls = WallPressure {
                         condition: self.physics.wall_pressure,
@@ -537,18 +540,45 @@ impl Simulation {
                     let grad_old =
                         pressure_gradient(&self.state.pressure, old_walls, &self.state.reference_volume);
                     let acc_total: Vec<Vec2> = (0..nf).map(|i| acc[i] - grad_old[i]).collect();
-                    let (k, [bx, by]) =
-                        viscosity::implicit_system(&disc, &c, &mass, dt, &self.state.velocity, &acc_total);
                     let mut x: Vec<f64> = (0..nf).map(|i| v_n[i].x + acc_total[i].x * dt).collect();
                     let mut y: Vec<f64> = (0..nf).map(|i| v_n[i].y + acc_total[i].y * dt).collect();
-                    let ix = self
-                        .viscosity_solver
-                        .solve(&k, &bx, &mut x)
-                        .map_err(|source| StepError::ViscositySolve { step, source })?;
-                    let iy = self
-                        .viscosity_solver
-                        .solve(&k, &by, &mut y)
-                        .map_err(|source| StepError::ViscositySolve { step, source })?;
+                    // The wall velocities depend on the new fluid velocities (slip conditions);
+                    // a few fixed-point passes, each warm-started, stand in for coupling them
+                    // into the matrix (which would add two-hop fill). One pass with walls taken
+                    // from vⁿ lags the wall by a step and drags a free-slip wall.
+                    let passes = if self.state.n_wall() > 0 { WALL_VELOCITY_PASSES } else { 1 };
+                    let mut infos: Option<[SolveInfo; 2]> = None;
+                    for _ in 0..passes {
+                        for i in 0..nf {
+                            self.state.velocity[i] = Vec2::new(x[i], y[i]);
+                        }
+                        walls.apply_velocity(&mut self.state, self.physics.slip);
+                        self.state.velocity[..nf].copy_from_slice(&v_n);
+                        let (k, [bx, by]) = viscosity::implicit_system(
+                            &disc,
+                            &c,
+                            &mass,
+                            dt,
+                            &self.state.velocity,
+                            &acc_total,
+                        );
+                        let ix = self
+                            .viscosity_solver
+                            .solve(&k, &bx, &mut x)
+                            .map_err(|source| StepError::ViscositySolve { step, source })?;
+                        let iy = self
+                            .viscosity_solver
+                            .solve(&k, &by, &mut y)
+                            .map_err(|source| StepError::ViscositySolve { step, source })?;
+                        infos = Some(match infos {
+                            None => [ix, iy],
+                            Some([px, py]) => [
+                                SolveInfo { iterations: px.iterations + ix.iterations, ..ix },
+                                SolveInfo { iterations: py.iterations + iy.iterations, ..iy },
+                            ],
+                        });
+                    }
+                    let [ix, iy] = infos.expect("at least one pass");
                     for i in 0..nf {
                         self.state.velocity[i] = Vec2::new(x[i], y[i]) + grad_old[i] * dt;
                     }
@@ -571,7 +601,7 @@ impl Simulation {
         let wall_normal = self.state.wall_normal.clone();
         let wall_pressure = WallPressure {
             condition: self.physics.wall_pressure,
-            gravity: self.plan.gravity.unwrap_or_else(Vec2::zeros),
+            gravity: balanced_gravity(&self.physics, &self.plan),
             v_star: &v_star,
             normals: &wall_normal,
             n_fluid: nf,
@@ -708,6 +738,15 @@ fn set_wall_pressures(state: &mut ParticleState, physics: &Physics, walls: &Wall
         };
         state.pressure[nf + w] = p;
     }
+}
+
+/// The part of the body force that walls hold up: its components along the non-periodic axes.
+/// Along a periodic axis nothing balances the body force (it drives the flow, as in Poiseuille),
+/// so the Neumann wall pressure must not carry a hydrostatic gradient that way.
+fn balanced_gravity(physics: &Physics, plan: &Plan) -> Vec2 {
+    let g = plan.gravity.unwrap_or_else(Vec2::zeros);
+    let p = physics.domain.periodic;
+    Vec2::new(if p[0] { 0.0 } else { g.x }, if p[1] { 0.0 } else { g.y })
 }
 
 fn wrap(domain: &tripsph_neighbor_search::Domain, p: Vec2) -> Vec2 {

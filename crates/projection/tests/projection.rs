@@ -277,3 +277,29 @@ fn reordering_particles_changes_nothing_but_round_off() {
     assert!(worst < 1e-9, "positions differ by {worst}");
     assert!((ka - kb).abs() < 1e-10 * ka, "kinetic energy {ka} vs {kb}");
 }
+
+#[test]
+fn free_slip_walls_exert_no_shear() {
+    // Body-force-driven channel with free-slip plates: no wall drag, so every particle
+    // accelerates as u = g t and the profile stays flat. No-slip plates, for contrast, slow the
+    // fluid next to them.
+    let run = |slip: SlipCondition| {
+        let (mut physics, mut numerics, state) = poiseuille(20, 0.6);
+        physics.slip = slip;
+        numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
+        let mut sim = Simulation::new(physics, numerics, state).unwrap();
+        run_to(&mut sim, 0.05, |_, _| {});
+        let s = sim.state();
+        let u: Vec<f64> = s.velocity[..s.n_fluid].iter().map(|v| v.x).collect();
+        let (lo, hi) = u.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        (lo, hi, 8.0 * s.time)
+    };
+    let (lo, hi, exact) = run(SlipCondition::FreeSlip);
+    eprintln!("free slip: u in [{lo}, {hi}], g t = {exact}");
+    // Explicit viscosity keeps the profile flat to round-off; the implicit solve reaches the
+    // wall velocities by three fixed-point passes, whose remainder is a drag of 8e-5 u here.
+    let tol = 2e-4 * exact;
+    assert!((hi - exact).abs() < tol && (lo - exact).abs() < tol, "[{lo}, {hi}] vs {exact}");
+    let (lo, _, exact) = run(SlipCondition::NoSlip);
+    assert!(lo < 0.5 * exact, "no-slip walls must slow the fluid next to them: {lo} vs {exact}");
+}
