@@ -17,6 +17,7 @@
 
 #![forbid(unsafe_code)]
 
+mod assembly;
 pub mod cases;
 mod config;
 pub mod diagnostics;

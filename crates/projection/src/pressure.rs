@@ -24,11 +24,11 @@
 //! M symmetric. Because the right-hand side is compatible, the pinned particle's own equation
 //! still holds: the pin fixes the constant and nothing else.
 
+use crate::assembly::fluid_matrix;
 use crate::config::PressureGradient;
 use crate::linear::CsMat;
 use crate::walls::PressureCondition;
-use rayon::prelude::*;
-use tripsph_operators::{Discretisation, GradientCorrection, Vec2, split_rows_mut};
+use tripsph_operators::{Discretisation, GradientCorrection, Vec2};
 
 /// What a fluid particle sees at a wall particle (see the module docs).
 #[derive(Clone, Copy, Debug)]
@@ -117,66 +117,31 @@ pub fn assemble(
     let has_dirichlet =
         walls.condition == PressureCondition::Dirichlet && disc.volumes.len() > n && any_wall_neighbour(disc);
     let pinned = (!has_dirichlet).then(|| highest(&positions[..n]));
-    let lists = disc.neighbors;
-    let fluid_len = |i: usize| lists.neighbors(i).partition_point(|&j| (j as usize) < n);
-    let mut indptr = Vec::with_capacity(n + 1);
-    indptr.push(0usize);
-    for i in 0..n {
-        indptr.push(indptr[i] + if Some(i) == pinned { 1 } else { fluid_len(i) + 1 });
-    }
-    let nnz = indptr[n];
-    let mut indices = vec![0usize; nnz];
-    let mut data = vec![0.0; nnz];
-    let mut rhs = vec![0.0; n];
-    split_rows_mut(&mut indices, &indptr)
-        .into_par_iter()
-        .zip(split_rows_mut(&mut data, &indptr))
-        .zip(rhs.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, ((idx, val), r))| {
-            let v_i = disc.volumes[i];
-            let rho_i = density[i];
-            let mut diag = 0.0;
-            let mut known = 0.0; // Σ_w w_iw (p_w − p_i) for the pressure-independent part
-            let mut out = 0;
-            let mut diag_slot = None;
-            for (&j, k) in lists.neighbors(i).iter().zip(disc.row(i)) {
-                let j = j as usize;
-                let w = -2.0 * disc.volumes[j] * disc.pairs.f[k] * inv_pair_density[k];
-                if j >= n {
-                    // Wall, seen with the fluid particle's own density (1/ρ̄ = 1/ρ_i).
-                    match walls.condition {
-                        PressureCondition::Dirichlet => diag += w,
-                        PressureCondition::Neumann => {
-                            // p_w − p_i does not depend on p_i under Neumann: a known term.
-                            known += w * walls.difference(i, j, 0.0, rho_i, disc.pairs.r_ij[k]);
-                        }
+    let (matrix, mut rhs) = fluid_matrix(disc, pinned, |i, row| {
+        let v_i = disc.volumes[i];
+        let rho_i = density[i];
+        let mut diag = 0.0;
+        let mut known = 0.0; // Σ_w w_iw (p_w − p_i) for the pressure-independent part
+        for (&j, k) in disc.neighbors_of(i).iter().zip(disc.row(i)) {
+            let j = j as usize;
+            let w = -2.0 * disc.volumes[j] * disc.pairs.f[k] * inv_pair_density[k];
+            if j >= n {
+                // Wall, seen with the fluid particle's own density (1/ρ̄ = 1/ρ_i).
+                match walls.condition {
+                    PressureCondition::Dirichlet => diag += w,
+                    PressureCondition::Neumann => {
+                        // p_w − p_i does not depend on p_i under Neumann: a known term.
+                        known += w * walls.difference(i, j, 0.0, rho_i, disc.pairs.r_ij[k]);
                     }
-                    continue;
                 }
-                diag += w;
-                if Some(i) == pinned {
-                    continue;
-                }
-                if diag_slot.is_none() && j > i {
-                    diag_slot = Some(out);
-                    out += 1;
-                }
-                idx[out] = j;
-                // A pinned neighbour is known (zero): drop its column to keep M symmetric.
-                val[out] = if Some(j) == pinned { 0.0 } else { -v_i * w };
-                out += 1;
+                continue;
             }
-            if Some(i) == pinned {
-                idx[0] = i;
-                val[0] = 1.0;
-            } else {
-                let d = diag_slot.unwrap_or(out);
-                idx[d] = i;
-                val[d] = v_i * diag;
-            }
-            *r = -v_i * (divergence[i] / dt - known);
-        });
+            diag += w;
+            // A pinned neighbour is known (zero): drop its column to keep M symmetric.
+            row.push(j, if Some(j) == pinned { 0.0 } else { -v_i * w });
+        }
+        (v_i * diag, -v_i * (divergence[i] / dt - known))
+    });
     if let Some(k) = pinned {
         // Compatibility: the columns of M sum to zero (M is symmetric with zero row sums), so the
         // full right-hand side must sum to zero too. Removing its mean spreads the discrete
@@ -186,7 +151,7 @@ pub fn assemble(
         rhs.iter_mut().for_each(|r| *r -= mean);
         rhs[k] = 0.0;
     }
-    PressureSystem { matrix: CsMat::new((n, n), indptr, indices, data), rhs, pinned }
+    PressureSystem { matrix, rhs, pinned }
 }
 
 fn any_wall_neighbour(disc: &Discretisation<'_>) -> bool {

@@ -7,6 +7,7 @@
 //! m_i = ρ_i V0_i. Wall particles enter with the velocity their slip condition gave them at the
 //! start of the step (lagged in the implicit solve: first order in time, like the step itself).
 
+use crate::assembly::fluid_matrix;
 use crate::linear::CsMat;
 use rayon::prelude::*;
 use tripsph_operators::{Discretisation, Vec2, split_rows_mut};
@@ -59,48 +60,21 @@ pub fn implicit_system(
     acceleration: &[Vec2],
 ) -> (CsMat<f64>, [Vec<f64>; 2]) {
     let n = disc.n_updated;
-    let lists = disc.neighbors;
-    let fluid_len = |i: usize| lists.neighbors(i).partition_point(|&j| (j as usize) < n);
-    let mut indptr = Vec::with_capacity(n + 1);
-    indptr.push(0usize);
-    for i in 0..n {
-        indptr.push(indptr[i] + fluid_len(i) + 1);
-    }
-    let nnz = indptr[n];
-    let mut indices = vec![0usize; nnz];
-    let mut data = vec![0.0; nnz];
-    let mut rhs: Vec<[f64; 2]> = vec![[0.0; 2]; n];
-    split_rows_mut(&mut indices, &indptr)
-        .into_par_iter()
-        .zip(split_rows_mut(&mut data, &indptr))
-        .zip(rhs.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, ((idx, val), r))| {
-            let m_dt = mass[i] / dt;
-            let mut diag = m_dt;
-            let mut b = velocity[i] * m_dt + acceleration[i] * mass[i];
-            let mut out = 0;
-            let mut diag_slot = None;
-            for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
-                let j = j as usize;
-                diag += c[k];
-                if j >= n {
-                    b += velocity[j] * c[k]; // wall, known velocity
-                    continue;
-                }
-                if diag_slot.is_none() && j > i {
-                    diag_slot = Some(out);
-                    out += 1;
-                }
-                idx[out] = j;
-                val[out] = -c[k];
-                out += 1;
+    let (matrix, rhs) = fluid_matrix(disc, None, |i, row| {
+        let m_dt = mass[i] / dt;
+        let mut diag = m_dt;
+        let mut b = velocity[i] * m_dt + acceleration[i] * mass[i];
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            diag += c[k];
+            if j >= n {
+                b += velocity[j] * c[k]; // wall, known velocity
+            } else {
+                row.push(j, -c[k]);
             }
-            let d = diag_slot.unwrap_or(out);
-            idx[d] = i;
-            val[d] = diag;
-            *r = [b.x, b.y];
-        });
+        }
+        (diag, [b.x, b.y])
+    });
     let (bx, by) = rhs.into_iter().map(|[x, y]| (x, y)).unzip();
-    (CsMat::new((n, n), indptr, indices, data), [bx, by])
+    (matrix, [bx, by])
 }
