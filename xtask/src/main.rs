@@ -19,7 +19,9 @@ const USAGE: &str = "\
 usage: cargo xtask <command>
 
 commands:
-  validate   run the long validation studies (release build) and print measured vs expected
+  validate [STUDY...]
+             run the long validation studies (release build) and print measured vs expected;
+             name studies to run only those (kernels, operators, projection, capillary)
   bench      run all criterion benchmarks and write target/bench-summary.md
              (extra arguments go to criterion, e.g. `cargo xtask bench -- neighbors`)
   tidy       check repository rules (every .rs file opens with a //! paragraph)
@@ -29,7 +31,7 @@ fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let root = workspace_root();
     match args.first().map(String::as_str) {
-        Some("validate") => validate(&root),
+        Some("validate") => validate(&root, &args[1..]),
         Some("bench") => bench::run(&root, &args[1..]),
         Some("tidy") => tidy::run(&root),
         Some("help" | "--help" | "-h") | None => {
@@ -64,14 +66,36 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
 
 /// The validation studies, finest resolutions included. Each example prints its own table of
 /// measured against expected values and exits non-zero when a goal is missed.
-fn validate(root: &Path) -> Result<()> {
-    let studies: [(&str, &str, &str); 3] = [
-        ("kernel normalisation by quadrature", "tripsph-sph-kernels", "quadrature"),
-        ("operator convergence on regular and perturbed lattices", "tripsph-operators", "convergence"),
-        ("projection step: Taylor–Green, Poiseuille, fluids at rest", "tripsph-projection", "validation"),
+fn validate(root: &Path, only: &[String]) -> Result<()> {
+    let studies: [(&str, &str, &str, &str); 4] = [
+        ("kernels", "kernel normalisation by quadrature", "tripsph-sph-kernels", "quadrature"),
+        (
+            "operators",
+            "operator convergence on regular and perturbed lattices",
+            "tripsph-operators",
+            "convergence",
+        ),
+        (
+            "projection",
+            "projection step: Taylor–Green, Poiseuille, fluids at rest",
+            "tripsph-projection",
+            "validation",
+        ),
+        (
+            "capillary",
+            "surface tension: static drop, diamond, liquid lens",
+            "tripsph-projection",
+            "capillary",
+        ),
     ];
+    if let Some(unknown) = only.iter().find(|o| !studies.iter().any(|s| s.0 == o.as_str())) {
+        bail!("unknown study `{unknown}`; the studies are kernels, operators, projection, capillary");
+    }
     let mut failed = Vec::new();
-    for (title, package, example) in studies {
+    for (key, title, package, example) in studies {
+        if !only.is_empty() && !only.iter().any(|o| o == key) {
+            continue;
+        }
         println!("\n=== {title} ({package}, example `{example}`) ===");
         if cargo(root, &["run", "--release", "--quiet", "-p", package, "--example", example]).is_err() {
             failed.push(title);

@@ -1,49 +1,81 @@
-//! Surface tension for two and three immiscible phases (the continuum surface force of
-//! Brackbill, Kothe & Zemach 1992, with the phase-specific tensions of Smith, Solis & Chopp 2002).
+//! Surface tension for two and three immiscible phases: the continuum surface force of Brackbill,
+//! Kothe & Zemach (1992) with the phase-specific tensions of Smith, Solis & Chopp (2002), as in the
+//! paper's §2, and the interface diagnostics that check it against theory.
 //!
-//! This crate will own: one colour field per phase and its smoothing, the phase-specific tensions
-//! γ^a derived once per scene from the pairwise matrix γ_ab, interface normals from the corrected
-//! gradient, the reliable-normal filter, curvature as the normalised divergence of unit normals,
-//! the force f = Σ_a γ^a κ^a ∇C^a handed to the projection step, and interface diagnostics
-//! (areas, lens diameter, junction angles, pressure jumps, spurious currents).
+//! This crate owns: the pairwise tension table and its decomposition into phase-specific tensions
+//! γ^a, refused when ill-posed ([`TensionTable`]); one colour field per phase that carries tension,
+//! smoothed; normals from the corrected gradient; the reliable-normal filter; curvature as the
+//! normalised divergence of unit normals; the force f = Σ_a γ^a κ^a ∇C^a ([`Csf`]); interface
+//! diagnostics (areas, interface points and fitted shapes, lens diameter and junction angles,
+//! pressure jumps, spurious currents, in [`diagnostics`]); and the analytic references (Neumann
+//! angles, the lens, Laplace, Lamb, in [`theory`]).
 //!
-//! It depends only on `tripsph-operators` (and, through it, the kernel and neighbour crates).
-//! It must never depend on the projection step, on any file format or on the command line:
-//! tension is a force field computed from particle data, nothing more.
-//!
-//! Status: the model is built in issue 5; only the tension decomposition is here so far.
+//! It depends only on `tripsph-operators` (and, through it, the kernel and neighbour crates). It
+//! must never depend on the projection step, on any file format or on the command line: tension is
+//! a force field computed from particle data, nothing more. The projection crate adapts [`Csf`] to
+//! its interface-force hook.
 
 #![forbid(unsafe_code)]
 
-/// Phase-specific tensions γ^a from the pairwise tensions of three phases
-/// (Smith, Solis & Chopp 2002; ../shared/reference/NOTES.md §1):
-/// γ^1 = ½(γ_12 + γ_13 − γ_23), γ^2 = ½(γ_12 − γ_13 + γ_23), γ^3 = ½(−γ_12 + γ_13 + γ_23).
-///
-/// They satisfy γ_ab = γ^a + γ^b for every pair.
-pub fn phase_specific_tensions(gamma_12: f64, gamma_13: f64, gamma_23: f64) -> [f64; 3] {
-    [
-        0.5 * (gamma_12 + gamma_13 - gamma_23),
-        0.5 * (gamma_12 - gamma_13 + gamma_23),
-        0.5 * (-gamma_12 + gamma_13 + gamma_23),
-    ]
-}
+mod csf;
+pub mod diagnostics;
+mod tensions;
+pub mod theory;
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+pub use csf::{Csf, CsfParams, InterfaceFields};
+pub use tensions::{TensionTable, WettingRegime, phase_specific_tensions, wetting_regime};
 
-    #[test]
-    fn decomposition_recovers_every_pair() {
-        let (g12, g13, g23) = (1.0, 0.8, 0.7);
-        let g = phase_specific_tensions(g12, g13, g23);
-        assert!((g[0] + g[1] - g12).abs() < 1e-15);
-        assert!((g[0] + g[2] - g13).abs() < 1e-15);
-        assert!((g[1] + g[2] - g23).abs() < 1e-15);
-    }
-
-    #[test]
-    fn paper_diamond_case_leaves_only_phase_three_active() {
-        // γ_12 = 0, γ_13 = γ_23 = 1: fluids 1 and 2 behave as one (NOTES.md §1).
-        assert_eq!(phase_specific_tensions(0.0, 1.0, 1.0), [0.0, 0.0, 1.0]);
-    }
+/// Why a set of tensions cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TensionError {
+    /// A pair names a phase index beyond the scene's phases.
+    #[error("tension between phases {a} and {b}: the scene has only {n_phases} phases")]
+    UnknownPhase {
+        /// First phase.
+        a: usize,
+        /// Second phase.
+        b: usize,
+        /// Number of phases.
+        n_phases: usize,
+    },
+    /// A phase paired with itself.
+    #[error("tension of phase {phase} with itself: a phase has no interface with itself")]
+    SelfPair {
+        /// The phase.
+        phase: usize,
+    },
+    /// A negative or non-finite pairwise tension.
+    #[error(
+        "tension between phases {a} and {b} is {gamma}: a pairwise tension must be zero or positive (a negative one makes the interface unstable; a spreading phase comes from the triple, not from a negative pair)"
+    )]
+    NegativePairTension {
+        /// First phase.
+        a: usize,
+        /// Second phase.
+        b: usize,
+        /// The value given.
+        gamma: f64,
+    },
+    /// γ^1γ^2 + γ^1γ^3 + γ^2γ^3 ≤ 0.
+    #[error(
+        "the tension triple γ_12 = {gamma_12}, γ_13 = {gamma_13}, γ_23 = {gamma_23} is ill-posed: γ^1γ^2 + γ^1γ^3 + γ^2γ^3 = {sum} ≤ 0 (Boyer & Lapuerta 2006); one phase would spread without bound. Lower the largest tension below the sum of the other two"
+    )]
+    IllPosed {
+        /// γ_12.
+        gamma_12: f64,
+        /// γ_13.
+        gamma_13: f64,
+        /// γ_23.
+        gamma_23: f64,
+        /// The offending sum.
+        sum: f64,
+    },
+    /// Phase-specific tensions exist for two or three phases only.
+    #[error(
+        "{n_phases} phases with surface tension: phase-specific tensions exist for two or three phases only"
+    )]
+    TooManyPhases {
+        /// Number of phases.
+        n_phases: usize,
+    },
 }

@@ -1,12 +1,14 @@
 //! Canonical validation set-ups with analytic references (../shared/reference/NOTES.md §3):
 //! Taylor–Green vortex, body-force-driven Poiseuille flow, and a stably stratified two-layer
-//! fluid at rest. Shared by the tests, `cargo xtask validate` and the benchmarks, so all three
+//! fluid at rest; and the capillary cases of the paper (diamond, liquid lens) and beyond (static
+//! drop). Shared by the tests, `cargo xtask validate` and the benchmarks, so all three
 //! run the same case.
 
 use crate::config::{Numerics, Physics};
 use crate::state::{ParticleState, PhaseProperties};
 use crate::walls::{PressureCondition, SlipCondition, WallSides};
 use std::f64::consts::PI;
+use tripsph_multiphase_tension::{CsfParams, TensionTable};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 
@@ -105,4 +107,95 @@ pub fn stratified(n: usize, heavy: f64, nu: f64) -> (Physics, Numerics, Particle
 /// Hydrostatic pressure of [`stratified`] relative to the top of the box: p(y) = ∫_y^1 ρ g dy.
 pub fn stratified_pressure(y: f64, heavy: f64) -> f64 {
     if y >= 0.5 { 1.0 - y } else { 0.5 + heavy * (0.5 - y) }
+}
+
+/// A scene with surface tension: what [`crate::Simulation::new`] takes, plus the tension table
+/// for [`crate::SurfaceTension`].
+#[derive(Clone, Debug)]
+pub struct CapillaryCase {
+    /// Domain, phases, walls.
+    pub physics: Physics,
+    /// Numerics (defaults for the spacing).
+    pub numerics: Numerics,
+    /// Initial particles.
+    pub state: ParticleState,
+    /// Pairwise tensions.
+    pub tensions: TensionTable,
+}
+
+impl CapillaryCase {
+    /// The tension model of this case with default CSF settings.
+    pub fn surface_tension(&self) -> crate::SurfaceTension {
+        let densities: Vec<f64> = self.physics.phases.iter().map(|p| p.density).collect();
+        crate::SurfaceTension::new(self.tensions.clone(), CsfParams::default(), &densities, self.numerics.dx)
+            .expect("the canned cases have well-posed tensions")
+    }
+}
+
+/// The paper's box: the closed unit square, no-slip walls, p = 0 on the walls, every density
+/// and viscosity 1, `n_phases` phases, painted on an n × n cell-centred lattice by `paint`.
+fn paper_box(n: usize, n_phases: usize, paint: impl Fn(Vec2) -> u8) -> (Physics, Numerics, ParticleState) {
+    let dx = 1.0 / n as f64;
+    let physics = Physics {
+        domain: Domain::new([0.0, 0.0], [1.0, 1.0]),
+        phases: vec![PhaseProperties { density: 1.0, viscosity: 1.0 }; n_phases],
+        gravity: None,
+        walls: WallSides::ALL,
+        slip: SlipCondition::NoSlip,
+        wall_pressure: PressureCondition::Dirichlet,
+    };
+    let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);
+    let vel = vec![Vec2::zeros(); pos.len()];
+    let phase = pos.iter().map(|&p| paint(p)).collect();
+    (physics, Numerics::with_spacing(dx), ParticleState::fluid(pos, vel, phase, dx))
+}
+
+/// A circular drop (phase 1) of radius `radius` at the centre of the paper's box (phase 0),
+/// γ = 1: Laplace's law Δp = γ/R at rest.
+pub fn static_drop(n: usize, radius: f64) -> CapillaryCase {
+    let c = Vec2::new(0.5, 0.5);
+    let (physics, numerics, state) = paper_box(n, 2, |p| u8::from((p - c).norm() < radius));
+    let tensions = TensionTable::from_pairs(2, &[(0, 1, 1.0)]).expect("valid");
+    CapillaryCase { physics, numerics, state, tensions }
+}
+
+/// Half-diagonal of the paper's diamond: its area 2a² equals that of the circle of diameter 0.3.
+pub const DIAMOND_HALF_DIAGONAL: f64 = 0.188;
+
+/// The paper's diamond: fluid 3 (phase 2) on a square turned by 45° with half-diagonal
+/// [`DIAMOND_HALF_DIAGONAL`] at the centre, fluid 1 (phase 0) above y = 0.5 and fluid 2
+/// (phase 1) below, γ_12 = 0, γ_13 = γ_23 = 1, so the layers act as one fluid and the diamond
+/// relaxes to a circle.
+pub fn diamond(n: usize) -> CapillaryCase {
+    let (physics, numerics, state) = paper_box(n, 3, |p| {
+        if (p.x - 0.5).abs() + (p.y - 0.5).abs() < DIAMOND_HALF_DIAGONAL { 2 } else { u8::from(p.y < 0.5) }
+    });
+    let tensions = TensionTable::from_pairs(3, &[(0, 2, 1.0), (1, 2, 1.0)]).expect("valid");
+    CapillaryCase { physics, numerics, state, tensions }
+}
+
+/// The paper's liquid lens from the crude Cartesian circle: fluid 3 (phase 2) inside the circle
+/// of diameter 0.3 at the centre, fluid 1 (phase 0) above y = 0.5, fluid 2 (phase 1) below,
+/// tensions γ_12, γ_13, γ_23 = `gamma`.
+pub fn lens(n: usize, gamma: [f64; 3]) -> CapillaryCase {
+    let c = Vec2::new(0.5, 0.5);
+    let (physics, numerics, state) =
+        paper_box(n, 3, |p| if (p - c).norm() < 0.15 { 2 } else { u8::from(p.y < 0.5) });
+    let tensions =
+        TensionTable::from_pairs(3, &[(0, 1, gamma[0]), (0, 2, gamma[1]), (1, 2, gamma[2])]).expect("valid");
+    CapillaryCase { physics, numerics, state, tensions }
+}
+
+/// The lens started from a relaxed drop (the paper's second start): the fluid particles of
+/// `relaxed` (e.g. the end of [`diamond`]) at rest, phase 2 kept, every other particle
+/// re-assigned to the top layer (phase 0) above y = 0.5 or the bottom layer (phase 1) below.
+pub fn lens_from(relaxed: &ParticleState, n: usize, gamma: [f64; 3]) -> CapillaryCase {
+    let mut case = lens(n, gamma);
+    let nf = relaxed.n_fluid;
+    let pos = relaxed.position[..nf].to_vec();
+    let phase = (0..nf).map(|i| if relaxed.phase[i] == 2 { 2 } else { u8::from(pos[i].y < 0.5) }).collect();
+    let mut state = ParticleState::fluid(pos, vec![Vec2::zeros(); nf], phase, case.numerics.dx);
+    state.reference_volume = relaxed.reference_volume[..nf].to_vec();
+    case.state = state;
+    case
 }

@@ -27,6 +27,7 @@ mod pressure;
 mod shifting;
 mod state;
 mod step;
+mod tension;
 pub mod timestep;
 mod viscosity;
 pub mod walls;
@@ -41,6 +42,8 @@ pub use pressure::{PressureSystem, WallPressure, assemble as assemble_pressure_s
 pub use shifting::{MAX_SHIFT_OVER_DX, displacement as shifting_displacement};
 pub use state::{ParticleState, PhaseId, PhaseProperties};
 pub use step::{ForceContext, InterfaceForce, SetupError, Simulation, StepError, StepInfo, StepTimings};
+pub use tension::SurfaceTension;
 pub use timestep::{Limit, TimeStepLimits};
+pub use tripsph_multiphase_tension as multiphase_tension;
 pub use viscosity::harmonic_mean;
 pub use walls::{PressureCondition, SlipCondition, WallSides};

@@ -323,6 +323,17 @@ impl Simulation {
         &self.state
     }
 
+    /// Calls `f` with a discretisation (lists, kernel pairs, volumes 1/ψ) built at the current
+    /// positions, fluid rows updated and walls as boundary: what diagnostics such as interface
+    /// fits need between steps. Builds its own lists; the step's buffers are untouched.
+    pub fn with_discretisation<T>(&self, f: impl FnOnce(&Discretisation<'_>) -> T) -> Result<T, SearchError> {
+        let mut search = NeighborSearch::new(self.physics.domain, self.kernel.support_radius())?;
+        let lists = search.build(&self.state.position)?;
+        let pairs = PairTable::new(&self.state.position, &self.physics.domain, &lists, &self.kernel);
+        let volumes = tripsph_operators::volumes(&number_density(&lists, &pairs));
+        Ok(f(&Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid)))
+    }
+
     /// The current state, for initial conditions and tests.
     pub fn state_mut(&mut self) -> &mut ParticleState {
         &mut self.state

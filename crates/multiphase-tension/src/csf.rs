@@ -1,0 +1,314 @@
+//! The continuum surface force with phase-specific tensions (paper eqs. 5–7; Brackbill et al.
+//! 1992; Smith et al. 2002): f = Σ_a γ^a κ^a ∇C̃^a, per unit volume, at every fluid particle.
+//!
+//! Per phase a that carries tension (γ^a ≠ 0), each step:
+//! 1. the colour C^a (eq. 7) on fluid particles; a wall particle takes the Shepard average of its
+//!    fluid neighbours' colours, so a wall neither attracts nor repels an interface (a neutral,
+//!    90° wall) and the sums next to it stay complete;
+//! 2. the smoothed colour C̃^a = Σ_j C^a_j W_ij V_j / Σ_j W_ij V_j;
+//! 3. its corrected gradient ∇C̃^a (eqs. 9–10), which is both the normal direction and the
+//!    delta function δ = |∇C̃^a| of eq. 6;
+//! 4. unit normals n̂^a where the normal is reliable, |∇C̃^a| > ε/h (Morris 2000), else none;
+//! 5. the curvature κ^a = −∇·n̂^a over the reliable neighbours only, with the correction tensor
+//!    rebuilt over that set so that the divergence stays exact for linear normal fields even at
+//!    the edges of the interface band, where a plain sum would see half a support;
+//! 6. f += γ^a κ^a ∇C̃^a.
+//!
+//! Two phases need one colour: C² = 1 − C¹ gives n̂² = −n̂¹, κ² = −κ¹, and the two halves
+//! ½γ_12 κ^a ∇C̃^a add up to plain CSF γ_12 κ¹ ∇C̃¹, which is what [`Csf::new`] computes; the
+//! general path agrees to round-off (tested). Phases with γ^a = 0 cost nothing.
+
+use crate::{TensionError, TensionTable};
+use rayon::prelude::*;
+use tripsph_operators::{Discretisation, GradientCorrection, Mat2, Vec2};
+
+/// Knobs of the force model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CsfParams {
+    /// ε of the reliable-normal filter |∇C̃| > ε/h. Morris (2000) uses 0.01; larger values thin
+    /// the band in which curvature is computed.
+    pub normal_threshold: f64,
+    /// Move each particle's curvature to the interface: the level sets of C̃ through a particle
+    /// at distance s from the C̃ = ½ interface have curvature κ/(1 − κs) there, not κ. Without
+    /// it the jump across a circle of radius R comes out γ∫dC̃/r, biased by O((h/R)²). Off by
+    /// default: on the static drop at R/Δx = 10 and 20 it raised the Laplace error (measured,
+    /// ARCHITECTURE.md), because the band's edge particles carry the least reliable s.
+    pub interface_curvature: bool,
+    /// Replace κ_i by the |∇C̃|-weighted Shepard mean of κ over its reliable neighbours: the
+    /// curvature of a disordered interface is noisy at the particle scale, and its tangential
+    /// variation drives spurious currents. Off by default: it did not lower the spurious currents of
+    /// the static drop (measured) and it spreads the band-edge error inwards.
+    pub smooth_curvature: bool,
+}
+
+impl Default for CsfParams {
+    fn default() -> Self {
+        Self { normal_threshold: 0.01, interface_curvature: false, smooth_curvature: false }
+    }
+}
+
+/// The colour fields that the force is built from and the force itself, kept for output.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InterfaceFields {
+    /// The phases whose colour is computed, in the order of the vectors below.
+    pub phases: Vec<usize>,
+    /// Smoothed colour C̃^a of each listed phase at the fluid particles.
+    pub colour: Vec<Vec<f64>>,
+    /// ∇C̃^a at the fluid particles.
+    pub gradient: Vec<Vec<Vec2>>,
+    /// κ^a at the fluid particles (zero where the normal is not reliable).
+    pub curvature: Vec<Vec<f64>>,
+    /// The force per unit volume f_i = Σ_a γ^a κ^a_i ∇C̃^a_i.
+    pub force: Vec<Vec2>,
+}
+
+/// Which colours are computed and with which weight.
+#[derive(Clone, Debug, PartialEq)]
+enum Plan {
+    /// No pair has tension.
+    None,
+    /// Weighted colours: (phase, weight); two phases collapse to one colour with weight γ_12.
+    Colours(Vec<(usize, f64)>),
+}
+
+/// The surface-tension force model of a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Csf {
+    table: TensionTable,
+    phase_specific: Vec<f64>,
+    plan: Plan,
+    params: CsfParams,
+}
+
+impl Csf {
+    /// The model for a tension table, with the cheapest exact plan: nothing without tension, one
+    /// colour for two phases, one colour per phase with γ^a ≠ 0 otherwise. Refuses an
+    /// ill-posed table (see [`TensionTable::phase_specific`]).
+    pub fn new(table: TensionTable, params: CsfParams) -> Result<Self, TensionError> {
+        let phase_specific = table.phase_specific()?;
+        let plan = if table.is_zero() {
+            Plan::None
+        } else if table.n_phases() == 2 {
+            Plan::Colours(vec![(0, table.get(0, 1))])
+        } else {
+            Plan::Colours(
+                phase_specific.iter().enumerate().filter(|&(_, &g)| g != 0.0).map(|(a, &g)| (a, g)).collect(),
+            )
+        };
+        Ok(Self { table, phase_specific, plan, params })
+    }
+
+    /// The model that evaluates Σ_a γ^a κ^a ∇C̃^a over every phase with γ^a ≠ 0, even for two
+    /// phases: the literal form of the paper, kept to test the shortcuts against.
+    pub fn general(table: TensionTable, params: CsfParams) -> Result<Self, TensionError> {
+        let phase_specific = table.phase_specific()?;
+        let plan = if table.is_zero() {
+            Plan::None
+        } else {
+            Plan::Colours(
+                phase_specific.iter().enumerate().filter(|&(_, &g)| g != 0.0).map(|(a, &g)| (a, g)).collect(),
+            )
+        };
+        Ok(Self { table, phase_specific, plan, params })
+    }
+
+    /// The pairwise tensions.
+    pub fn table(&self) -> &TensionTable {
+        &self.table
+    }
+
+    /// γ^a for every phase.
+    pub fn phase_specific(&self) -> &[f64] {
+        &self.phase_specific
+    }
+
+    /// The filter and other knobs.
+    pub fn params(&self) -> CsfParams {
+        self.params
+    }
+
+    /// The phases whose colour field the model computes (empty without tension).
+    pub fn colour_phases(&self) -> Vec<usize> {
+        match &self.plan {
+            Plan::None => Vec::new(),
+            Plan::Colours(c) => c.iter().map(|&(a, _)| a).collect(),
+        }
+    }
+
+    /// Computes colours, normals, curvature and the force at the fluid particles `0..n_updated`
+    /// of `disc`; `phase` holds the phase of each fluid particle, `h` the smoothing length.
+    pub fn compute(
+        &self,
+        disc: &Discretisation<'_>,
+        corr: &GradientCorrection,
+        phase: &[u8],
+        h: f64,
+        out: &mut InterfaceFields,
+    ) {
+        let nf = disc.n_updated;
+        assert!(phase.len() >= nf, "one phase per fluid particle");
+        out.force.clear();
+        out.force.resize(nf, Vec2::zeros());
+        out.phases.clear();
+        out.colour.clear();
+        out.gradient.clear();
+        out.curvature.clear();
+        let Plan::Colours(colours) = &self.plan else { return };
+        let threshold = self.params.normal_threshold / h;
+        for &(a, weight) in colours {
+            let c = colour_field(disc, phase, a);
+            let smooth = smoothed(disc, &c);
+            let grad = disc.map_rows(|i| corr.inverse[i] * gradient_sum(disc, i, &smooth));
+            let normal: Vec<Option<Vec2>> =
+                grad.iter().map(|g| (g.norm() > threshold).then(|| g / g.norm())).collect();
+            let mut kappa = disc.map_rows(|i| curvature(disc, &normal, i));
+            if self.params.interface_curvature {
+                kappa = disc.map_rows(|i| to_interface(kappa[i], smooth[i], grad[i].norm()));
+            }
+            if self.params.smooth_curvature {
+                kappa = disc.map_rows(|i| band_average(disc, &normal, &grad, &kappa, i));
+            }
+            for i in 0..nf {
+                out.force[i] += grad[i] * (weight * kappa[i]);
+            }
+            out.phases.push(a);
+            out.colour.push(smooth[..nf].to_vec());
+            out.gradient.push(grad);
+            out.curvature.push(kappa);
+        }
+    }
+}
+
+/// C^a on fluid particles, and on walls the Shepard average of their fluid neighbours' C^a.
+fn colour_field(disc: &Discretisation<'_>, phase: &[u8], a: usize) -> Vec<f64> {
+    let nf = disc.n_updated;
+    let n = disc.volumes.len();
+    let mut c: Vec<f64> = phase[..nf].iter().map(|&p| if p as usize == a { 1.0 } else { 0.0 }).collect();
+    let walls: Vec<f64> = (nf..n)
+        .into_par_iter()
+        .map(|w| {
+            let (mut acc, mut norm) = (0.0, 0.0);
+            for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
+                let j = j as usize;
+                if j < nf {
+                    let vw = disc.volumes[j] * disc.pairs.w[k];
+                    acc += c[j] * vw;
+                    norm += vw;
+                }
+            }
+            if norm > 0.0 { acc / norm } else { 0.0 }
+        })
+        .collect();
+    c.extend(walls);
+    c
+}
+
+/// Shepard smoothing at the fluid rows; walls keep their (already averaged) values.
+fn smoothed(disc: &Discretisation<'_>, c: &[f64]) -> Vec<f64> {
+    let mut s = tripsph_operators::interpolate_shepard(disc, c);
+    s.extend_from_slice(&c[disc.n_updated..]);
+    s
+}
+
+/// Σ_j V_j (f_j − f_i) ∇_i W_ij.
+fn gradient_sum(disc: &Discretisation<'_>, i: usize, f: &[f64]) -> Vec2 {
+    let mut b = Vec2::zeros();
+    for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+        let j = j as usize;
+        b += disc.pairs.r_ij[k] * (disc.volumes[j] * (f[j] - f[i]) * disc.pairs.f[k]);
+    }
+    b
+}
+
+/// The curvature at the C̃ = ½ interface of the level set through a particle of colour `c` and
+/// gradient norm `g`: the interface lies at s = (½ − c)/g along n̂, where the curvature is
+/// κ/(1 − κs). |κs| is capped at ½, beyond which the interface is not resolved anyway.
+fn to_interface(kappa: f64, c: f64, g: f64) -> f64 {
+    if kappa == 0.0 || g == 0.0 {
+        return kappa;
+    }
+    let ks = (kappa * (0.5 - c) / g).clamp(-0.5, 0.5);
+    kappa / (1.0 - ks)
+}
+
+/// Σ_j κ_j |∇C̃_j| W_ij V_j / Σ_j |∇C̃_j| W_ij V_j over i and its reliable fluid neighbours.
+fn band_average(
+    disc: &Discretisation<'_>,
+    normal: &[Option<Vec2>],
+    grad: &[Vec2],
+    kappa: &[f64],
+    i: usize,
+) -> f64 {
+    if normal[i].is_none() {
+        return 0.0;
+    }
+    let nf = disc.n_updated;
+    let w0 = grad[i].norm() * disc.volumes[i] * disc.pairs.w_self;
+    let (mut acc, mut norm) = (kappa[i] * w0, w0);
+    for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+        let j = j as usize;
+        if j < nf && normal[j].is_some() {
+            let w = grad[j].norm() * disc.volumes[j] * disc.pairs.w[k];
+            acc += kappa[j] * w;
+            norm += w;
+        }
+    }
+    acc / norm
+}
+
+/// The determinant below which the correction tensor over the reliable neighbours counts as
+/// singular (its full-support value is 1); the Morris normalisation is used instead.
+const RELIABLE_SINGULAR: f64 = 1e-3;
+
+/// κ_i = −∇·n̂ over the reliable fluid neighbours (walls carry no normal), corrected by the
+/// tensor of that same set; Morris's Shepard renormalisation where that tensor is singular.
+fn curvature(disc: &Discretisation<'_>, normal: &[Option<Vec2>], i: usize) -> f64 {
+    let Some(ni) = normal[i] else { return 0.0 };
+    let nf = disc.n_updated;
+    let mut a = Mat2::zeros();
+    let mut b = Mat2::zeros();
+    let (mut w_reliable, mut w_all) =
+        (disc.volumes[i] * disc.pairs.w_self, disc.volumes[i] * disc.pairs.w_self);
+    for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+        let j = j as usize;
+        let vw = disc.volumes[j] * disc.pairs.w[k];
+        w_all += vw;
+        let Some(nj) = (if j < nf { normal[j] } else { None }) else { continue };
+        w_reliable += vw;
+        let r = disc.pairs.r_ij[k];
+        let vf = disc.volumes[j] * disc.pairs.f[k];
+        a -= (r * r.transpose()) * vf;
+        b += ((nj - ni) * vf) * r.transpose();
+    }
+    let det = a.determinant();
+    let div = match a.try_inverse() {
+        Some(inv) if det.is_finite() && det > RELIABLE_SINGULAR => (b * inv).trace(),
+        _ => b.trace() * (w_all / w_reliable),
+    };
+    -div
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_tension_means_no_colours() {
+        let csf = Csf::new(TensionTable::new(3), CsfParams::default()).unwrap();
+        assert!(csf.colour_phases().is_empty());
+    }
+
+    #[test]
+    fn plans_compute_only_the_colours_that_carry_tension() {
+        let two =
+            Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap();
+        assert_eq!(two.colour_phases(), vec![0]);
+        let general =
+            Csf::general(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap();
+        assert_eq!(general.colour_phases(), vec![0, 1]);
+        let diamond =
+            Csf::new(TensionTable::from_pairs(3, &[(0, 2, 1.0), (1, 2, 1.0)]).unwrap(), CsfParams::default())
+                .unwrap();
+        assert_eq!(diamond.colour_phases(), vec![2], "γ^1 = γ^2 = 0: only the drop's colour");
+    }
+}

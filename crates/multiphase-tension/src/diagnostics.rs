@@ -1,0 +1,384 @@
+//! Interface diagnostics from particle data: per-phase area, interface length, interface points,
+//! fitted lines and circles, the lens diameter and junction angles, pressure jumps and spurious
+//! currents.
+//!
+//! Interface points are located below the particle scale: along every close pair (|r_ij| <
+//! 1.5Δx) of particles in phases a and b, the point where the Shepard-smoothed colour C̃^a
+//! crosses ½, interpolated linearly between the two particles. Shapes are fitted to many such
+//! points, so no measurement hinges on a single particle (at 100² one particle at a lens tip is
+//! 2 % of its diameter).
+//!
+//! The lens diameter: a line is fitted to the flat top|bottom interface points, circles to the
+//! lens|top and lens|bottom points that lie farther than a margin from that line (away from the
+//! junctions, where the discrete interfaces bend), and the junctions are the two intersections of
+//! the caps' circles. d is their distance; the angles at each junction come from the tangents of
+//! the two circles and the chord.
+
+use tripsph_operators::{Discretisation, Vec2};
+
+/// Σ of the reference volumes of each phase's fluid particles (count × Δx² on a lattice).
+pub fn phase_areas(phase: &[u8], reference_volume: &[f64], n_phases: usize) -> Vec<f64> {
+    let mut a = vec![0.0; n_phases];
+    for (&p, &v) in phase.iter().zip(reference_volume) {
+        a[p as usize] += v;
+    }
+    a
+}
+
+/// The colour of phase `a` at the fluid particles, Shepard-smoothed over fluid neighbours only.
+pub fn smoothed_colour(disc: &Discretisation<'_>, phase: &[u8], a: usize) -> Vec<f64> {
+    let nf = disc.n_updated;
+    disc.map_rows(|i| {
+        let own = |j: usize| if phase[j] as usize == a { 1.0 } else { 0.0 };
+        let w0 = disc.volumes[i] * disc.pairs.w_self;
+        let (mut acc, mut norm) = (own(i) * w0, w0);
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            if j < nf {
+                let vw = disc.volumes[j] * disc.pairs.w[k];
+                acc += own(j) * vw;
+                norm += vw;
+            }
+        }
+        acc / norm
+    })
+}
+
+/// Interface length of phase a: ∫|∇C̃^a| dA ≈ Σ_i V_i |∇C̃^a_i| (the perimeter of the phase).
+pub fn interface_length(gradient: &[Vec2], volumes: &[f64]) -> f64 {
+    gradient.iter().zip(volumes).map(|(g, v)| g.norm() * v).sum()
+}
+
+/// Points of the a|b interface (see the module doc), one per close pair; `dx` is the spacing.
+pub fn interface_points(
+    disc: &Discretisation<'_>,
+    positions: &[Vec2],
+    phase: &[u8],
+    colour_a: &[f64],
+    a: usize,
+    b: usize,
+    dx: f64,
+) -> Vec<Vec2> {
+    let nf = disc.n_updated;
+    let r_max2 = (1.5 * dx).powi(2);
+    let mut out = Vec::new();
+    for i in (0..nf).filter(|&i| phase[i] as usize == a) {
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            if j >= nf || phase[j] as usize != b {
+                continue;
+            }
+            let r = disc.pairs.r_ij[k];
+            if r.norm_squared() > r_max2 {
+                continue;
+            }
+            let (ci, cj) = (colour_a[i], colour_a[j]);
+            let t = if ci - cj > 1e-12 { ((ci - 0.5) / (ci - cj)).clamp(0.0, 1.0) } else { 0.5 };
+            // r_ij = r_i − r_j (minimum image), so the pair's segment is r_i − t r_ij.
+            out.push(positions[i] - r * t);
+        }
+    }
+    out
+}
+
+/// A straight line through `point` with unit `direction`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Line {
+    /// A point on the line (the centroid of the fitted points).
+    pub point: Vec2,
+    /// Unit direction.
+    pub direction: Vec2,
+}
+
+impl Line {
+    /// Signed distance of `p` from the line (positive to the left of `direction`).
+    pub fn signed_distance(&self, p: Vec2) -> f64 {
+        let n = Vec2::new(-self.direction.y, self.direction.x);
+        (p - self.point).dot(&n)
+    }
+}
+
+/// Total-least-squares line through the points (principal axis of their covariance).
+pub fn fit_line(points: &[Vec2]) -> Option<Line> {
+    if points.len() < 2 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let c = points.iter().fold(Vec2::zeros(), |s, p| s + p) / n;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let d = p - c;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+    }
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    Some(Line { point: c, direction: Vec2::new(angle.cos(), angle.sin()) })
+}
+
+/// A circle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Circle {
+    /// Centre.
+    pub centre: Vec2,
+    /// Radius.
+    pub radius: f64,
+}
+
+/// Geometric least-squares circle: the algebraic (Kåsa) fit, then Gauss–Newton on the distances
+/// |p − c| − R, because the algebraic fit is biased on short arcs such as a flat lens cap.
+pub fn fit_circle(points: &[Vec2]) -> Option<Circle> {
+    if points.len() < 3 {
+        return None;
+    }
+    // Kåsa: minimise Σ (x² + y² + Dx + Ey + F)² in shifted coordinates for conditioning.
+    let n = points.len() as f64;
+    let m = points.iter().fold(Vec2::zeros(), |s, p| s + p) / n;
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for p in points {
+        let d = p - m;
+        let row = nalgebra::Vector3::new(d.x, d.y, 1.0);
+        ata += row * row.transpose();
+        atb += row * -(d.x * d.x + d.y * d.y);
+    }
+    let sol = ata.lu().solve(&atb)?;
+    let mut c = Vec2::new(-0.5 * sol.x, -0.5 * sol.y);
+    let mut r = (c.norm_squared() - sol.z).max(0.0).sqrt();
+    c += m;
+    for _ in 0..50 {
+        let mut jtj = nalgebra::Matrix3::<f64>::zeros();
+        let mut jtr = nalgebra::Vector3::<f64>::zeros();
+        for p in points {
+            let d = p - c;
+            let dist = d.norm();
+            if dist == 0.0 {
+                continue;
+            }
+            let res = dist - r;
+            let jrow = nalgebra::Vector3::new(-d.x / dist, -d.y / dist, -1.0);
+            jtj += jrow * jrow.transpose();
+            jtr += jrow * res;
+        }
+        let step = jtj.lu().solve(&(-jtr))?;
+        c += Vec2::new(step.x, step.y);
+        r += step.z;
+        if step.norm() < 1e-14 * r.abs().max(1.0) {
+            break;
+        }
+    }
+    (r.is_finite() && r > 0.0).then_some(Circle { centre: c, radius: r })
+}
+
+/// The two intersections of two circles, or `None` if they do not meet.
+pub fn circle_intersections(a: &Circle, b: &Circle) -> Option<[Vec2; 2]> {
+    let d = b.centre - a.centre;
+    let dist = d.norm();
+    if dist == 0.0 || dist > a.radius + b.radius || dist < (a.radius - b.radius).abs() {
+        return None;
+    }
+    let along = (a.radius.powi(2) - b.radius.powi(2) + dist * dist) / (2.0 * dist);
+    let half = (a.radius.powi(2) - along * along).max(0.0).sqrt();
+    let u = d / dist;
+    let base = a.centre + u * along;
+    let perp = Vec2::new(-u.y, u.x);
+    Some([base + perp * half, base - perp * half])
+}
+
+/// Fourier-smoothed circularity of a closed interface: max over min of r(θ) = a_0 + Σ_{k=2..K}
+/// (a_k cos kθ + b_k sin kθ) fitted by least squares to the points' radii about the fitted
+/// circle's centre (mode 1 is a shift of the centre, not a deformation). Returns (max/min, the
+/// fitted circle). Low modes describe the shape; particle-scale noise does not enter.
+pub fn circularity(points: &[Vec2], modes: usize) -> Option<(f64, Circle)> {
+    let circle = fit_circle(points)?;
+    let cols = 1 + 2 * modes.saturating_sub(1);
+    if points.len() < 2 * cols {
+        return None;
+    }
+    let basis = |theta: f64| -> Vec<f64> {
+        let mut row = vec![1.0];
+        for k in 2..=modes {
+            row.push((k as f64 * theta).cos());
+            row.push((k as f64 * theta).sin());
+        }
+        row
+    };
+    let mut ata = nalgebra::DMatrix::<f64>::zeros(cols, cols);
+    let mut atb = nalgebra::DVector::<f64>::zeros(cols);
+    for p in points {
+        let d = p - circle.centre;
+        let row = nalgebra::DVector::from_vec(basis(d.y.atan2(d.x)));
+        ata += &row * row.transpose();
+        atb += &row * d.norm();
+    }
+    let coef = ata.lu().solve(&atb)?;
+    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
+    for s in 0..720 {
+        let theta = s as f64 * std::f64::consts::TAU / 720.0;
+        let r = nalgebra::DVector::from_vec(basis(theta)).dot(&coef);
+        rmin = rmin.min(r);
+        rmax = rmax.max(r);
+    }
+    (rmin > 0.0).then_some((rmax / rmin, circle))
+}
+
+/// A lens of one phase between a top and a bottom layer, measured (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LensMeasurement {
+    /// Distance between the two junctions.
+    pub diameter: f64,
+    /// The junctions.
+    pub junctions: [Vec2; 2],
+    /// The fitted caps: lens|top, lens|bottom.
+    pub caps: [Circle; 2],
+    /// The fitted flat top|bottom interface.
+    pub flat: Line,
+    /// Angles inside (top, bottom, lens) at each junction, radians.
+    pub angles: [[f64; 3]; 2],
+    /// Points used for the two cap fits.
+    pub cap_points: [usize; 2],
+}
+
+/// Measures a lens of phase `lens` between `top` and `bottom`: `margin` is how far from the flat
+/// interface a cap point must lie to enter the circle fit (a few h keeps the bent region near the
+/// junctions out). `None` if any interface is missing or the caps do not intersect.
+#[allow(clippy::too_many_arguments)]
+pub fn measure_lens(
+    disc: &Discretisation<'_>,
+    positions: &[Vec2],
+    phase: &[u8],
+    top: usize,
+    bottom: usize,
+    lens: usize,
+    dx: f64,
+    margin: f64,
+) -> Option<LensMeasurement> {
+    let c_top = smoothed_colour(disc, phase, top);
+    let c_lens = smoothed_colour(disc, phase, lens);
+    let flat_pts = interface_points(disc, positions, phase, &c_top, top, bottom, dx);
+    let flat = fit_line(&flat_pts)?;
+    let select = |pts: Vec<Vec2>| -> Vec<Vec2> {
+        pts.into_iter().filter(|&p| flat.signed_distance(p).abs() > margin).collect()
+    };
+    let top_pts = select(interface_points(disc, positions, phase, &c_lens, lens, top, dx));
+    let bottom_pts = select(interface_points(disc, positions, phase, &c_lens, lens, bottom, dx));
+    let caps = [fit_circle(&top_pts)?, fit_circle(&bottom_pts)?];
+    let junctions = circle_intersections(&caps[0], &caps[1])?;
+    let diameter = (junctions[1] - junctions[0]).norm();
+    // The side of the chord on which the top cap lies: towards the top points' centroid.
+    let chord = (junctions[1] - junctions[0]) / diameter;
+    let mut side = Vec2::new(-chord.y, chord.x);
+    let top_mean = top_pts.iter().fold(Vec2::zeros(), |s, p| s + p) / top_pts.len() as f64;
+    if (top_mean - junctions[0]).dot(&side) < 0.0 {
+        side = -side;
+    }
+    let angle_at = |j: Vec2, towards: Vec2| -> [f64; 3] {
+        // θ_k: angle between the chord (pointing to the other junction) and cap k's tangent,
+        // the tangent oriented into cap k's half-plane.
+        let u = (towards - j).normalize();
+        let theta = |circle: &Circle, s: Vec2| {
+            let radial = j - circle.centre;
+            let mut t = Vec2::new(-radial.y, radial.x).normalize();
+            if t.dot(&s) < 0.0 {
+                t = -t;
+            }
+            t.dot(&s).atan2(t.dot(&u))
+        };
+        let (tt, tb) = (theta(&caps[0], side), theta(&caps[1], -side));
+        [std::f64::consts::PI - tt, std::f64::consts::PI - tb, tt + tb]
+    };
+    let angles = [angle_at(junctions[0], junctions[1]), angle_at(junctions[1], junctions[0])];
+    Some(LensMeasurement {
+        diameter,
+        junctions,
+        caps,
+        flat,
+        angles,
+        cap_points: [top_pts.len(), bottom_pts.len()],
+    })
+}
+
+/// Mean pressure inside a circle (points deeper than `band` inside) minus the mean outside it
+/// (farther than `band` outside), over the given particles; `None` if either set is empty.
+pub fn pressure_jump(positions: &[Vec2], pressure: &[f64], circle: &Circle, band: f64) -> Option<f64> {
+    let (mut pin, mut nin, mut pout, mut nout) = (0.0, 0usize, 0.0, 0usize);
+    for (x, &p) in positions.iter().zip(pressure) {
+        let r = (x - circle.centre).norm();
+        if r < circle.radius - band {
+            pin += p;
+            nin += 1;
+        } else if r > circle.radius + band {
+            pout += p;
+            nout += 1;
+        }
+    }
+    (nin > 0 && nout > 0).then(|| pin / nin as f64 - pout / nout as f64)
+}
+
+/// (max |v|, RMS |v|) over the given velocities: the spurious currents of a fluid at rest.
+pub fn speed_stats(velocity: &[Vec2]) -> (f64, f64) {
+    if velocity.is_empty() {
+        return (0.0, 0.0);
+    }
+    let max = velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let rms = (velocity.iter().map(|v| v.norm_squared()).sum::<f64>() / velocity.len() as f64).sqrt();
+    (max, rms)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arc(c: Vec2, r: f64, from: f64, to: f64, n: usize) -> Vec<Vec2> {
+        (0..n)
+            .map(|k| {
+                let t = from + (to - from) * k as f64 / (n - 1) as f64;
+                c + Vec2::new(t.cos(), t.sin()) * r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn circle_fit_recovers_a_short_arc() {
+        // A 60° arc with ±1e-3 alternating noise: the geometric fit is unbiased to ~noise.
+        let mut pts = arc(Vec2::new(0.3, -0.2), 0.25, 1.0, 2.0, 40);
+        for (k, p) in pts.iter_mut().enumerate() {
+            let d = (*p - Vec2::new(0.3, -0.2)).normalize();
+            *p += d * if k % 2 == 0 { 1e-3 } else { -1e-3 };
+        }
+        let c = fit_circle(&pts).unwrap();
+        assert!((c.radius - 0.25).abs() < 2e-3, "{c:?}");
+        assert!((c.centre - Vec2::new(0.3, -0.2)).norm() < 3e-3);
+        let exact = fit_circle(&arc(Vec2::new(0.3, -0.2), 0.25, 1.0, 2.0, 40)).unwrap();
+        assert!((exact.radius - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn line_fit_and_intersections() {
+        let pts: Vec<Vec2> = (0..10).map(|k| Vec2::new(k as f64, 0.5 * k as f64 + 1.0)).collect();
+        let l = fit_line(&pts).unwrap();
+        assert!((l.direction.y / l.direction.x - 0.5).abs() < 1e-12);
+        assert!(l.signed_distance(Vec2::new(0.0, 1.0)).abs() < 1e-12);
+        let a = Circle { centre: Vec2::new(0.0, 0.0), radius: 1.0 };
+        let b = Circle { centre: Vec2::new(1.0, 0.0), radius: 1.0 };
+        let [p, q] = circle_intersections(&a, &b).unwrap();
+        assert!((p.x - 0.5).abs() < 1e-12 && (p.y.abs() - 0.75f64.sqrt()).abs() < 1e-12);
+        assert!((p.y + q.y).abs() < 1e-12);
+        assert!(circle_intersections(&a, &Circle { centre: Vec2::new(3.0, 0.0), radius: 0.5 }).is_none());
+    }
+
+    #[test]
+    fn circularity_sees_an_ellipse_and_not_a_circle() {
+        let circle = arc(Vec2::new(0.5, 0.5), 0.2, 0.0, std::f64::consts::TAU, 200);
+        let (c, _) = circularity(&circle, 6).unwrap();
+        assert!((c - 1.0).abs() < 1e-9);
+        let ellipse: Vec<Vec2> = (0..200)
+            .map(|k| {
+                let t = k as f64 * std::f64::consts::TAU / 200.0;
+                Vec2::new(0.22 * t.cos(), 0.2 * t.sin())
+            })
+            .collect();
+        let (e, _) = circularity(&ellipse, 6).unwrap();
+        assert!((e - 1.1).abs() < 2e-3, "{e}");
+    }
+}

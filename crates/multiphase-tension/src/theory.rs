@@ -1,0 +1,133 @@
+//! Analytic references the interface diagnostics are compared with: Neumann's triangle at a
+//! triple junction, the equilibrium liquid lens, Laplace's law and Lamb's oscillating drop
+//! (../shared/reference/NOTES.md §§2–3, with the paper's eq. 13 erratum corrected).
+
+use std::f64::consts::PI;
+
+/// The Neumann angles of a lens of phase `l` between a top layer `t` and a bottom layer `b`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NeumannAngles {
+    /// θ_t: angle between the flat t|b interface and the t|l cap at the junction (radians).
+    pub theta_top: f64,
+    /// θ_b: the same for the b|l cap.
+    pub theta_bottom: f64,
+}
+
+impl NeumannAngles {
+    /// The angles of the tension triangle with sides γ_tb, γ_tl, γ_bl (law of cosines):
+    /// cos θ_t = (γ_tb² + γ_tl² − γ_bl²)/(2γ_tbγ_tl), and likewise θ_b. `None` when no triangle
+    /// exists (one tension exceeds the sum of the other two: total spreading, no junction).
+    pub fn new(gamma_tb: f64, gamma_tl: f64, gamma_bl: f64) -> Option<Self> {
+        let g = [gamma_tb, gamma_tl, gamma_bl];
+        if g.iter().any(|&x| !(x > 0.0 && x.is_finite())) {
+            return None;
+        }
+        if gamma_tb >= gamma_tl + gamma_bl
+            || gamma_tl >= gamma_tb + gamma_bl
+            || gamma_bl >= gamma_tb + gamma_tl
+        {
+            return None;
+        }
+        let cos_t = (gamma_tb.powi(2) + gamma_tl.powi(2) - gamma_bl.powi(2)) / (2.0 * gamma_tb * gamma_tl);
+        let cos_b = (gamma_tb.powi(2) + gamma_bl.powi(2) - gamma_tl.powi(2)) / (2.0 * gamma_tb * gamma_bl);
+        Some(Self { theta_top: cos_t.clamp(-1.0, 1.0).acos(), theta_bottom: cos_b.clamp(-1.0, 1.0).acos() })
+    }
+
+    /// The angles measured inside each phase at the junction, (φ_t, φ_b, φ_l) = (π − θ_t,
+    /// π − θ_b, θ_t + θ_b); they sum to 2π and satisfy sin φ_t/γ_bl = sin φ_b/γ_tl = sin φ_l/γ_tb.
+    pub fn phase_angles(&self) -> [f64; 3] {
+        [PI - self.theta_top, PI - self.theta_bottom, self.theta_top + self.theta_bottom]
+    }
+}
+
+/// f(θ) = (θ/sin θ − cos θ)/sin θ: a circular cap on a chord d meeting it at angle θ has area
+/// (d²/4)·f(θ).
+pub fn cap_area_factor(theta: f64) -> f64 {
+    (theta / theta.sin() - theta.cos()) / theta.sin()
+}
+
+/// The equilibrium lens of area A between two layers, without gravity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LensTheory {
+    /// The Neumann angles.
+    pub angles: NeumannAngles,
+    /// Transverse diameter d = 2√(A/(f(θ_t) + f(θ_b))) (the corrected eq. 13).
+    pub diameter: f64,
+    /// Cap radii R_k = d/(2 sin θ_k), top then bottom.
+    pub radii: [f64; 2],
+    /// Pressure of the lens above the top layer, γ_tl/R_t (equal to γ_bl/R_b).
+    pub pressure_jump: f64,
+}
+
+impl LensTheory {
+    /// The lens of area `area` for the tensions γ_tb, γ_tl, γ_bl; `None` without a triangle.
+    pub fn new(area: f64, gamma_tb: f64, gamma_tl: f64, gamma_bl: f64) -> Option<Self> {
+        let angles = NeumannAngles::new(gamma_tb, gamma_tl, gamma_bl)?;
+        let f = cap_area_factor(angles.theta_top) + cap_area_factor(angles.theta_bottom);
+        let diameter = 2.0 * (area / f).sqrt();
+        let radii = [diameter / (2.0 * angles.theta_top.sin()), diameter / (2.0 * angles.theta_bottom.sin())];
+        Some(Self { angles, diameter, radii, pressure_jump: gamma_tl / radii[0] })
+    }
+}
+
+/// Laplace's law in 2-D: Δp = γ/R.
+pub fn laplace_jump(gamma: f64, radius: f64) -> f64 {
+    gamma / radius
+}
+
+/// Lamb's period of mode n of an inviscid 2-D drop: ω_n² = (n³ − n)γ/((ρ_in + ρ_out)R³).
+pub fn lamb_period(n: u32, gamma: f64, rho_in: f64, rho_out: f64, radius: f64) -> f64 {
+    let n = n as f64;
+    let omega2 = (n.powi(3) - n) * gamma / ((rho_in + rho_out) * radius.powi(3));
+    2.0 * PI / omega2.sqrt()
+}
+
+/// Viscous damping rate of mode n of a free cylinder, ≈ 2n(n − 1)ν/R² (NOTES §3).
+pub fn lamb_damping_rate(n: u32, nu: f64, radius: f64) -> f64 {
+    let n = n as f64;
+    2.0 * n * (n - 1.0) * nu / radius.powi(2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_tensions_give_120_degrees_and_the_notes_diameters() {
+        let a = NeumannAngles::new(1.0, 1.0, 1.0).unwrap();
+        for phi in a.phase_angles() {
+            assert!((phi.to_degrees() - 120.0).abs() < 1e-12);
+        }
+        assert!((cap_area_factor(PI / 3.0) - 0.81891).abs() < 5e-6);
+        // NOTES §2: A = π(0.299/2)² → 0.4141; A = π·0.15² → 0.4155; γ = (1, 0.8, 0.8) → 0.4596.
+        let d = |dia: f64, g: [f64; 3]| {
+            LensTheory::new(PI * (dia / 2.0).powi(2), g[0], g[1], g[2]).unwrap().diameter
+        };
+        assert!((d(0.299, [1.0; 3]) - 0.4141).abs() < 5e-5);
+        assert!((d(0.293, [1.0; 3]) - 0.4058).abs() < 5e-5);
+        assert!((d(0.3, [1.0; 3]) - 0.4155).abs() < 5e-5);
+        assert!((d(0.3, [1.0, 0.8, 0.8]) - 0.4596).abs() < 5e-5);
+    }
+
+    #[test]
+    fn angles_satisfy_the_sine_rule_and_sum_to_two_pi() {
+        let (gtb, gtl, gbl) = (1.0, 0.7, 0.9);
+        let phi = NeumannAngles::new(gtb, gtl, gbl).unwrap().phase_angles();
+        assert!((phi.iter().sum::<f64>() - 2.0 * PI).abs() < 1e-12);
+        let r = [phi[0].sin() / gbl, phi[1].sin() / gtl, phi[2].sin() / gtb];
+        assert!((r[0] - r[1]).abs() < 1e-12 && (r[1] - r[2]).abs() < 1e-12);
+        let lens = LensTheory::new(0.07, gtb, gtl, gbl).unwrap();
+        assert!((gtl / lens.radii[0] - gbl / lens.radii[1]).abs() < 1e-12, "both caps carry the same jump");
+    }
+
+    #[test]
+    fn no_triangle_no_junction() {
+        assert!(NeumannAngles::new(2.0, 0.5, 0.5).is_none());
+        assert!(NeumannAngles::new(0.0, 1.0, 1.0).is_none());
+    }
+
+    #[test]
+    fn lamb_period_matches_the_notes() {
+        assert!((lamb_period(2, 1.0, 1.0, 1.0, 0.2) - 0.3245).abs() < 5e-5);
+    }
+}

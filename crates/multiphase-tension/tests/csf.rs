@@ -1,0 +1,164 @@
+//! Behaviour of the CSF model on particle lattices: two-phase shortcut against the general
+//! phase-specific sum, three phases reducing to two, flat interfaces without force, and the
+//! curvature of a circle converging with resolution.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tripsph_multiphase_tension::{Csf, CsfParams, InterfaceFields, TensionTable};
+use tripsph_neighbor_search::{Domain, NeighborList, NeighborSearch};
+use tripsph_operators::{Discretisation, GradientCorrection, PairTable, Vec2, number_density, volumes};
+use tripsph_sph_kernels::{Kernel, KernelKind};
+
+/// Lists, pairs and volumes of an n × n lattice on the periodic unit square, optionally
+/// perturbed by ±`eps`·Δx.
+struct Lattice {
+    positions: Vec<Vec2>,
+    lists: NeighborList,
+    pairs: PairTable,
+    volumes: Vec<f64>,
+    h: f64,
+}
+
+impl Lattice {
+    fn new(n: usize, eps: f64) -> Self {
+        let dx = 1.0 / n as f64;
+        let h = 1.3 * dx;
+        let kernel = Kernel::new(KernelKind::QuinticSpline, h).unwrap();
+        let domain = Domain::new([0.0, 0.0], [1.0, 1.0]).with_periodic([true, true]);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let positions: Vec<Vec2> = (0..n * n)
+            .map(|k| {
+                let jitter = Vec2::new(rng.random_range(-eps..=eps), rng.random_range(-eps..=eps)) * dx;
+                Vec2::new(((k % n) as f64 + 0.5) * dx, ((k / n) as f64 + 0.5) * dx) + jitter
+            })
+            .collect();
+        let mut search = NeighborSearch::new(domain, kernel.support_radius()).unwrap();
+        let lists = search.build(&positions).unwrap();
+        let pairs = PairTable::new(&positions, &domain, &lists, &kernel);
+        let volumes = volumes(&number_density(&lists, &pairs));
+        Self { positions, lists, pairs, volumes, h }
+    }
+
+    fn force(&self, csf: &Csf, phase: &[u8]) -> InterfaceFields {
+        let disc = Discretisation::new(&self.lists, &self.pairs, &self.volumes);
+        let corr = GradientCorrection::new(&disc);
+        let mut out = InterfaceFields::default();
+        csf.compute(&disc, &corr, phase, self.h, &mut out);
+        out
+    }
+}
+
+fn drop_phases(l: &Lattice, radius: f64, inside: u8, outside: impl Fn(Vec2) -> u8) -> Vec<u8> {
+    l.positions
+        .iter()
+        .map(|&p| if (p - Vec2::new(0.5, 0.5)).norm() < radius { inside } else { outside(p) })
+        .collect()
+}
+
+fn max_norm(f: &[Vec2]) -> f64 {
+    f.iter().map(|v| v.norm()).fold(0.0, f64::max)
+}
+
+#[test]
+fn two_phase_shortcut_equals_the_phase_specific_sum_to_round_off() {
+    let l = Lattice::new(40, 0.2);
+    let phase = drop_phases(&l, 0.25, 1, |_| 0);
+    let table = TensionTable::from_pairs(2, &[(0, 1, 0.7)]).unwrap();
+    let fast = l.force(&Csf::new(table.clone(), CsfParams::default()).unwrap(), &phase);
+    let general = l.force(&Csf::general(table, CsfParams::default()).unwrap(), &phase);
+    assert_eq!(fast.phases, vec![0]);
+    assert_eq!(general.phases, vec![0, 1]);
+    let scale = max_norm(&fast.force);
+    let diff = fast.force.iter().zip(&general.force).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    // Both paths sum the same terms; C² = 1 − C¹ only up to the rounding of the Shepard sums.
+    assert!(diff <= 1e-12 * scale, "max difference {diff:e} against max |f| {scale:e}");
+}
+
+#[test]
+fn three_phases_with_two_acting_as_one_equal_plain_csf() {
+    // The paper's diamond set-up: γ_12 = 0, γ_13 = γ_23 = 1, against a two-phase drop with γ = 1.
+    let l = Lattice::new(40, 0.1);
+    let three = drop_phases(&l, 0.25, 2, |p| u8::from(p.y < 0.5));
+    let two: Vec<u8> = three.iter().map(|&p| u8::from(p == 2)).collect();
+    let f3 = l.force(
+        &Csf::new(TensionTable::from_pairs(3, &[(0, 2, 1.0), (1, 2, 1.0)]).unwrap(), CsfParams::default())
+            .unwrap(),
+        &three,
+    );
+    let f2 = l.force(
+        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
+        &two,
+    );
+    let scale = max_norm(&f2.force);
+    let diff = f3.force.iter().zip(&f2.force).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    assert!(diff <= 1e-12 * scale, "{diff:e} vs {scale:e}");
+}
+
+#[test]
+fn a_flat_interface_feels_no_force() {
+    // Two layers in the periodic box (interfaces at y = 0.25 and 0.75): κ = 0 exactly on a
+    // lattice by symmetry, so the force is round-off.
+    let l = Lattice::new(40, 0.0);
+    let phase: Vec<u8> = l.positions.iter().map(|p| u8::from((0.25..0.75).contains(&p.y))).collect();
+    let f = l.force(
+        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
+        &phase,
+    );
+    let grad = max_norm(&f.gradient[0]);
+    assert!(grad > 1.0, "the interface is seen");
+    assert!(max_norm(&f.force) < 1e-10 * grad, "{:e}", max_norm(&f.force));
+}
+
+/// |∇C̃|-weighted mean of R·|κ| over the band of a circle of radius R: 1 in the continuum.
+fn mean_curvature(n: usize, radius: f64, eps: f64) -> f64 {
+    let l = Lattice::new(n, eps);
+    let phase = drop_phases(&l, radius, 1, |_| 0);
+    let f = l.force(
+        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
+        &phase,
+    );
+    let (k, g) = (&f.curvature[0], &f.gradient[0]);
+    let (mut sw, mut skw) = (0.0, 0.0);
+    for (ki, gi) in k.iter().zip(g) {
+        if *ki != 0.0 {
+            sw += gi.norm();
+            skw += -ki * gi.norm();
+        }
+    }
+    // The painted drop holds count·Δx² of area, not πR²: compare with its equivalent radius.
+    let area = phase.iter().filter(|&&p| p == 1).count() as f64 / (n * n) as f64;
+    skw / sw * (area / std::f64::consts::PI).sqrt()
+}
+
+#[test]
+fn curvature_of_a_circle_converges() {
+    // Measured (this test's lattices, quintic h = 1.3Δx, ε = 0.01): R/Δx = 10, 20, 40 give
+    // |R·κ̄ − 1| = 1.1 %, 0.22 %, 0.16 % on the regular lattice. The bound is the R/Δx = 10 error
+    // with a factor 2 of room for platform rounding, and the error must fall with resolution.
+    let e: Vec<f64> =
+        [40usize, 80, 160].iter().map(|&n| (mean_curvature(n, 0.25, 0.0) - 1.0).abs()).collect();
+    assert!(e[0] < 0.02, "{e:?}");
+    assert!(e[1] < e[0] && e[2] < e[1], "not converging: {e:?}");
+}
+
+#[test]
+fn force_points_into_the_drop_with_laplace_magnitude() {
+    // ∫ f·(−r̂) dA / (2πR) ≈ γ/R: the force integrated across the band is the pressure jump.
+    let l = Lattice::new(80, 0.0);
+    let phase = drop_phases(&l, 0.25, 1, |_| 0);
+    let f = l.force(
+        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
+        &phase,
+    );
+    let dx2 = 1.0 / (80.0 * 80.0);
+    let mut jump = 0.0;
+    for (p, fi) in l.positions.iter().zip(&f.force) {
+        let d = p - Vec2::new(0.5, 0.5);
+        jump -= fi.dot(&(d / d.norm())) * dx2 / (2.0 * std::f64::consts::PI * d.norm());
+    }
+    let area = phase.iter().filter(|&&p| p == 1).count() as f64 * dx2;
+    let expected = 1.0 / (area / std::f64::consts::PI).sqrt();
+    // Measured −0.42 % at R/Δx = 20 (the curvature error and the band's spread in 1/r); 3 %
+    // is the R/Δx = 10 curvature error with room, a sign or factor error fails it by far.
+    assert!((jump / expected - 1.0).abs() < 0.03, "{jump} vs {expected}");
+}

@@ -1,0 +1,61 @@
+//! The surface-tension model of `tripsph-multiphase-tension` plugged into the step's
+//! [`InterfaceForce`] hook: the CSF force evaluated at r* with the step's own lists, volumes and
+//! correction tensors, and the capillary time-step scale of the most restrictive pair.
+
+use crate::step::{ForceContext, InterfaceForce};
+use tripsph_multiphase_tension::{Csf, CsfParams, InterfaceFields, TensionError, TensionTable};
+use tripsph_operators::Vec2;
+
+/// Phase-specific CSF surface tension as an interface force.
+#[derive(Clone, Debug)]
+pub struct SurfaceTension {
+    csf: Csf,
+    capillary: f64,
+    fields: InterfaceFields,
+}
+
+impl SurfaceTension {
+    /// The model for `table`, with the phases' densities and the particle spacing `dx` (for the
+    /// capillary limit √(ρ̄Δx³/(2πγ))). Refuses an ill-posed table.
+    pub fn new(
+        table: TensionTable,
+        params: CsfParams,
+        densities: &[f64],
+        dx: f64,
+    ) -> Result<Self, TensionError> {
+        let capillary = table.capillary_time_scale(densities, dx);
+        Ok(Self { csf: Csf::new(table, params)?, capillary, fields: InterfaceFields::default() })
+    }
+
+    /// The same force evaluated through the general Σ_a path even for two phases (for tests).
+    pub fn general(
+        table: TensionTable,
+        params: CsfParams,
+        densities: &[f64],
+        dx: f64,
+    ) -> Result<Self, TensionError> {
+        let capillary = table.capillary_time_scale(densities, dx);
+        Ok(Self { csf: Csf::general(table, params)?, capillary, fields: InterfaceFields::default() })
+    }
+
+    /// The force model.
+    pub fn csf(&self) -> &Csf {
+        &self.csf
+    }
+
+    /// Colours, curvatures and force of the last step (at its r*), for output.
+    pub fn fields(&self) -> &InterfaceFields {
+        &self.fields
+    }
+}
+
+impl InterfaceForce for SurfaceTension {
+    fn force(&mut self, ctx: &ForceContext<'_>, out: &mut [Vec2]) {
+        self.csf.compute(ctx.disc, ctx.corr, &ctx.state.phase, ctx.kernel.h(), &mut self.fields);
+        out.copy_from_slice(&self.fields.force);
+    }
+
+    fn capillary_time_scale(&self) -> f64 {
+        self.capillary
+    }
+}
