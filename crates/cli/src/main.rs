@@ -1,97 +1,334 @@
-//! The `tripsph` command line: a thin front that parses arguments, calls the library and shows
-//! progress. It holds no physics and no file formats.
+//! The `tripsph` command line: a thin front that parses arguments, calls the library, shows
+//! progress and reports. It holds no physics and no file formats.
 //!
-//! Status: scenes, outputs and the liquid lens come with the scene reader and the tension model.
-//! Until then, running `tripsph` with no arguments says so and runs what is built end to end: a
-//! Taylor–Green vortex through the projection solver, measured against its analytic decay.
+//! `tripsph run SCENE`, `tripsph check SCENE`, `tripsph resume DIR`, `tripsph render DIR`; with
+//! no arguments it runs the paper's liquid lens (50², embedded scene) and compares the diameter
+//! with theory. Errors go to stderr with a non-zero exit (2 for a bad scene or arguments, 1 for
+//! a run that failed, 130 for one stopped by Ctrl-C); `--json` prints machine-readable results on
+//! stdout and `--quiet` silences progress.
 
-use std::f64::consts::PI;
+mod check;
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
-use tripsph_projection::cases::taylor_green;
-use tripsph_projection::{Simulation, TimeStepFactors, TimeStepMode};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use tripsph_io::run::{BuildInfo, Observer, Progress, RunError, Runner, Summary};
+use tripsph_io::scene::{Scene, SceneError, Source};
 
-fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.first().map(String::as_str) {
-        Some("--version" | "-V") => {
-            println!("tripsph {}", env!("CARGO_PKG_VERSION"));
-            ExitCode::SUCCESS
-        }
-        Some("--help" | "-h") => {
-            print!("{HELP}");
-            ExitCode::SUCCESS
-        }
-        None => {
-            print!("{STATUS}");
-            match demo() {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => {
-                    eprintln!("tripsph: {e}");
-                    ExitCode::FAILURE
-                }
-            }
-        }
-        Some(other) => {
-            eprintln!(
-                "tripsph: `{other}` is not available yet: scenes and the run, check, resume and render commands are still to come.\nRun `tripsph --help` for what exists."
-            );
-            ExitCode::from(2)
+/// The embedded default scene (cases/lens-quick.ron).
+const DEFAULT_SCENE: &str = include_str!("../../../cases/lens-quick.ron");
+
+#[derive(Parser)]
+#[command(name = "tripsph", version, about = "Two- and three-phase incompressible SPH with surface tension")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    output: OutputFlags,
+}
+
+#[derive(Args, Clone, Copy, Default)]
+struct OutputFlags {
+    /// No progress bar, no messages; errors still go to stderr.
+    #[arg(long, global = true)]
+    quiet: bool,
+    /// Print results (and errors) as JSON on stdout, for scripts.
+    #[arg(long, global = true)]
+    json: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene into a folder of results.
+    Run {
+        /// The scene file (RON).
+        scene: PathBuf,
+        /// Output folder [default: runs/<scene name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene value, e.g. --set resolution=200 --set tension.top.lens=0.8.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Overwrite a folder that already holds a run.
+        #[arg(long)]
+        force: bool,
+        /// Worker threads [default: all cores]; results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Validate a scene and print what the run will be, every default filled in.
+    Check {
+        /// The scene file (RON).
+        scene: PathBuf,
+        /// Override a scene value.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
+    /// Continue an interrupted run from its last checkpoint.
+    Resume {
+        /// The run's folder.
+        dir: PathBuf,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Draw the last state of a run coloured by a field, and the plots of its diagnostics.
+    Render {
+        /// The run's folder.
+        dir: PathBuf,
+        /// phase, pressure, speed, tension_force or curvature.
+        #[arg(long, default_value = "phase")]
+        field: String,
+    },
+}
+
+fn build_info() -> BuildInfo {
+    let commit = env!("TRIPSPH_GIT_COMMIT");
+    BuildInfo {
+        version: env!("CARGO_PKG_VERSION").into(),
+        commit: (!commit.is_empty()).then(|| commit.to_string()),
+    }
+}
+
+/// A failure with its exit code.
+struct Failure {
+    code: u8,
+    report: miette::Report,
+}
+
+impl From<SceneError> for Failure {
+    fn from(e: SceneError) -> Self {
+        Self { code: 2, report: miette::Report::new(e) }
+    }
+}
+
+impl From<RunError> for Failure {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::Scene(s) => Self::from(*s),
+            RunError::Interrupted { .. } => Self { code: 130, report: miette::miette!("{e}") },
+            RunError::Exists { .. } => Self { code: 2, report: miette::miette!("{e}") },
+            other => Self { code: 1, report: miette::miette!("{other}") },
         }
     }
 }
 
-/// The Taylor–Green vortex at Re = 100, 40², to t = 0.2: decay rate of the kinetic energy
-/// against 16π²ν.
-fn demo() -> Result<(), Box<dyn std::error::Error>> {
-    let n = 40;
-    let (physics, mut numerics, state) = taylor_green(n, 100.0);
-    numerics.time_step = TimeStepMode::Adaptive {
-        factors: TimeStepFactors { advection: 0.1, ..Default::default() },
-        max: f64::INFINITY,
+fn fail(code: u8, msg: impl std::fmt::Display) -> Failure {
+    Failure { code, report: miette::miette!("{msg}") }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let flags = cli.output;
+    let result = match cli.command {
+        None => default_lens(flags),
+        Some(Command::Run { scene, out, set, force, threads }) => {
+            with_threads(threads, || run(&scene, out, &set, force, flags)).and_then(|r| r)
+        }
+        Some(Command::Check { scene, set }) => check(&scene, &set, flags),
+        Some(Command::Resume { dir, threads }) => {
+            with_threads(threads, || resume(&dir, flags)).and_then(|r| r)
+        }
+        Some(Command::Render { dir, field }) => render(&dir, &field, flags),
     };
-    let mut sim = Simulation::new(physics, numerics, state)?;
-    let e0 = sim.integrals().kinetic_energy;
-    let t_end = 0.2;
-    let start = Instant::now();
-    let mut steps = 0;
-    let mut pressure_iterations = 0;
-    while sim.state().time < t_end - 1e-12 {
-        let info = sim.step_capped(None, t_end - sim.state().time)?;
-        steps += 1;
-        pressure_iterations += info.pressure.iterations;
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            if flags.json {
+                println!("{}", serde_json::json!({ "error": format!("{}", f.report), "exit_code": f.code }));
+            }
+            eprintln!("{:?}", f.report);
+            ExitCode::from(f.code)
+        }
     }
-    let e1 = sim.integrals().kinetic_energy;
-    let measured = -(e1 / e0).ln() / t_end;
-    let exact = 16.0 * PI * PI / 100.0;
+}
+
+fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T, Failure> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => Err(fail(2, "--threads must be at least 1")),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| fail(1, e))?;
+            Ok(pool.install(f))
+        }
+    }
+}
+
+fn load(path: &Path, set: &[String]) -> Result<(Scene, Source), Failure> {
+    let (mut scene, text) = Scene::read(path)?;
+    for s in set {
+        scene = scene.set(s)?;
+    }
+    Ok((scene, Source { file: path.display().to_string(), text }))
+}
+
+/// Progress bar, Ctrl-C and messages.
+struct Watch {
+    bar: Option<ProgressBar>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Watch {
+    fn new(flags: OutputFlags, end_time: f64) -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        // A second handler cannot be installed (resume after run in one process): keep the first.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+        let bar = (!flags.quiet && !flags.json).then(|| {
+            let bar = ProgressBar::new(1000);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:40.cyan/blue} {msg}  ETA {eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar.set_message(format!("t = 0 / {end_time}"));
+            bar
+        });
+        Self { bar, stop }
+    }
+}
+
+impl Observer for Watch {
+    fn progress(&mut self, p: &Progress) {
+        if let Some(bar) = &self.bar {
+            bar.set_position((p.time / p.end_time * 1000.0).round() as u64);
+            bar.set_message(format!(
+                "t = {:.4} / {}  step {}  Δt {:.2e}  {:.1} steps/s",
+                p.time, p.end_time, p.step, p.dt, p.steps_per_second
+            ));
+        }
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    fn message(&mut self, text: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_message(text.to_string());
+        }
+    }
+}
+
+fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
+    if flags.json {
+        let last: serde_json::Map<String, serde_json::Value> =
+            summary.columns.iter().cloned().zip(summary.last.iter().map(|&x| serde_json::json!(x))).collect();
+        let comparisons: Vec<_> = summary
+            .comparisons
+            .iter()
+            .map(|(what, m, t)| serde_json::json!({"what": what, "measured": m, "analytic": t, "error": m / t - 1.0}))
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({"dir": dir, "steps": summary.steps, "wall_seconds": summary.wall_seconds, "last": last, "comparisons": comparisons})
+        );
+        return;
+    }
     println!(
-        "Taylor–Green vortex, Re = 100, {n}² particles, t = 0 … {t_end}: {steps} steps in {:.2} s, {:.1} pressure iterations per step",
-        start.elapsed().as_secs_f64(),
-        pressure_iterations as f64 / steps as f64
+        "finished: {} steps in {:.1} s; results in {}",
+        summary.steps,
+        summary.wall_seconds,
+        dir.display()
     );
-    println!(
-        "  kinetic-energy decay rate: measured {measured:.4}, analytic 16π²ν = {exact:.4}, error {:+.2} %",
-        100.0 * (measured - exact) / exact
-    );
+    for (what, m, t) in &summary.comparisons {
+        println!("  {what}: measured {m:.5}, analytic {t:.5}, error {:+.2} %", (m / t - 1.0) * 100.0);
+    }
+    if !flags.quiet {
+        println!(
+            "  open {} in ParaView; pictures in {}",
+            dir.join("particles.pvd").display(),
+            dir.join("png").display()
+        );
+    }
+}
+
+fn execute(mut runner: Runner, dir: &Path, flags: OutputFlags) -> Result<(), Failure> {
+    let end = runner.setup().scene.end_time;
+    if !flags.quiet && !flags.json {
+        for w in &runner.setup().warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    let mut watch = Watch::new(flags, end);
+    let result = runner.run(&mut watch);
+    if let Some(bar) = &watch.bar {
+        bar.finish_and_clear();
+    }
+    let summary = result?;
+    report(&summary, dir, flags);
     Ok(())
 }
 
-const HELP: &str = "\
-tripsph: two- and three-phase incompressible SPH with surface tension
+fn run(
+    scene: &Path,
+    out: Option<PathBuf>,
+    set: &[String],
+    force: bool,
+    flags: OutputFlags,
+) -> Result<(), Failure> {
+    let (scene_v, source) = load(scene, set)?;
+    let setup = scene_v.build(Some(&source))?;
+    let dir = out.unwrap_or_else(|| {
+        PathBuf::from("runs")
+            .join(scene.file_stem().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned()))
+    });
+    let runner = Runner::start(setup, &source.file, &dir, force, build_info())?;
+    execute(runner, &dir, flags)
+}
 
-usage: tripsph [--help | --version]
+fn resume(dir: &Path, flags: OutputFlags) -> Result<(), Failure> {
+    let runner = Runner::resume(dir, build_info())?;
+    if !flags.quiet && !flags.json {
+        let s = runner.simulation().state();
+        println!("resuming {} at t = {:.6} (step {})", dir.display(), s.time, s.step);
+    }
+    execute(runner, dir, flags)
+}
 
-With no arguments: says what is built, then runs a Taylor–Green vortex through the projection
-solver and compares its decay with the analytic rate.
+fn check(scene: &Path, set: &[String], flags: OutputFlags) -> Result<(), Failure> {
+    let (scene_v, source) = load(scene, set)?;
+    let setup = scene_v.build(Some(&source))?;
+    let text = check::report(&setup, &source.file);
+    if flags.json {
+        println!("{}", check::json(&setup));
+    } else {
+        print!("{text}");
+    }
+    Ok(())
+}
 
-Built: SPH kernels, neighbour search, operators (crates/sph-kernels, crates/neighbor-search,
-crates/operators) and the projection solver (crates/projection). Not built yet: surface
-tension, scene files and the run, check, resume and render commands.
-";
+fn render(dir: &Path, field: &str, flags: OutputFlags) -> Result<(), Failure> {
+    let written = tripsph_io::run::render(dir, field).map_err(Failure::from)?;
+    if flags.json {
+        println!("{}", serde_json::json!({ "written": written }));
+    } else if !flags.quiet {
+        for p in written {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
 
-const STATUS: &str = "\
-tripsph: the liquid-lens run this command will start needs the surface-tension model and the
-scene reader, which are not built yet. What is built runs below: the incompressible projection
-solver on a Taylor–Green vortex.
-
-";
+/// `tripsph` alone: the paper's lens from the embedded scene, at 50², into `tripsph-lens/`.
+fn default_lens(flags: OutputFlags) -> Result<(), Failure> {
+    let scene = Scene::parse("lens-quick.ron (embedded)", DEFAULT_SCENE)?;
+    let source = Source { file: "lens-quick.ron (embedded)".into(), text: DEFAULT_SCENE.into() };
+    let setup = scene.build(Some(&source))?;
+    let dir = PathBuf::from("tripsph-lens");
+    if !flags.quiet && !flags.json {
+        println!(
+            "tripsph {}: the paper's liquid lens (equal tensions, crude circle start) at 50², t = 0 to {}, into {}/\n(`tripsph run cases/lens-crude.ron` runs the 100² case; `tripsph --help` lists the commands)",
+            env!("CARGO_PKG_VERSION"),
+            setup.scene.end_time,
+            dir.display()
+        );
+    }
+    // The default run belongs to tripsph: replace an earlier default run, nothing else.
+    let ours = std::fs::read_to_string(dir.join("manifest.json"))
+        .is_ok_and(|m| m.contains("lens-quick.ron (embedded)"));
+    let runner = Runner::start(setup, &source.file, &dir, ours, build_info())?;
+    execute(runner, &dir, flags)
+}

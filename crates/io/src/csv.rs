@@ -44,6 +44,50 @@ impl CsvWriter {
         Ok(Self { path, file, columns: columns.len(), line: String::new() })
     }
 
+    /// Continues the series at `path` after an interruption: keeps the header (which must match
+    /// `columns`) and the first `keep` rows, drops anything after them (rows the interrupted run
+    /// wrote past its last checkpoint, and a half-written last line), and reopens for appending.
+    /// Returns the writer and the kept rows.
+    pub fn resume(path: impl Into<PathBuf>, columns: &[&str], keep: usize) -> Result<(Self, Vec<Vec<f64>>)> {
+        let path = path.into();
+        let text =
+            std::fs::read_to_string(&path).map_err(|source| Error::Read { path: path.clone(), source })?;
+        let mut lines = text.lines();
+        let header = columns.join(",");
+        if lines.next() != Some(header.as_str()) {
+            return Err(Error::Format(format!("{}: the header is not `{header}`", path.display())));
+        }
+        let mut rows = Vec::with_capacity(keep);
+        let mut kept = header.clone() + "\n";
+        for line in lines.take(keep) {
+            let row: std::result::Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
+            match row {
+                Ok(r) if r.len() == columns.len() => {
+                    kept.push_str(line);
+                    kept.push('\n');
+                    rows.push(r);
+                }
+                _ => {
+                    return Err(Error::Format(format!(
+                        "{}: row {} is damaged",
+                        path.display(),
+                        rows.len() + 1
+                    )));
+                }
+            }
+        }
+        if rows.len() < keep {
+            return Err(Error::Format(format!(
+                "{}: {} rows, the checkpoint expects {keep}",
+                path.display(),
+                rows.len()
+            )));
+        }
+        crate::write_atomic(&path, kept.as_bytes())?;
+        let file = std::fs::OpenOptions::new().append(true).open(&path).map_err(|e| Error::io(&path, e))?;
+        Ok((Self { path, file, columns: columns.len(), line: String::new() }, rows))
+    }
+
     /// Appends one row; fails without writing anything if `row` does not have one value per column.
     pub fn write_row(&mut self, row: &[f64]) -> Result<()> {
         if row.len() != self.columns {

@@ -23,6 +23,20 @@ pub enum Error {
         source: std::io::Error,
     },
 
+    /// A file could not be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system reported.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// A file's contents are not what they should be.
+    #[error("{0}")]
+    Format(String),
+
     /// The path cannot name a file (empty, or ends in `..` or `/`).
     #[error("{} does not name a file; give a path that ends in a file name", path.display())]
     NotAFilePath {

@@ -26,15 +26,24 @@
 //! ```
 
 #![forbid(unsafe_code)]
+// A scene error carries the scene's text for its label; it is built once, when a run cannot
+// start, so its size costs nothing that matters.
+#![allow(clippy::result_large_err)]
 
 pub mod atomic;
 pub mod csv;
 mod error;
+pub mod picture;
+pub mod run;
+pub mod scene;
 pub mod snapshot;
+pub mod state_file;
 pub mod vtk;
 
 pub use atomic::{write_atomic, write_atomic_with};
 pub use csv::CsvWriter;
 pub use error::{Error, Result};
+pub use scene::{Scene, SceneError, SceneSetup};
 pub use snapshot::{Field, FieldValues, Snapshot};
+pub use state_file::StateFile;
 pub use vtk::{Encoding, Pvd, PvdEntry, VtuSeries, write_vtu, write_vtu_to};

@@ -220,7 +220,7 @@ fn escape(s: &str) -> String {
 }
 
 /// One data set of a PVD collection.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PvdEntry {
     /// Simulated time of the data set.
     pub time: f64,
@@ -302,6 +302,21 @@ impl VtuSeries {
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         let pvd = Pvd::create(dir.join(format!("{stem}.pvd")))?;
         Ok(Self { dir, stem: stem.to_owned(), encoding, pvd })
+    }
+
+    /// Continues a series after an interruption with the PVD entries written up to the last
+    /// checkpoint (later snapshots of the interrupted run are overwritten as the run redoes
+    /// them).
+    pub fn resume(
+        dir: impl Into<PathBuf>,
+        stem: &str,
+        encoding: Encoding,
+        entries: Vec<PvdEntry>,
+    ) -> Result<Self> {
+        let mut series = Self::create(dir, stem, encoding)?;
+        series.pvd.entries = entries;
+        series.pvd.write()?;
+        Ok(series)
     }
 
     /// Writes `snapshot` and then lists it in the PVD, so the collection never names a file that is

@@ -71,6 +71,10 @@ pub fn inverse_pair_density(
             let j = j as usize;
             *out = if j >= n || phase[j] == phase[i] {
                 if j < n && density[j] != rho_i { form_inverse(form, rho_i, density[j]) } else { 1.0 / rho_i }
+            } else if density[j] == rho_i {
+                // Different phases of equal density (the paper's lens): nothing to weigh, and
+                // the exact 1/ρ keeps the matrix symmetric where the fraction would not be.
+                1.0 / rho_i
             } else if let Some(c) = &colours {
                 let a = phase[i] as usize;
                 let (ci, cj) = (c[i * n_phases + a], c[j * n_phases + a]);

@@ -226,7 +226,35 @@ pub struct Simulation {
 impl Simulation {
     /// Validates the set-up, lays walls if the state has none and `physics.walls` asks for
     /// them, and builds the reusable search and solvers.
-    pub fn new(physics: Physics, numerics: Numerics, mut state: ParticleState) -> Result<Self, SetupError> {
+    pub fn new(physics: Physics, numerics: Numerics, state: ParticleState) -> Result<Self, SetupError> {
+        Self::set_up(physics, numerics, state, true)
+    }
+
+    /// Continues a run from a checkpoint: `state` as it was after a step (walls included) and
+    /// the run's [`Simulation::first_dt`]. Unlike [`Simulation::new`] the particles are not
+    /// reordered, so the continued run is bit-identical to one that was never interrupted.
+    pub fn restore(
+        physics: Physics,
+        numerics: Numerics,
+        state: ParticleState,
+        first_dt: Option<f64>,
+    ) -> Result<Self, SetupError> {
+        let mut sim = Self::set_up(physics, numerics, state, false)?;
+        sim.first_dt = first_dt;
+        Ok(sim)
+    }
+
+    /// Δt of the first step (the reference of the collapsing-Δt check), once a step was taken.
+    pub fn first_dt(&self) -> Option<f64> {
+        self.first_dt
+    }
+
+    fn set_up(
+        physics: Physics,
+        numerics: Numerics,
+        mut state: ParticleState,
+        reorder: bool,
+    ) -> Result<Self, SetupError> {
         for (index, p) in physics.phases.iter().enumerate() {
             if !(p.density.is_finite() && p.density > 0.0) {
                 return Err(SetupError::InvalidPhase {
@@ -266,7 +294,7 @@ impl Simulation {
             state.push_walls(&walls);
         }
         let search = NeighborSearch::new(physics.domain, kernel.support_radius())?;
-        if numerics.reorder_every.is_some() {
+        if reorder && numerics.reorder_every.is_some() {
             // Whatever order the particles came in (painted regions, a reread snapshot), start
             // with neighbours close in memory.
             state.reorder_fluid(&physics.domain, kernel.support_radius());
@@ -278,11 +306,13 @@ impl Simulation {
         let mut warnings = Vec::new();
         let mut numerics = numerics;
         let symmetric = numerics.pressure.laplacian == PressureLaplacianForm::NumberDensity
-            && (physics.phases.len() <= 2 || numerics.pressure.pair_density == PairDensity::Form);
+            && (physics.phases.len() <= 2
+                || numerics.pressure.pair_density == PairDensity::Form
+                || physics.phases.iter().all(|p| p.density == physics.phases[0].density));
         if numerics.pressure.solver.method == Method::ConjugateGradient && !symmetric {
             numerics.pressure.solver.method = Method::BiCgStab;
             warnings.push(
-                "the pressure matrix of this set-up is not symmetric (mass-weighted Laplacian, or three phases with interface-fraction pair densities): conjugate gradients replaced by BiCGSTAB".to_string(),
+                "the pressure matrix of this set-up is not symmetric (mass-weighted Laplacian, or three phases of different densities with interface-fraction pair densities): conjugate gradients replaced by BiCGSTAB".to_string(),
             );
         }
         if let crate::config::TimeStepMode::Fixed { dt } = numerics.time_step {

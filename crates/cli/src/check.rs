@@ -1,0 +1,208 @@
+//! `tripsph check`: what a run will be, before it runs — particles, h, every time-step limit and
+//! the binding one, dimensionless numbers, tensions and the wetting regime, Neumann angles and
+//! the predicted lens, memory and cost, and the scene with every default written out.
+
+use std::fmt::Write as _;
+use tripsph_io::scene::{DiagnosticPlan, SceneSetup};
+use tripsph_projection::InterfaceForce;
+use tripsph_projection::multiphase_tension::theory::LensTheory;
+use tripsph_projection::multiphase_tension::{WettingRegime, wetting_regime};
+
+/// Measured cost of one step per particle on the 2-core reference machine (the lens at 100²:
+/// about 0.25 s a step for 1.2·10⁴ particles, walls included).
+const SECONDS_PER_PARTICLE_STEP: f64 = 2.0e-5;
+
+struct Facts {
+    limits: Vec<(&'static str, f64)>,
+    binding: (&'static str, f64),
+    steps: f64,
+    seconds: f64,
+    numbers: Vec<(String, f64, String)>,
+    lenses: Vec<(String, LensTheory, f64)>,
+}
+
+fn facts(setup: &SceneSetup) -> Facts {
+    let sim = &setup.simulation;
+    let force = setup.tension.as_ref().map(|t| t as &dyn InterfaceForce);
+    let l = sim.limits(force);
+    let limits = vec![
+        ("advection", l.advection),
+        ("viscous", l.viscous),
+        ("capillary", l.capillary),
+        ("body force", l.body_force),
+    ];
+    let binding = limits
+        .iter()
+        .copied()
+        .fold(("none (fluid at rest, no forces)", f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    let steps = (setup.scene.end_time / binding.1).ceil();
+    let seconds = steps * sim.state().len() as f64 * SECONDS_PER_PARTICLE_STEP;
+
+    // Scales: L the size of the first bounded region (a drop's radius), else the box height;
+    // γ the largest pair tension; ρ, μ of the first phase.
+    let length = setup
+        .scene
+        .regions
+        .iter()
+        .find_map(|r| match &r.shape {
+            tripsph_io::scene::Shape::Circle { radius, .. } => Some(*radius),
+            tripsph_io::scene::Shape::Polygon { vertices } => {
+                let xs = vertices.iter().map(|v| v.0);
+                Some(0.5 * (xs.clone().fold(f64::NEG_INFINITY, f64::max) - xs.fold(f64::INFINITY, f64::min)))
+            }
+            _ => None,
+        })
+        .unwrap_or(setup.scene.domain.max.1 - setup.scene.domain.min.1);
+    let phases = &sim.physics().phases;
+    let gamma = setup.tensions.active_pairs().map(|p| p.2).fold(0.0, f64::max);
+    let (rho, mu) = (phases[0].density, phases[0].viscosity);
+    let speed = sim.state().velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let mut numbers = Vec::new();
+    if gamma > 0.0 && mu > 0.0 {
+        numbers.push((
+            "Oh".into(),
+            mu / (rho * gamma * length).sqrt(),
+            "μ/√(ργL): viscous over capillary".into(),
+        ));
+    }
+    if let (Some(g), true) = (sim.physics().gravity, gamma > 0.0) {
+        let drho = phases.iter().map(|p| p.density).fold(f64::NEG_INFINITY, f64::max)
+            - phases.iter().map(|p| p.density).fold(f64::INFINITY, f64::min);
+        numbers.push((
+            "Bo".into(),
+            drho * g.norm() * length * length / gamma,
+            "Δρ g L²/γ: gravity over tension".into(),
+        ));
+    }
+    if speed > 0.0 {
+        if mu > 0.0 {
+            numbers.push(("Re".into(), rho * speed * length / mu, "ρUL/μ with U the initial max|v|".into()));
+        }
+        if gamma > 0.0 {
+            numbers.push(("Ca".into(), mu * speed / gamma, "μU/γ with U the initial max|v|".into()));
+        }
+    } else if gamma > 0.0 && mu > 0.0 {
+        numbers.push((
+            "Re_cap".into(),
+            rho * gamma * length / (mu * mu),
+            "ργL/μ² (U = γ/μ, the capillary speed)".into(),
+        ));
+    }
+    let mut lenses = Vec::new();
+    for d in &setup.diagnostics {
+        if let DiagnosticPlan::Lens { top, bottom, lens } = *d {
+            let s = sim.state();
+            let area: f64 =
+                (0..s.n_fluid).filter(|&i| s.phase[i] as usize == lens).map(|i| s.reference_volume[i]).sum();
+            let t = &setup.tensions;
+            if let Some(theory) =
+                LensTheory::new(area, t.get(top, bottom), t.get(top, lens), t.get(bottom, lens))
+            {
+                lenses.push((setup.phase_names[lens].clone(), theory, area));
+            }
+        }
+    }
+    Facts { limits, binding, steps, seconds, numbers, lenses }
+}
+
+/// The human-readable report.
+pub fn report(setup: &SceneSetup, file: &str) -> String {
+    let f = facts(setup);
+    let sim = &setup.simulation;
+    let s = sim.state();
+    let n = sim.numerics();
+    let mut out = String::new();
+    let _ = writeln!(out, "scene {file}: valid");
+    if !setup.scene.description.is_empty() {
+        let _ = writeln!(out, "  {}", setup.scene.description);
+    }
+    let _ = writeln!(out, "\nparticles: {} fluid, {} wall", s.n_fluid, s.n_wall());
+    for (name, count) in setup.phase_names.iter().zip(&setup.particles_per_phase) {
+        let p = &sim.physics().phases[setup.phase_names.iter().position(|x| x == name).unwrap_or(0)];
+        let _ = writeln!(out, "  {name:<12} {count:>8} particles  ρ = {}  μ = {}", p.density, p.viscosity);
+    }
+    let _ = writeln!(out, "  Δx = {}, h = {:.5} ({:?}, h/Δx = {})", n.dx, n.h(), n.kernel, n.h_over_dx);
+    let _ = writeln!(out, "\ntime-step limits at the start (each with its factor):");
+    for (name, v) in &f.limits {
+        let mark = if *name == f.binding.0 { "  ← binds" } else { "" };
+        let _ = writeln!(
+            out,
+            "  {name:<11} {}{mark}",
+            if v.is_finite() { format!("{v:.3e}") } else { "none".into() }
+        );
+    }
+    if !setup.tensions.is_zero() {
+        let _ = writeln!(out, "\nsurface tension:");
+        for (a, b, g) in setup.tensions.active_pairs() {
+            let _ = writeln!(out, "  γ({}, {}) = {g}", setup.phase_names[a], setup.phase_names[b]);
+        }
+        if let Some(t) = &setup.tension {
+            let gs = t.csf().phase_specific();
+            let list: Vec<String> =
+                gs.iter().zip(&setup.phase_names).map(|(g, n)| format!("γ^{n} = {g:.4}")).collect();
+            let _ = writeln!(out, "  phase-specific: {}", list.join(", "));
+            if gs.len() == 3 {
+                let regime = match wetting_regime([gs[0], gs[1], gs[2]]) {
+                    WettingRegime::Spreading(a) => format!(
+                        "`{}` spreads into a film (negative phase-specific tension)",
+                        setup.phase_names[a]
+                    ),
+                    WettingRegime::Neutral(a) => {
+                        format!("`{}` has zero phase-specific tension", setup.phase_names[a])
+                    }
+                    WettingRegime::PartialWetting => "partial wetting: lenses with triple junctions".into(),
+                };
+                let _ = writeln!(out, "  regime: {regime}");
+            }
+        }
+    }
+    for (name, lens, area) in &f.lenses {
+        let [pt, pb, pl] = lens.angles.phase_angles().map(f64::to_degrees);
+        let _ = writeln!(
+            out,
+            "  lens `{name}`: A = {area:.5} → d = {:.4} (corrected eq. 13), Neumann angles {pt:.1}° / {pb:.1}° / {pl:.1}° (top / bottom / lens), cap radii {:.4} / {:.4}",
+            lens.diameter, lens.radii[0], lens.radii[1]
+        );
+    }
+    if !f.numbers.is_empty() {
+        let _ = writeln!(out, "\ndimensionless numbers:");
+        for (k, v, what) in &f.numbers {
+            let _ = writeln!(out, "  {k:<7} {v:.4}  ({what})");
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\ncost: about {:.0} steps at the binding limit, ~{:.0} s on a 2-core machine ({:.0} µs per particle-step measured); memory ~{:.0} MiB",
+        f.steps,
+        f.seconds,
+        SECONDS_PER_PARTICLE_STEP * 1e6,
+        setup.memory_estimate / 2f64.powi(20)
+    );
+    for w in &setup.warnings {
+        let _ = writeln!(out, "warning: {w}");
+    }
+    let _ = writeln!(out, "\nthe scene with every default:\n{}", setup.scene.to_ron());
+    out
+}
+
+/// The same facts as JSON.
+pub fn json(setup: &SceneSetup) -> serde_json::Value {
+    let f = facts(setup);
+    let s = setup.simulation.state();
+    serde_json::json!({
+        "valid": true,
+        "fluid_particles": s.n_fluid,
+        "wall_particles": s.n_wall(),
+        "particles_per_phase": setup.phase_names.iter().zip(&setup.particles_per_phase).map(|(n, c)| (n.clone(), *c)).collect::<std::collections::BTreeMap<_, _>>(),
+        "h": setup.simulation.numerics().h(),
+        "limits": f.limits.iter().map(|(k, v)| (k.to_string(), if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null })).collect::<serde_json::Map<_, _>>(),
+        "binding_limit": f.binding.0,
+        "estimated_steps": f.steps,
+        "estimated_seconds": f.seconds,
+        "memory_bytes": setup.memory_estimate,
+        "dimensionless": f.numbers.iter().map(|(k, v, _)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
+        "lenses": f.lenses.iter().map(|(n, l, a)| serde_json::json!({"phase": n, "area": a, "diameter": l.diameter, "angles_deg": l.angles.phase_angles().map(f64::to_degrees)})).collect::<Vec<_>>(),
+        "warnings": setup.warnings,
+        "scene": setup.scene.to_ron(),
+    })
+}

@@ -1,0 +1,101 @@
+//! The `tripsph` binary as a user meets it: `check` reports, a broken scene gets a located error
+//! with a hint and exit code 2, a run writes its folder and refuses to overwrite it, `render`
+//! draws a finished run, `--json` is machine-readable.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tripsph(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tripsph")).args(args).current_dir(cwd).output().expect("the binary runs")
+}
+
+fn case(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases").join(name)
+}
+
+fn text(o: &[u8]) -> String {
+    String::from_utf8_lossy(o).into_owned()
+}
+
+#[test]
+fn check_reports_limits_tensions_and_the_lens_prediction() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tripsph(&["check", case("lens-crude.ron").to_str().unwrap()], tmp.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    for want in [
+        "capillary",
+        "← binds",
+        "γ^lens = 0.5000",
+        "partial wetting",
+        "Neumann angles 120.0°",
+        "Oh",
+        "memory",
+        "h_over_dx",
+    ] {
+        assert!(s.contains(want), "`{want}` missing from:\n{s}");
+    }
+    let json = tripsph(&["check", case("static-drop.ron").to_str().unwrap(), "--json"], tmp.path());
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("valid JSON");
+    assert_eq!(v["binding_limit"], "capillary");
+}
+
+#[test]
+fn a_broken_scene_gets_file_line_column_and_a_hint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = std::fs::read_to_string(case("static-drop.ron")).unwrap().replace("end_time:", "end_tim:");
+    let path = tmp.path().join("broken.ron");
+    std::fs::write(&path, scene).unwrap();
+    let out = tripsph(&["check", "broken.ron"], tmp.path());
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(err.contains("broken.ron:"), "{err}");
+    assert!(err.contains("end_time"), "the nearest field is suggested: {err}");
+
+    let bad_value = tripsph(
+        &["check", case("static-drop.ron").to_str().unwrap(), "--set", "phases.1.density=-1"],
+        tmp.path(),
+    );
+    assert_eq!(bad_value.status.code(), Some(2));
+    assert!(text(&bad_value.stderr).contains("density must be positive"));
+}
+
+#[test]
+fn run_writes_a_folder_refuses_to_overwrite_and_renders() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = case("static-drop.ron");
+    let args = [
+        "run",
+        scene.to_str().unwrap(),
+        "--set",
+        "resolution=20",
+        "--set",
+        "end_time=0.02",
+        "--out",
+        "drop",
+        "--quiet",
+    ];
+    let out = tripsph(&args, tmp.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("Laplace"), "{}", text(&out.stdout));
+    for f in
+        ["manifest.json", "scene.ron", "diagnostics.csv", "particles.pvd", "state.json", "checkpoint.json"]
+    {
+        assert!(tmp.path().join("drop").join(f).exists(), "{f}");
+    }
+    let again = tripsph(&args, tmp.path());
+    assert_eq!(again.status.code(), Some(2));
+    assert!(text(&again.stderr).contains("--force"));
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    assert!(tripsph(&forced, tmp.path()).status.success());
+
+    let render = tripsph(&["render", "drop", "--field", "pressure", "--json"], tmp.path());
+    assert!(render.status.success(), "{}", text(&render.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&render.stdout).unwrap();
+    let first = v["written"][0].as_str().unwrap();
+    assert!(first.contains("render_pressure"), "{first}");
+    let bad = tripsph(&["render", "drop", "--field", "presure"], tmp.path());
+    assert_ne!(bad.status.code(), Some(0));
+    assert!(text(&bad.stderr).contains("pressure"));
+}

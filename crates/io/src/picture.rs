@@ -1,0 +1,349 @@
+//! PNG pictures made in-process, with no external program: particles coloured by phase (with a
+//! legend) or by a scalar field (with a colour bar), and line plots of time series (like the
+//! paper's figure 4). A small RGB canvas, discs and lines drawn directly, labels from the public
+//! domain 8×8 bitmap font, encoded with the `png` crate and written atomically.
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// An RGB colour.
+pub type Rgb = [u8; 3];
+
+/// An RGB raster, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Canvas {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Row-major pixels.
+    pub pixels: Vec<Rgb>,
+}
+
+const WHITE: Rgb = [255, 255, 255];
+const BLACK: Rgb = [0, 0, 0];
+const GREY: Rgb = [200, 200, 200];
+
+/// Colours of phases 0, 1, 2, ... (colour-blind-safe Okabe–Ito set), walls in grey.
+pub const PHASE_COLOURS: [Rgb; 8] = [
+    [86, 180, 233],
+    [230, 159, 0],
+    [204, 121, 167],
+    [0, 158, 115],
+    [240, 228, 66],
+    [0, 114, 178],
+    [213, 94, 0],
+    [0, 0, 0],
+];
+
+/// Viridis, sampled at nine stops and interpolated linearly; `t` in [0, 1].
+pub fn viridis(t: f64) -> Rgb {
+    const STOPS: [Rgb; 9] = [
+        [68, 1, 84],
+        [71, 44, 122],
+        [59, 81, 139],
+        [44, 113, 142],
+        [33, 144, 141],
+        [39, 173, 129],
+        [92, 200, 99],
+        [170, 220, 50],
+        [253, 231, 37],
+    ];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let x = t * (STOPS.len() - 1) as f64;
+    let k = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - k as f64;
+    let mix = |a: u8, b: u8| (a as f64 + (b as f64 - a as f64) * f).round() as u8;
+    [mix(STOPS[k][0], STOPS[k + 1][0]), mix(STOPS[k][1], STOPS[k + 1][1]), mix(STOPS[k][2], STOPS[k + 1][2])]
+}
+
+impl Canvas {
+    /// A white canvas.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self { width, height, pixels: vec![WHITE; (width * height) as usize] }
+    }
+
+    fn put(&mut self, x: i64, y: i64, c: Rgb) {
+        if x >= 0 && y >= 0 && (x as u32) < self.width && (y as u32) < self.height {
+            self.pixels[(y as u32 * self.width + x as u32) as usize] = c;
+        }
+    }
+
+    /// The pixel at (x, y).
+    pub fn get(&self, x: u32, y: u32) -> Rgb {
+        self.pixels[(y * self.width + x) as usize]
+    }
+
+    /// A filled disc.
+    pub fn disc(&mut self, cx: f64, cy: f64, r: f64, c: Rgb) {
+        let r = r.max(0.5);
+        let (x0, x1) = ((cx - r).floor() as i64, (cx + r).ceil() as i64);
+        let (y0, y1) = ((cy - r).floor() as i64, (cy + r).ceil() as i64);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let (dx, dy) = (x as f64 + 0.5 - cx, y as f64 + 0.5 - cy);
+                if dx * dx + dy * dy <= r * r {
+                    self.put(x, y, c);
+                }
+            }
+        }
+    }
+
+    /// A filled axis-aligned rectangle.
+    pub fn rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, c: Rgb) {
+        for y in y0.min(y1)..=y0.max(y1) {
+            for x in x0.min(x1)..=x0.max(x1) {
+                self.put(x, y, c);
+            }
+        }
+    }
+
+    /// A one-pixel line (Bresenham).
+    pub fn line(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), c: Rgb) {
+        if ![x0, y0, x1, y1].iter().all(|v| v.is_finite() && v.abs() < 1e6) {
+            return;
+        }
+        let (mut x, mut y, x1, y1) =
+            (x0.round() as i64, y0.round() as i64, x1.round() as i64, y1.round() as i64);
+        let (dx, dy) = ((x1 - x).abs(), -(y1 - y).abs());
+        let (sx, sy) = (if x < x1 { 1 } else { -1 }, if y < y1 { 1 } else { -1 });
+        let mut err = dx + dy;
+        loop {
+            self.put(x, y, c);
+            if x == x1 && y == y1 {
+                break;
+            }
+            let e2 = 2 * err;
+            if e2 >= dy {
+                err += dy;
+                x += sx;
+            }
+            if e2 <= dx {
+                err += dx;
+                y += sy;
+            }
+        }
+    }
+
+    /// Text in the 8×8 font, scaled by an integer factor; non-ASCII characters print as '?'.
+    pub fn text(&mut self, x: i64, y: i64, s: &str, scale: i64, c: Rgb) {
+        for (k, ch) in s.chars().enumerate() {
+            let code = if ch.is_ascii() { ch as usize } else { '?' as usize };
+            let glyph = font8x8::legacy::BASIC_LEGACY[code];
+            for (row, bits) in glyph.iter().enumerate() {
+                for col in 0..8 {
+                    if bits >> col & 1 == 1 {
+                        let (px, py) = (x + (k as i64 * 8 + col) * scale, y + row as i64 * scale);
+                        self.rect(px, py, px + scale - 1, py + scale - 1, c);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Encodes as PNG (8-bit RGB).
+    pub fn encode(&self) -> std::result::Result<Vec<u8>, png::EncodingError> {
+        let mut out = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut out, self.width, self.height);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut w = enc.write_header()?;
+            let data: Vec<u8> = self.pixels.iter().flatten().copied().collect();
+            w.write_image_data(&data)?;
+        }
+        Ok(out)
+    }
+
+    /// Writes the PNG atomically.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        let bytes = self.encode().map_err(|e| Error::Format(format!("PNG encoding failed: {e}")))?;
+        crate::write_atomic(path, &bytes)
+    }
+}
+
+/// What the particles are coloured by.
+pub enum Colouring<'a> {
+    /// Phase of each fluid particle, with the phases' names for the legend; walls grey.
+    Phase(&'a [u8], &'a [String]),
+    /// A scalar per fluid particle, with its name for the colour bar.
+    Scalar(&'a [f64], &'a str),
+}
+
+/// Particles in the box `[min, max]`: fluid particles (the first `colouring`'s length) coloured,
+/// the rest (walls) grey. `width` is the picture width; the height follows the box.
+pub fn particles(
+    positions: &[[f64; 2]],
+    colouring: &Colouring<'_>,
+    min: [f64; 2],
+    max: [f64; 2],
+    width: u32,
+    title: &str,
+) -> Canvas {
+    let margin = 40.0;
+    let bar = 110.0;
+    let span = [max[0] - min[0], max[1] - min[1]];
+    let plot_w = width as f64 - 2.0 * margin - bar;
+    let scale = plot_w / span[0];
+    let height = (span[1] * scale + 2.0 * margin).round().max(120.0) as u32;
+    let mut c = Canvas::new(width, height);
+    let to_px =
+        |p: [f64; 2]| (margin + (p[0] - min[0]) * scale, height as f64 - margin - (p[1] - min[1]) * scale);
+    let n_fluid = match colouring {
+        Colouring::Phase(p, _) => p.len(),
+        Colouring::Scalar(v, _) => v.len(),
+    };
+    let dx_px = (span[0] * span[1] / positions.len().max(1) as f64).sqrt() * scale;
+    let r = (0.5 * dx_px).max(1.0);
+    let (lo, hi) = match colouring {
+        Colouring::Scalar(v, _) => {
+            let finite = v.iter().copied().filter(|x| x.is_finite());
+            let lo = finite.clone().fold(f64::INFINITY, f64::min);
+            let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+            if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0), lo.max(0.0) + 1.0) }
+        }
+        Colouring::Phase(..) => (0.0, 1.0),
+    };
+    for (i, &p) in positions.iter().enumerate() {
+        let colour = if i >= n_fluid {
+            GREY
+        } else {
+            match colouring {
+                Colouring::Phase(ph, _) => PHASE_COLOURS[ph[i] as usize % PHASE_COLOURS.len()],
+                Colouring::Scalar(v, _) => viridis((v[i] - lo) / (hi - lo)),
+            }
+        };
+        let (x, y) = to_px(p);
+        c.disc(x, y, r, colour);
+    }
+    c.text(margin as i64, 12, title, 2, BLACK);
+    let bx = (width as f64 - bar + 10.0) as i64;
+    match colouring {
+        Colouring::Phase(_, names) => {
+            for (k, name) in names.iter().enumerate() {
+                let y = margin as i64 + 24 * k as i64;
+                c.rect(bx, y, bx + 14, y + 14, PHASE_COLOURS[k % PHASE_COLOURS.len()]);
+                c.text(bx + 20, y + 3, name, 1, BLACK);
+            }
+        }
+        Colouring::Scalar(_, name) => {
+            let (top, bottom) = (margin as i64 + 16, height as i64 - margin as i64);
+            for y in top..=bottom {
+                let t = (bottom - y) as f64 / (bottom - top).max(1) as f64;
+                c.rect(bx, y, bx + 18, y, viridis(t));
+            }
+            c.text(bx, margin as i64, name, 1, BLACK);
+            c.text(bx + 22, top, &format!("{hi:.3e}"), 1, BLACK);
+            c.text(bx + 22, bottom - 8, &format!("{lo:.3e}"), 1, BLACK);
+        }
+    }
+    c
+}
+
+/// A line plot of one or more series against x, with axes, ticks and a legend.
+pub fn plot(
+    x: &[f64],
+    series: &[(&str, &[f64])],
+    title: &str,
+    x_label: &str,
+    width: u32,
+    height: u32,
+) -> Canvas {
+    let mut c = Canvas::new(width, height);
+    let (left, right, top, bottom) = (80.0, 20.0, 40.0, 50.0);
+    let finite = |v: &[f64]| v.iter().copied().filter(|a| a.is_finite()).collect::<Vec<_>>();
+    let xs = finite(x);
+    let ys: Vec<f64> = series.iter().flat_map(|(_, v)| finite(v)).collect();
+    let range = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !lo.is_finite() {
+            (0.0, 1.0)
+        } else if hi - lo <= 1e-12 * lo.abs().max(1e-300) {
+            (lo - 0.5 * lo.abs().max(1e-12), hi + 0.5 * hi.abs().max(1e-12))
+        } else {
+            let pad = 0.05 * (hi - lo);
+            (lo - pad, hi + pad)
+        }
+    };
+    let (x0, x1) = range(&xs);
+    let (y0, y1) = range(&ys);
+    let (pw, ph) = (width as f64 - left - right, height as f64 - top - bottom);
+    let px = |v: f64| left + (v - x0) / (x1 - x0) * pw;
+    let py = |v: f64| top + ph - (v - y0) / (y1 - y0) * ph;
+    c.line((left, top), (left, top + ph), BLACK);
+    c.line((left, top + ph), (left + pw, top + ph), BLACK);
+    for k in 0..=4 {
+        let (tx, ty) = (x0 + (x1 - x0) * k as f64 / 4.0, y0 + (y1 - y0) * k as f64 / 4.0);
+        c.line((px(tx), top + ph), (px(tx), top + ph + 4.0), BLACK);
+        c.text(px(tx) as i64 - 20, (top + ph + 8.0) as i64, &format!("{tx:.3}"), 1, BLACK);
+        c.line((left - 4.0, py(ty)), (left, py(ty)), BLACK);
+        c.text(4, py(ty) as i64 - 4, &format!("{ty:.3e}"), 1, BLACK);
+    }
+    for (k, (name, v)) in series.iter().enumerate() {
+        let colour = PHASE_COLOURS[(k + 5) % PHASE_COLOURS.len()];
+        let pts: Vec<(f64, f64)> = x
+            .iter()
+            .zip(v.iter())
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(&a, &b)| (px(a), py(b)))
+            .collect();
+        for w in pts.windows(2) {
+            c.line(w[0], w[1], colour);
+        }
+        if pts.len() == 1 {
+            c.disc(pts[0].0, pts[0].1, 2.0, colour);
+        }
+        let ly = top as i64 + 6 + 14 * k as i64;
+        c.rect(left as i64 + 10, ly, left as i64 + 24, ly + 2, colour);
+        c.text(left as i64 + 30, ly - 3, name, 1, BLACK);
+    }
+    c.text(left as i64, 12, title, 2, BLACK);
+    c.text((left + pw / 2.0) as i64 - 4 * x_label.len() as i64, height as i64 - 16, x_label, 1, BLACK);
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn particles_are_drawn_where_they_are() {
+        let pos = [[0.25, 0.25], [0.75, 0.75]];
+        let names = vec!["a".to_string(), "b".to_string()];
+        let c = particles(&pos, &Colouring::Phase(&[0, 1], &names), [0.0, 0.0], [1.0, 1.0], 400, "t");
+        // Plot area 250 px wide from x = 40; y flipped.
+        let at = |p: [f64; 2]| {
+            let s = 250.0;
+            ((40.0 + p[0] * s) as u32, (c.height as f64 - 40.0 - p[1] * s) as u32)
+        };
+        let (x, y) = at(pos[0]);
+        assert_eq!(c.get(x, y), PHASE_COLOURS[0]);
+        let (x, y) = at(pos[1]);
+        assert_eq!(c.get(x, y), PHASE_COLOURS[1]);
+        let png = c.encode().unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    }
+
+    #[test]
+    fn plots_survive_degenerate_data() {
+        let c = plot(
+            &[0.0, 1.0],
+            &[("flat", &[1.0, 1.0][..]), ("nan", &[f64::NAN, 2.0][..])],
+            "x",
+            "t",
+            300,
+            200,
+        );
+        assert!(c.pixels.iter().any(|&p| p != WHITE));
+        let empty = plot(&[], &[], "empty", "t", 100, 80);
+        assert_eq!(empty.pixels.len(), 8000);
+    }
+
+    #[test]
+    fn viridis_ends() {
+        assert_eq!(viridis(0.0), [68, 1, 84]);
+        assert_eq!(viridis(1.0), [253, 231, 37]);
+        assert_eq!(viridis(f64::NAN), [68, 1, 84]);
+    }
+}

@@ -1,0 +1,763 @@
+//! A run: one folder of results from one scene, written as the simulation goes, resumable.
+//!
+//! The folder holds `scene.ron` (the scene with every default resolved), `manifest.json`
+//! (version, commit, threads, status, wall time by part of the algorithm), `diagnostics.csv`,
+//! `particles.pvd` with `particles_SSSSSSSS.vtu` snapshots, `png/` pictures and plots,
+//! `checkpoint.json` and, at the end, `state.json` (the particles a later scene may start from).
+//! Every file except the CSV is replaced atomically; the CSV is appended row by row and trimmed
+//! back to the checkpoint on resume. Whatever stops a run, every file in the folder is valid.
+//!
+//! Output times are met exactly by splitting the remaining interval into equal steps no longer
+//! than the last one, never by one short step: a sudden drop of Δt amplifies the divergence
+//! left by the approximate projection, and the pressure of that step with it.
+
+use crate::error::Error;
+use crate::picture::{self, Colouring};
+use crate::scene::{DiagnosticPlan, Scene, SceneError, SceneSetup, Source};
+use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, StateFile, VtuSeries};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tripsph_operators::{GradientCorrection, Vec2, corrected_gradient, number_density};
+use tripsph_projection::multiphase_tension::diagnostics as idiag;
+use tripsph_projection::multiphase_tension::theory::{LensTheory, laplace_jump};
+use tripsph_projection::{InterfaceForce, Simulation, StepError, StepTimings};
+
+/// File names inside a run folder.
+pub mod files {
+    /// The resolved scene.
+    pub const SCENE: &str = "scene.ron";
+    /// The manifest.
+    pub const MANIFEST: &str = "manifest.json";
+    /// The diagnostics time series.
+    pub const DIAGNOSTICS: &str = "diagnostics.csv";
+    /// The latest checkpoint.
+    pub const CHECKPOINT: &str = "checkpoint.json";
+    /// The final particles.
+    pub const STATE: &str = "state.json";
+    /// Stem of the VTU series (`particles.pvd`).
+    pub const SERIES: &str = "particles";
+    /// Pictures.
+    pub const PNG: &str = "png";
+}
+
+/// Why a run could not start, continue or finish.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The output folder already holds a run.
+    #[error("{} already holds a run (it has a {}); pass --force to overwrite it, or choose another --out", dir.display(), files::MANIFEST)]
+    Exists {
+        /// The folder.
+        dir: PathBuf,
+    },
+    /// A file could not be written or read.
+    #[error(transparent)]
+    Io(#[from] Error),
+    /// The scene (or the resumed run's scene) is not usable.
+    #[error(transparent)]
+    Scene(#[from] Box<SceneError>),
+    /// The solver stopped.
+    #[error("{0}")]
+    Step(#[from] StepError),
+    /// A stop was requested (Ctrl-C); a checkpoint was written.
+    #[error("stopped at t = {time:.6} (step {step}); the run can continue with `tripsph resume {}`", dir.display())]
+    Interrupted {
+        /// Simulated time.
+        time: f64,
+        /// Step.
+        step: u64,
+        /// The folder.
+        dir: PathBuf,
+    },
+    /// Nothing to resume.
+    #[error("{} has no {} to resume from: {reason}", dir.display(), files::CHECKPOINT)]
+    NoCheckpoint {
+        /// The folder.
+        dir: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Build facts recorded in the manifest.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct BuildInfo {
+    /// Crate version.
+    pub version: String,
+    /// Git commit the binary was built from, if known.
+    pub commit: Option<String>,
+}
+
+/// What the run reports to whoever watches it.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Simulated time.
+    pub time: f64,
+    /// End time.
+    pub end_time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Last Δt.
+    pub dt: f64,
+    /// Steps per wall-clock second since the start (or resume).
+    pub steps_per_second: f64,
+}
+
+/// The watcher of a run: progress display and stop requests.
+pub trait Observer {
+    /// Called after every step.
+    fn progress(&mut self, progress: &Progress);
+    /// True when the run should stop at the next step boundary (it then checkpoints).
+    fn stop_requested(&self) -> bool {
+        false
+    }
+    /// A message for the user (a snapshot written, a warning).
+    fn message(&mut self, _text: &str) {}
+}
+
+/// Cadence bookkeeping, part of every checkpoint.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+struct Schedule {
+    next_output: f64,
+    next_diagnostics: f64,
+    next_checkpoint: f64,
+    last_dt: f64,
+    last_pressure: (f64, f64),
+    snapshots: Vec<PvdEntry>,
+    diagnostics_rows: usize,
+    wall_seconds: f64,
+}
+
+/// `checkpoint.json`.
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    format: String,
+    state: StateFile,
+    first_dt: Option<f64>,
+    schedule: Schedule,
+}
+
+/// `manifest.json`.
+#[derive(Serialize)]
+struct Manifest<'a> {
+    tripsph: &'a BuildInfo,
+    scene_file: &'a str,
+    status: &'a str,
+    threads: usize,
+    particles: usize,
+    fluid_particles_per_phase: Vec<(String, usize)>,
+    steps: u64,
+    time: f64,
+    wall_seconds: f64,
+    wall_seconds_by_part: Vec<(&'static str, f64)>,
+    warnings: &'a [String],
+}
+
+/// The end-of-run summary: the last diagnostics row by column name.
+#[derive(Clone, Debug, Default)]
+pub struct Summary {
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Last row.
+    pub last: Vec<f64>,
+    /// Steps taken in all.
+    pub steps: u64,
+    /// Wall time of this invocation.
+    pub wall_seconds: f64,
+    /// Analytic comparisons: (what, measured, reference).
+    pub comparisons: Vec<(String, f64, f64)>,
+}
+
+/// A run in progress.
+pub struct Runner {
+    setup: SceneSetup,
+    scene_file: String,
+    dir: PathBuf,
+    build: BuildInfo,
+    columns: Vec<String>,
+    /// `None` only for a read-only view (render).
+    csv: Option<CsvWriter>,
+    rows: Vec<Vec<f64>>,
+    series: Option<VtuSeries>,
+    schedule: Schedule,
+    timings: StepTimings,
+}
+
+fn boxed(e: SceneError) -> RunError {
+    RunError::Scene(Box::new(e))
+}
+
+impl Runner {
+    /// Starts a run of `setup` in `dir`, refusing a folder that already holds a run unless
+    /// `force`. `scene_file` is recorded in the manifest.
+    pub fn start(
+        setup: SceneSetup,
+        scene_file: &str,
+        dir: &Path,
+        force: bool,
+        build: BuildInfo,
+    ) -> Result<Self, RunError> {
+        if dir.join(files::MANIFEST).exists() {
+            if !force {
+                return Err(RunError::Exists { dir: dir.to_path_buf() });
+            }
+            for f in [files::CHECKPOINT, files::STATE, files::DIAGNOSTICS] {
+                let _ = std::fs::remove_file(dir.join(f));
+            }
+        }
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        crate::write_atomic(dir.join(files::SCENE), setup.scene.to_ron().as_bytes())?;
+        let columns = columns(&setup);
+        let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
+        let csv = CsvWriter::create(dir.join(files::DIAGNOSTICS), &refs)?;
+        let series = if setup.scene.output.vtu {
+            Some(VtuSeries::create(dir, files::SERIES, Encoding::Binary)?)
+        } else {
+            None
+        };
+        let schedule = Schedule {
+            next_output: 0.0,
+            next_diagnostics: 0.0,
+            next_checkpoint: setup.checkpoint_every,
+            last_dt: f64::INFINITY,
+            last_pressure: (f64::NAN, f64::NAN),
+            snapshots: Vec::new(),
+            diagnostics_rows: 0,
+            wall_seconds: 0.0,
+        };
+        let run = Self {
+            setup,
+            scene_file: scene_file.to_string(),
+            dir: dir.to_path_buf(),
+            build,
+            columns,
+            csv: Some(csv),
+            rows: Vec::new(),
+            series,
+            schedule,
+            timings: StepTimings::default(),
+        };
+        run.write_manifest("running")?;
+        Ok(run)
+    }
+
+    /// Continues the run in `dir` from its checkpoint; the result is bit-identical to a run that
+    /// was never interrupted.
+    pub fn resume(dir: &Path, build: BuildInfo) -> Result<Self, RunError> {
+        let path = dir.join(files::CHECKPOINT);
+        let bytes = std::fs::read(&path)
+            .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: e.to_string() })?;
+        let cp: Checkpoint = serde_json::from_slice(&bytes).map_err(|e| RunError::NoCheckpoint {
+            dir: dir.to_path_buf(),
+            reason: format!("unreadable: {e}"),
+        })?;
+        let scene_path = dir.join(files::SCENE);
+        let (scene, text) = Scene::read(&scene_path).map_err(boxed)?;
+        let source = Source { file: scene_path.display().to_string(), text };
+        let setup = scene.build_with(Some(&source), Some((cp.state.state, cp.first_dt))).map_err(boxed)?;
+        let columns = columns(&setup);
+        let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
+        let (csv, rows) =
+            CsvWriter::resume(dir.join(files::DIAGNOSTICS), &refs, cp.schedule.diagnostics_rows)?;
+        let series = if setup.scene.output.vtu {
+            Some(VtuSeries::resume(dir, files::SERIES, Encoding::Binary, cp.schedule.snapshots.clone())?)
+        } else {
+            None
+        };
+        let run = Self {
+            setup,
+            scene_file: source.file,
+            dir: dir.to_path_buf(),
+            build,
+            columns,
+            csv: Some(csv),
+            rows,
+            series,
+            schedule: cp.schedule,
+            timings: StepTimings::default(),
+        };
+        run.write_manifest("running")?;
+        Ok(run)
+    }
+
+    /// The simulation.
+    pub fn simulation(&self) -> &Simulation {
+        &self.setup.simulation
+    }
+
+    /// The scene set-up.
+    pub fn setup(&self) -> &SceneSetup {
+        &self.setup
+    }
+
+    /// Runs to the end time (or until the observer asks to stop).
+    pub fn run(&mut self, observer: &mut dyn Observer) -> Result<Summary, RunError> {
+        let start = Instant::now();
+        let start_step = self.setup.simulation.state().step;
+        let wall_before = self.schedule.wall_seconds;
+        let end = self.setup.scene.end_time;
+        let eps = 1e-9 * end;
+        loop {
+            let t = self.setup.simulation.state().time;
+            if t >= self.schedule.next_diagnostics - eps {
+                self.record_diagnostics()?;
+                self.schedule.next_diagnostics = next_after(t, self.setup.diagnostics_every, eps);
+            }
+            if t >= self.schedule.next_output - eps {
+                self.write_snapshot(observer)?;
+                self.schedule.next_output = next_after(t, self.setup.output_every, eps);
+            }
+            self.schedule.wall_seconds = wall_before + start.elapsed().as_secs_f64();
+            if t >= self.schedule.next_checkpoint - eps {
+                self.schedule.next_checkpoint = next_after(t, self.setup.checkpoint_every, eps);
+                self.write_checkpoint("running")?;
+            }
+            if t >= end - eps {
+                break;
+            }
+            if observer.stop_requested() {
+                self.write_checkpoint("interrupted")?;
+                let s = self.setup.simulation.state();
+                return Err(RunError::Interrupted { time: s.time, step: s.step, dir: self.dir.clone() });
+            }
+            let target = end
+                .min(self.schedule.next_output)
+                .min(self.schedule.next_diagnostics)
+                .min(self.schedule.next_checkpoint);
+            let remaining = (target - t).max(eps);
+            let cap = remaining / (remaining / (self.schedule.last_dt * (1.0 + 1e-9))).ceil().max(1.0);
+            let force = self.setup.tension.as_mut().map(|f| f as &mut dyn InterfaceForce);
+            let info = match self.setup.simulation.step_capped(force, cap) {
+                Ok(info) => info,
+                Err(e) => {
+                    let _ = self.write_manifest(&format!("failed: {e}"));
+                    return Err(e.into());
+                }
+            };
+            self.schedule.last_dt = info.dt;
+            self.schedule.last_pressure = (info.pressure.iterations as f64, info.pressure.residual);
+            self.timings += info.timings;
+            let steps = self.setup.simulation.state().step - start_step;
+            observer.progress(&Progress {
+                time: self.setup.simulation.state().time,
+                end_time: end,
+                step: self.setup.simulation.state().step,
+                dt: info.dt,
+                steps_per_second: steps as f64 / start.elapsed().as_secs_f64().max(1e-9),
+            });
+        }
+        let s = self.setup.simulation.state();
+        StateFile::new(self.setup.phase_names.clone(), s.clone()).write(self.dir.join(files::STATE))?;
+        self.write_checkpoint("finished")?;
+        if self.setup.scene.output.png {
+            self.write_plots()?;
+        }
+        Ok(self.summary(start.elapsed().as_secs_f64()))
+    }
+
+    fn summary(&self, wall: f64) -> Summary {
+        let last = self.rows.last().cloned().unwrap_or_default();
+        let get = |name: &str| self.columns.iter().position(|c| c == name).map(|k| last[k]);
+        let mut comparisons = Vec::new();
+        for (measured, theory, what) in [
+            ("lens_diameter", "lens_theory", "lens diameter (corrected eq. 13)"),
+            ("drop_pressure_jump", "drop_laplace", "drop pressure jump (Laplace γ/R)"),
+        ] {
+            if let (Some(m), Some(t)) = (get(measured), get(theory)) {
+                comparisons.push((what.to_string(), m, t));
+            }
+        }
+        Summary {
+            columns: self.columns.clone(),
+            last,
+            steps: self.setup.simulation.state().step,
+            wall_seconds: wall,
+            comparisons,
+        }
+    }
+
+    fn write_manifest(&self, status: &str) -> Result<(), RunError> {
+        let s = self.setup.simulation.state();
+        let t = &self.timings;
+        let parts = vec![
+            ("neighbor_search", t.neighbor_search.as_secs_f64()),
+            ("operators", t.operators.as_secs_f64()),
+            ("forces_and_viscosity", t.forces.as_secs_f64()),
+            ("pressure_assembly", t.assembly.as_secs_f64()),
+            ("pressure_solve", t.pressure_solve.as_secs_f64()),
+            ("corrector", t.corrector.as_secs_f64()),
+            ("shifting", t.shifting.as_secs_f64()),
+            ("steps_total", t.total.as_secs_f64()),
+        ];
+        let manifest = Manifest {
+            tripsph: &self.build,
+            scene_file: &self.scene_file,
+            status,
+            threads: rayon::current_num_threads(),
+            particles: s.len(),
+            fluid_particles_per_phase: self
+                .setup
+                .phase_names
+                .iter()
+                .cloned()
+                .zip(self.setup.particles_per_phase.iter().copied())
+                .collect(),
+            steps: s.step,
+            time: s.time,
+            wall_seconds: self.schedule.wall_seconds,
+            wall_seconds_by_part: parts,
+            warnings: &self.setup.warnings,
+        };
+        let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Format(e.to_string()))?;
+        crate::write_atomic(self.dir.join(files::MANIFEST), text.as_bytes())?;
+        Ok(())
+    }
+
+    fn write_checkpoint(&mut self, status: &str) -> Result<(), RunError> {
+        let cp = Checkpoint {
+            format: "tripsph-checkpoint".into(),
+            state: StateFile::new(self.setup.phase_names.clone(), self.setup.simulation.state().clone()),
+            first_dt: self.setup.simulation.first_dt(),
+            schedule: self.schedule.clone(),
+        };
+        let bytes = serde_json::to_vec(&cp).map_err(|e| Error::Format(e.to_string()))?;
+        crate::write_atomic(self.dir.join(files::CHECKPOINT), &bytes)?;
+        self.write_manifest(status)
+    }
+
+    fn record_diagnostics(&mut self) -> Result<(), RunError> {
+        let row = diagnostics_row(&self.setup, self.schedule.last_dt, self.schedule.last_pressure);
+        if let Some(csv) = &mut self.csv {
+            csv.write_row(&row)?;
+        }
+        self.rows.push(row);
+        self.schedule.diagnostics_rows += 1;
+        Ok(())
+    }
+
+    fn write_snapshot(&mut self, observer: &mut dyn Observer) -> Result<(), RunError> {
+        let snapshot = snapshot(&self.setup)?;
+        if let Some(series) = &mut self.series {
+            let path = series.write(&snapshot)?;
+            self.schedule.snapshots = series.pvd().entries().to_vec();
+            observer.message(&format!("wrote {}", path.display()));
+        }
+        if self.setup.scene.output.png {
+            let dir = self.dir.join(files::PNG);
+            std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+            let canvas = particle_picture(&self.setup, &snapshot);
+            canvas.write(dir.join(format!("particles_{:08}.png", snapshot.step)))?;
+        }
+        Ok(())
+    }
+
+    fn write_plots(&self) -> Result<(), RunError> {
+        let dir = self.dir.join(files::PNG);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let col = |name: &str| -> Option<Vec<f64>> {
+            let k = self.columns.iter().position(|c| c == name)?;
+            Some(self.rows.iter().map(|r| r[k]).collect())
+        };
+        let time = col("time").unwrap_or_default();
+        let groups: [(&str, &str, &[&str]); 4] = [
+            ("energy", "kinetic energy and max |v|", &["kinetic_energy", "max_speed"]),
+            ("lens_diameter", "lens transverse diameter (fig. 4)", &["lens_diameter", "lens_theory"]),
+            ("drop", "drop pressure jump", &["drop_pressure_jump", "drop_laplace"]),
+            ("pressure_solver", "PPE iterations", &["pressure_iterations"]),
+        ];
+        for (file, title, names) in groups {
+            let data: Vec<(&str, Vec<f64>)> = names.iter().filter_map(|n| col(n).map(|v| (*n, v))).collect();
+            if data.is_empty() {
+                continue;
+            }
+            let series: Vec<(&str, &[f64])> = data.iter().map(|(n, v)| (*n, v.as_slice())).collect();
+            picture::plot(&time, &series, title, "time", 800, 500).write(dir.join(format!("{file}.png")))?;
+        }
+        Ok(())
+    }
+}
+
+fn next_after(t: f64, every: f64, eps: f64) -> f64 {
+    ((t + eps) / every).floor() * every + every
+}
+
+fn columns(setup: &SceneSetup) -> Vec<String> {
+    let mut c: Vec<String> =
+        ["time", "step", "dt", "kinetic_energy", "max_speed", "pressure_iterations", "pressure_residual"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    for d in &setup.diagnostics {
+        match d {
+            DiagnosticPlan::PhaseAreas => {
+                for n in &setup.phase_names {
+                    c.push(format!("area_{n}"));
+                    c.push(format!("interface_length_{n}"));
+                }
+            }
+            DiagnosticPlan::Lens { .. } => {
+                for n in ["lens_diameter", "lens_theory", "phi_top", "phi_bottom", "phi_lens", "lens_area"] {
+                    c.push(n.into());
+                }
+            }
+            DiagnosticPlan::Drop { .. } => {
+                for n in [
+                    "drop_radius",
+                    "drop_circularity",
+                    "drop_mode2",
+                    "drop_pressure_jump",
+                    "drop_laplace",
+                    "drop_capillary_number",
+                ] {
+                    c.push(n.into());
+                }
+            }
+        }
+    }
+    c
+}
+
+/// Phase areas, lens and drop measurements at the current state (NaN where a measurement does
+/// not apply, e.g. a lens that has not formed junctions yet).
+fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Vec<f64> {
+    let sim = &setup.simulation;
+    let s = sim.state();
+    let nf = s.n_fluid;
+    let integrals = sim.integrals();
+    let mut row = vec![
+        s.time,
+        s.step as f64,
+        if last_dt.is_finite() { last_dt } else { f64::NAN },
+        integrals.kinetic_energy,
+        integrals.max_speed,
+        pressure.0,
+        pressure.1,
+    ];
+    let dx = sim.numerics().dx;
+    let h = sim.kernel().h();
+    let n_phases = setup.phase_names.len();
+    let _ = sim.with_discretisation(|disc| {
+        for d in &setup.diagnostics {
+            match *d {
+                DiagnosticPlan::PhaseAreas => {
+                    let areas = idiag::phase_areas(&s.phase, &s.reference_volume[..nf], n_phases);
+                    let corr = GradientCorrection::new(disc);
+                    for (a, area) in areas.iter().enumerate() {
+                        let c = idiag::smoothed_colour(disc, &s.phase, a);
+                        let mut full = c.clone();
+                        full.resize(s.len(), 0.0);
+                        let g = corrected_gradient(disc, &corr, &full);
+                        row.push(*area);
+                        row.push(idiag::interface_length(&g, &disc.volumes[..nf]));
+                    }
+                }
+                DiagnosticPlan::Lens { top, bottom, lens } => {
+                    let area = idiag::phase_areas(&s.phase, &s.reference_volume[..nf], n_phases)[lens];
+                    let t = &setup.tensions;
+                    let theory =
+                        LensTheory::new(area, t.get(top, bottom), t.get(top, lens), t.get(bottom, lens));
+                    let m = idiag::measure_lens(disc, &s.position, &s.phase, top, bottom, lens, dx, 3.0 * h);
+                    let (d, ang) = m.map_or((f64::NAN, [f64::NAN; 3]), |m| {
+                        (m.diameter, m.angles[0].map(f64::to_degrees))
+                    });
+                    row.extend([d, theory.map_or(f64::NAN, |t| t.diameter), ang[0], ang[1], ang[2], area]);
+                }
+                DiagnosticPlan::Drop { phase } => {
+                    let mut pts = Vec::new();
+                    let c = idiag::smoothed_colour(disc, &s.phase, phase);
+                    for other in (0..n_phases).filter(|&b| b != phase) {
+                        pts.extend(idiag::interface_points(
+                            disc,
+                            &s.position,
+                            &s.phase,
+                            &c,
+                            phase,
+                            other,
+                            dx,
+                        ));
+                    }
+                    let area = idiag::phase_areas(&s.phase, &s.reference_volume[..nf], n_phases)[phase];
+                    let radius = (area / std::f64::consts::PI).sqrt();
+                    let gamma = (0..n_phases)
+                        .map(|b| if b == phase { 0.0 } else { setup.tensions.get(phase, b) })
+                        .fold(0.0, f64::max);
+                    let shape = idiag::circularity(&pts, 6);
+                    let centre = shape.map_or(Vec2::new(f64::NAN, f64::NAN), |(_, c)| c.centre);
+                    let mode2 = mode_two(&pts, centre, radius);
+                    let circle = idiag::Circle { centre, radius };
+                    let dp = idiag::pressure_jump(&s.position[..nf], &s.pressure[..nf], &circle, 3.0 * h)
+                        .unwrap_or(f64::NAN);
+                    let mu = sim.physics().phases[phase].viscosity;
+                    row.extend([
+                        shape.map_or(f64::NAN, |(_, c)| c.radius),
+                        shape.map_or(f64::NAN, |(k, _)| k),
+                        mode2,
+                        dp,
+                        if gamma > 0.0 { laplace_jump(gamma, radius) } else { f64::NAN },
+                        if gamma > 0.0 { mu * integrals.max_speed / gamma } else { f64::NAN },
+                    ]);
+                }
+            }
+        }
+    });
+    row.resize(columns(setup).len(), f64::NAN);
+    row
+}
+
+/// The cos 2θ coefficient of the interface radius about `centre`, over R: the signed mode-2
+/// deformation of an oscillating drop.
+fn mode_two(points: &[Vec2], centre: Vec2, radius: f64) -> f64 {
+    if points.len() < 8 || !centre.x.is_finite() {
+        return f64::NAN;
+    }
+    // Least squares on r(θ) = a0 + a2 cos 2θ + b2 sin 2θ.
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for p in points {
+        let d = p - centre;
+        let th = d.y.atan2(d.x);
+        let row = nalgebra::Vector3::new(1.0, (2.0 * th).cos(), (2.0 * th).sin());
+        ata += row * row.transpose();
+        atb += row * d.norm();
+    }
+    ata.lu().solve(&atb).map_or(f64::NAN, |c| c.y / radius)
+}
+
+fn snapshot(setup: &SceneSetup) -> Result<Snapshot, Error> {
+    let sim = &setup.simulation;
+    let s = sim.state();
+    let (n, nf) = (s.len(), s.n_fluid);
+    let mut snap = Snapshot::from_state(s)?;
+    let psi = sim
+        .with_discretisation(|disc| number_density(disc.neighbors, disc.pairs))
+        .map_err(|e| Error::Format(e.to_string()))?;
+    snap.push(Field::scalar("number_density", psi))?;
+    snap.push(Field::scalar("speed", s.velocity.iter().map(|v| v.norm()).collect()))?;
+    snap.push(Field::integer(
+        "id",
+        s.id.iter().map(|&i| i as i32).chain(std::iter::repeat_n(-1, n - nf)).collect(),
+    ))?;
+    if let Some(t) = &setup.tension {
+        let f = t.fields();
+        // The tension fields are from the last step's r*; before the first step there are none.
+        if f.force.len() == nf {
+            let pad =
+                |v: &[f64]| v.iter().copied().chain(std::iter::repeat_n(0.0, n - nf)).collect::<Vec<_>>();
+            snap.push(Field::vector(
+                "tension_force",
+                f.force.iter().map(|v| [v.x, v.y]).chain(std::iter::repeat_n([0.0, 0.0], n - nf)).collect(),
+            ))?;
+            let mut curvature = vec![0.0; nf];
+            for (k, &a) in f.phases.iter().enumerate() {
+                snap.push(Field::scalar(format!("colour_{}", setup.phase_names[a]), pad(&f.colour[k])))?;
+                snap.push(Field::scalar(
+                    format!("curvature_{}", setup.phase_names[a]),
+                    pad(&f.curvature[k]),
+                ))?;
+                for (c, &kappa) in curvature.iter_mut().zip(&f.curvature[k]) {
+                    if *c == 0.0 {
+                        *c = kappa;
+                    }
+                }
+            }
+            snap.push(Field::scalar("curvature", pad(&curvature)))?;
+        }
+    }
+    Ok(snap)
+}
+
+fn particle_picture(setup: &SceneSetup, snap: &Snapshot) -> picture::Canvas {
+    let sim = &setup.simulation;
+    let s = sim.state();
+    let nf = s.n_fluid;
+    let d = sim.physics().domain;
+    let field = setup.scene.output.png_field.as_str();
+    let title = format!("t = {:.4}   {field}", s.time);
+    let values: Option<Vec<f64>> = match field {
+        "phase" => None,
+        "pressure" => Some(s.pressure[..nf].to_vec()),
+        "speed" => Some(s.velocity[..nf].iter().map(|v| v.norm()).collect()),
+        "tension_force" => match snap.field("tension_force") {
+            Some(crate::FieldValues::Vector(v)) => {
+                Some(v[..nf].iter().map(|f| (f[0] * f[0] + f[1] * f[1]).sqrt()).collect())
+            }
+            _ => Some(vec![0.0; nf]),
+        },
+        _ => match snap.field("curvature") {
+            Some(crate::FieldValues::Scalar(v)) => Some(v[..nf].to_vec()),
+            _ => Some(vec![0.0; nf]),
+        },
+    };
+    let colouring = match &values {
+        None => Colouring::Phase(&s.phase, &setup.phase_names),
+        Some(v) => Colouring::Scalar(v, field),
+    };
+    picture::particles(snap.positions(), &colouring, d.min, d.max, setup.scene.output.png_size, &title)
+}
+
+/// Draws the latest state of the run in `dir` (its checkpoint) coloured by `field`, and the plots
+/// of its diagnostics; returns the files written.
+pub fn render(dir: &Path, field: &str) -> Result<Vec<PathBuf>, RunError> {
+    let fields = ["phase", "pressure", "speed", "tension_force", "curvature"];
+    if !fields.contains(&field) {
+        let hint =
+            crate::scene::suggest(field, fields).map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+        return Err(RunError::Io(Error::Format(format!(
+            "unknown field `{field}`{hint}; choose one of {}",
+            fields.join(", ")
+        ))));
+    }
+    let mut runner = Runner::resume_quietly(dir)?;
+    runner.setup.scene.output.png_field = field.to_string();
+    let snap = snapshot(&runner.setup)?;
+    let out = dir.join(files::PNG);
+    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let path = out.join(format!("render_{field}_{:08}.png", snap.step));
+    particle_picture(&runner.setup, &snap).write(&path)?;
+    runner.write_plots()?;
+    let mut written = vec![path];
+    for f in ["energy", "lens_diameter", "drop", "pressure_solver"] {
+        let p = out.join(format!("{f}.png"));
+        if p.exists() {
+            written.push(p);
+        }
+    }
+    Ok(written)
+}
+
+impl Runner {
+    /// The run in `dir` as of its checkpoint, without touching its files (for rendering).
+    fn resume_quietly(dir: &Path) -> Result<Self, RunError> {
+        let path = dir.join(files::CHECKPOINT);
+        let bytes = std::fs::read(&path)
+            .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: e.to_string() })?;
+        let cp: Checkpoint = serde_json::from_slice(&bytes).map_err(|e| RunError::NoCheckpoint {
+            dir: dir.to_path_buf(),
+            reason: format!("unreadable: {e}"),
+        })?;
+        let scene_path = dir.join(files::SCENE);
+        let (scene, text) = Scene::read(&scene_path).map_err(boxed)?;
+        let source = Source { file: scene_path.display().to_string(), text };
+        let setup = scene.build_with(Some(&source), Some((cp.state.state, cp.first_dt))).map_err(boxed)?;
+        let columns = columns(&setup);
+        let text = std::fs::read_to_string(dir.join(files::DIAGNOSTICS)).unwrap_or_default();
+        let rows: Vec<Vec<f64>> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split(',').map(str::parse::<f64>).collect::<Result<Vec<_>, _>>().ok())
+            .filter(|r| r.len() == columns.len())
+            .collect();
+        Ok(Self {
+            setup,
+            scene_file: source.file,
+            dir: dir.to_path_buf(),
+            build: BuildInfo::default(),
+            columns,
+            csv: None,
+            rows,
+            series: None,
+            schedule: cp.schedule,
+            timings: StepTimings::default(),
+        })
+    }
+}

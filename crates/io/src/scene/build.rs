@@ -1,0 +1,944 @@
+//! From a parsed scene to solver inputs: every rule a well-formed scene can still break is
+//! checked here, each error naming its field, and the particles are laid out and painted.
+
+use super::parse::{SceneError, suggest};
+use super::*;
+use crate::state_file::StateFile;
+use miette::NamedSource;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use tripsph_neighbor_search::Domain;
+use tripsph_operators::Vec2;
+use tripsph_projection::linear::{Method, Preconditioner};
+use tripsph_projection::multiphase_tension::{CsfParams, TensionError, TensionTable};
+use tripsph_projection::{
+    Numerics, ParticleState, PhaseProperties, Physics, ShiftingKind, ShiftingSettings, Simulation,
+    SurfaceTension, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
+};
+
+/// A diagnostic with its phases resolved to indices.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DiagnosticPlan {
+    /// Per-phase areas and interface lengths.
+    PhaseAreas,
+    /// A lens (top, bottom, lens).
+    Lens {
+        /// Upper layer.
+        top: usize,
+        /// Lower layer.
+        bottom: usize,
+        /// Lens phase.
+        lens: usize,
+    },
+    /// A drop of this phase.
+    Drop {
+        /// The drop phase.
+        phase: usize,
+    },
+}
+
+/// A scene made ready to run.
+pub struct SceneSetup {
+    /// The scene with every default resolved.
+    pub scene: Scene,
+    /// The simulation, walls laid.
+    pub simulation: Simulation,
+    /// The tension model, or `None` when no pair has tension (no tension pass at all).
+    pub tension: Option<SurfaceTension>,
+    /// The pairwise tensions (all zero without tension).
+    pub tensions: TensionTable,
+    /// Phase names, by index.
+    pub phase_names: Vec<String>,
+    /// Fluid particles per phase.
+    pub particles_per_phase: Vec<usize>,
+    /// Simulated time between snapshots.
+    pub output_every: f64,
+    /// Simulated time between diagnostics rows.
+    pub diagnostics_every: f64,
+    /// Simulated time between checkpoints.
+    pub checkpoint_every: f64,
+    /// Diagnostics to record.
+    pub diagnostics: Vec<DiagnosticPlan>,
+    /// Estimated memory of the run in bytes.
+    pub memory_estimate: f64,
+    /// Things worth saying that do not stop the run.
+    pub warnings: Vec<String>,
+}
+
+/// Where a scene came from, for error spans and relative paths.
+#[derive(Clone, Debug)]
+pub struct Source {
+    /// The file name as the user gave it.
+    pub file: String,
+    /// Its text.
+    pub text: String,
+}
+
+/// Bytes per particle: ~50 neighbours × (4 B index + 32 B of kernel data), three sparse matrices
+/// of ~50 entries × 16 B (PPE, its ILU(0), the viscous matrix), and some 40 f64 fields.
+const BYTES_PER_PARTICLE: f64 = 50.0 * 36.0 + 3.0 * 50.0 * 16.0 + 40.0 * 8.0;
+
+struct Ctx<'a> {
+    file: String,
+    text: Option<&'a str>,
+}
+
+impl Ctx<'_> {
+    fn invalid(&self, field: impl Into<String>, rule: impl Into<String>, help: Option<String>) -> SceneError {
+        let field = field.into();
+        let span = self.text.and_then(|t| locate(t, &field));
+        SceneError::Invalid {
+            file: self.file.clone(),
+            field,
+            rule: rule.into(),
+            src: span.and(self.text.map(|t| NamedSource::new(self.file.clone(), t.to_string()))),
+            span: span.map(Into::into),
+            help,
+        }
+    }
+}
+
+/// Finds a field path (`phases[lens].density`, `regions[2].shape`, `end_time`) in the text by
+/// searching forward for each key in turn: good enough to point at the line in a hand-written
+/// scene; when a key is not written (a default), no span is given.
+fn locate(text: &str, field: &str) -> Option<(usize, usize)> {
+    let mut pos = 0;
+    let mut last = None;
+    for part in field.split('.') {
+        let (key, index) = match part.split_once('[') {
+            Some((k, rest)) => (k, Some(rest.trim_end_matches(']'))),
+            None => (part, None),
+        };
+        let found = find_key(&text[pos..], key)? + pos;
+        pos = found + key.len();
+        last = Some((found, key.len()));
+        if let Some(index) = index {
+            if let Ok(k) = index.parse::<usize>() {
+                // The k-th opening parenthesis after the key's bracket: items are `( ... )`.
+                let mut depth = 0i32;
+                let mut count = 0usize;
+                let start = text[pos..].find('[')? + pos + 1;
+                let mut at = None;
+                for (b, c) in text[start..].char_indices() {
+                    match c {
+                        '(' if depth == 0 => {
+                            if count == k {
+                                at = Some(start + b);
+                                break;
+                            }
+                            count += 1;
+                            depth += 1;
+                        }
+                        '(' | '[' | '{' => depth += 1,
+                        ')' | ']' | '}' => {
+                            depth -= 1;
+                            if depth < 0 {
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                pos = at?;
+                last = Some((pos, 1));
+            } else {
+                let quoted = format!("\"{index}\"");
+                let found = text[pos..].find(&quoted)? + pos;
+                pos = found;
+                last = Some((found, quoted.len()));
+            }
+        }
+    }
+    last
+}
+
+/// Offset of `key` followed by `:` (a field), not part of a longer identifier.
+fn find_key(text: &str, key: &str) -> Option<usize> {
+    let mut from = 0;
+    while let Some(k) = text[from..].find(key) {
+        let at = from + k;
+        let before_ok =
+            at == 0 || !text[..at].chars().next_back().is_some_and(|c| c.is_alphanumeric() || c == '_');
+        let after = &text[at + key.len()..];
+        let after_ok = after.trim_start().starts_with(':') || after.trim_start().starts_with('"');
+        let quoted = at > 0 && text[..at].ends_with('"');
+        if before_ok && (after_ok || quoted) {
+            return Some(at);
+        }
+        from = at + key.len();
+    }
+    None
+}
+
+fn finite_positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+impl Shape {
+    /// True when `p` is inside.
+    pub fn contains(&self, p: Vec2) -> bool {
+        match self {
+            Shape::Rectangle { min, max } => p.x > min.0 && p.x < max.0 && p.y > min.1 && p.y < max.1,
+            Shape::Circle { centre, radius } => (p - Vec2::new(centre.0, centre.1)).norm() < *radius,
+            Shape::HalfPlane { point, normal } => {
+                (p - Vec2::new(point.0, point.1)).dot(&Vec2::new(normal.0, normal.1)) > 0.0
+            }
+            Shape::Polygon { vertices } => {
+                // Even–odd rule.
+                let mut inside = false;
+                let n = vertices.len();
+                for k in 0..n {
+                    let (a, b) = (vertices[k], vertices[(k + 1) % n]);
+                    if (a.1 > p.y) != (b.1 > p.y) && p.x < a.0 + (p.y - a.1) * (b.0 - a.0) / (b.1 - a.1) {
+                        inside = !inside;
+                    }
+                }
+                inside
+            }
+        }
+    }
+
+    /// Axis-aligned bounding box, or `None` for an unbounded shape.
+    fn bounds(&self) -> Option<((f64, f64), (f64, f64))> {
+        match self {
+            Shape::Rectangle { min, max } => Some((*min, *max)),
+            Shape::Circle { centre, radius } => {
+                Some(((centre.0 - radius, centre.1 - radius), (centre.0 + radius, centre.1 + radius)))
+            }
+            Shape::Polygon { vertices } => {
+                let (mut lo, mut hi) =
+                    ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
+                for v in vertices {
+                    lo = (lo.0.min(v.0), lo.1.min(v.1));
+                    hi = (hi.0.max(v.0), hi.1.max(v.1));
+                }
+                Some((lo, hi))
+            }
+            Shape::HalfPlane { .. } => None,
+        }
+    }
+}
+
+impl Scene {
+    /// Δx from `resolution` or `spacing`.
+    pub fn spacing(&self) -> Option<f64> {
+        match (self.resolution, self.spacing) {
+            (Some(r), None) => Some(1.0 / r),
+            (None, Some(s)) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// Checks every rule and builds the run. `source` gives the file name and text for error
+    /// spans, and the directory that relative paths start from.
+    pub fn build(&self, source: Option<&Source>) -> Result<SceneSetup, SceneError> {
+        self.build_with(source, None)
+    }
+
+    /// [`Scene::build`] around a restored state (a checkpoint's particles, walls included, and
+    /// the run's first Δt) instead of a fresh lattice: what `tripsph resume` uses.
+    pub fn build_with(
+        &self,
+        source: Option<&Source>,
+        restored: Option<(ParticleState, Option<f64>)>,
+    ) -> Result<SceneSetup, SceneError> {
+        let ctx = Ctx {
+            file: source.map_or_else(|| "<scene>".to_string(), |s| s.file.clone()),
+            text: source.map(|s| s.text.as_str()),
+        };
+        let base_dir: PathBuf =
+            source.and_then(|s| Path::new(&s.file).parent().map(Path::to_path_buf)).unwrap_or_default();
+        let mut warnings = Vec::new();
+
+        // Domain and spacing.
+        let d = &self.domain;
+        if !(d.max.0 > d.min.0
+            && d.max.1 > d.min.1
+            && [d.min.0, d.min.1, d.max.0, d.max.1].iter().all(|x| x.is_finite()))
+        {
+            return Err(ctx.invalid(
+                "domain.max",
+                format!("the box {:?}..{:?} is empty", d.min, d.max),
+                Some("max must exceed min on both axes".into()),
+            ));
+        }
+        let dx = match (self.resolution, self.spacing) {
+            (Some(_), Some(_)) => {
+                return Err(ctx.invalid(
+                    "spacing",
+                    "both `resolution` and `spacing` are given",
+                    Some("keep one of them".into()),
+                ));
+            }
+            (None, None) => {
+                return Err(ctx.invalid(
+                    "resolution",
+                    "neither `resolution` nor `spacing` is given",
+                    Some("add e.g. `resolution: 100` (particles per unit length)".into()),
+                ));
+            }
+            (Some(r), None) if !finite_positive(r) => {
+                return Err(ctx.invalid("resolution", format!("must be positive, got {r}"), None));
+            }
+            (None, Some(s)) if !finite_positive(s) => {
+                return Err(ctx.invalid("spacing", format!("must be positive, got {s}"), None));
+            }
+            _ => self.spacing().expect("one of the two"),
+        };
+        let lengths = [d.max.0 - d.min.0, d.max.1 - d.min.1];
+        for (axis, &l) in lengths.iter().enumerate() {
+            let cells = l / dx;
+            if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+                let field = if self.resolution.is_some() { "resolution" } else { "spacing" };
+                return Err(ctx.invalid(
+                    field,
+                    format!(
+                        "the domain's {} length {l} is not a whole number of spacings Δx = {dx} ({cells:.3})",
+                        ["x", "y"][axis]
+                    ),
+                    Some("choose a resolution that divides the box, e.g. a multiple of 1/length".into()),
+                ));
+            }
+        }
+        // Memory, before anything is allocated.
+        let n_lattice = lengths[0] / dx * (lengths[1] / dx);
+        let memory_estimate = n_lattice * 1.2 * BYTES_PER_PARTICLE;
+        let limit = available_memory().map(|a| 0.8 * a).unwrap_or(f64::INFINITY).min(2f64.powi(50));
+        if memory_estimate > limit {
+            return Err(ctx.invalid(
+                if self.resolution.is_some() { "resolution" } else { "spacing" },
+                format!(
+                    "{n_lattice:.3e} particles need about {:.1} GiB, more than the {:.1} GiB this machine has free",
+                    memory_estimate / 2f64.powi(30),
+                    limit / 0.8 / 2f64.powi(30)
+                ),
+                Some("lower the resolution".into()),
+            ));
+        }
+        if !(0.5..=4.0).contains(&self.h_over_dx) {
+            return Err(ctx.invalid(
+                "h_over_dx",
+                format!("{} is outside [0.5, 4]", self.h_over_dx),
+                Some("SPH sums need h/Δx of about 1 to 2; 1.3 is the default".into()),
+            ));
+        }
+
+        // Phases.
+        if self.phases.is_empty() {
+            return Err(ctx.invalid(
+                "phases",
+                "no phases",
+                Some("add at least one `(name: \"fluid\", density: 1.0, viscosity: 1.0)`".into()),
+            ));
+        }
+        if self.phases.len() > 255 {
+            return Err(ctx.invalid("phases", format!("{} phases; at most 255", self.phases.len()), None));
+        }
+        let names: Vec<String> = self.phases.iter().map(|p| p.name.clone()).collect();
+        for (k, p) in self.phases.iter().enumerate() {
+            let field = |f: &str| format!("phases[{}].{f}", p.name);
+            if names[..k].contains(&p.name) {
+                return Err(ctx.invalid(
+                    format!("phases[{k}].name"),
+                    format!("the name `{}` is used twice", p.name),
+                    None,
+                ));
+            }
+            if !finite_positive(p.density) {
+                return Err(ctx.invalid(
+                    field("density"),
+                    format!("density must be positive, got {}", p.density),
+                    None,
+                ));
+            }
+            if !(p.viscosity.is_finite() && p.viscosity >= 0.0) {
+                return Err(ctx.invalid(
+                    field("viscosity"),
+                    format!("viscosity must be zero or positive, got {}", p.viscosity),
+                    None,
+                ));
+            }
+        }
+        let phase_index = |name: &str, field: String| -> Result<usize, SceneError> {
+            names.iter().position(|n| n == name).ok_or_else(|| {
+                let hint = suggest(name, names.iter().map(String::as_str))
+                    .map(|s| format!("did you mean `{s}`? Phases: {}", names.join(", ")))
+                    .unwrap_or_else(|| format!("the phases are {}", names.join(", ")));
+                ctx.invalid(field, format!("unknown phase `{name}`"), Some(hint))
+            })
+        };
+
+        // Tensions.
+        let mut tensions = TensionTable::new(names.len());
+        for (a, row) in &self.tension {
+            let ia = phase_index(a, format!("tension.{a}"))?;
+            for (b, &g) in row {
+                let field = format!("tension.{a}.{b}");
+                let ib = phase_index(b, field.clone())?;
+                let before = tensions.get(ia, ib);
+                if ia != ib && before != 0.0 && before != g {
+                    return Err(ctx.invalid(
+                        field,
+                        format!("γ between `{a}` and `{b}` is given twice, as {before} and {g}"),
+                        Some("give each pair once".into()),
+                    ));
+                }
+                tensions.set(ia, ib, g).map_err(|e| match e {
+                    TensionError::SelfPair { .. } => ctx.invalid(
+                        field.clone(),
+                        format!("a tension of `{a}` with itself"),
+                        Some("tensions are between two different phases".into()),
+                    ),
+                    _ => ctx.invalid(
+                        field.clone(),
+                        format!("tension must be zero or positive, got {g}"),
+                        Some(
+                            "a spreading phase comes from the triple (γ^a < 0), not from a negative pair"
+                                .into(),
+                        ),
+                    ),
+                })?;
+            }
+        }
+        let phase_specific = tensions.phase_specific().map_err(|e| match e {
+            TensionError::IllPosed { sum, .. } => {
+                let g = |a: usize, b: usize| tensions.get(a, b);
+                ctx.invalid(
+                    "tension",
+                    format!(
+                        "the triple γ({0},{1}) = {3}, γ({0},{2}) = {4}, γ({1},{2}) = {5} is ill-posed: γ^1γ^2 + γ^1γ^3 + γ^2γ^3 = {sum:.4} ≤ 0",
+                        names[0], names[1], names[2], g(0, 1), g(0, 2), g(1, 2)
+                    ),
+                    Some("one tension exceeds the sum of the other two: lower it (total spreading has no stable three-phase solution in this model)".into()),
+                )
+            }
+            other => ctx.invalid("tension", other.to_string(), None),
+        })?;
+        if let Some(a) = phase_specific.iter().position(|&g| g < 0.0) {
+            warnings.push(format!(
+                "phase `{}` has a negative phase-specific tension {:.4}: it spreads into a film between the others",
+                names[a], phase_specific[a]
+            ));
+        }
+
+        // Particles: from the lattice and regions, or a checkpoint's state when restoring.
+        let restoring = restored.is_some();
+        let domain =
+            Domain::new([d.min.0, d.min.1], [d.max.0, d.max.1]).with_periodic([d.periodic.0, d.periodic.1]);
+        let (positions, phase, volumes) = if let Some((state, _)) = &restored {
+            if let Some(&bad) = state.phase.iter().find(|&&p| p as usize >= names.len()) {
+                return Err(ctx.invalid(
+                    "phases",
+                    format!("the checkpoint has phase {bad}, the scene only {} phases", names.len()),
+                    None,
+                ));
+            }
+            (Vec::new(), state.phase.clone(), Vec::new())
+        } else {
+            let (mut positions, cell_volume) = match self.lattice {
+                Lattice::Square => (square_lattice(&domain, dx), dx * dx),
+                Lattice::Hexagonal => hexagonal_lattice(&domain, dx),
+            };
+            let mut phase = vec![0u8; positions.len()];
+            let mut volumes = vec![cell_volume; positions.len()];
+            if let Initial::Run { path, keep } = &self.initial {
+                let full = base_dir.join(path);
+                let earlier = StateFile::read(&full).map_err(|e| {
+                    ctx.invalid("initial.path", format!("cannot use `{}`: {e}", full.display()), Some("give the state.json (or a checkpoint) of an earlier run, relative to the scene file".into()))
+                })?;
+                let keep_ids: Vec<(u8, u8)> = keep
+                    .iter()
+                    .map(|name| {
+                        let here = phase_index(name, format!("initial.keep[{name}]"))? as u8;
+                        let there = earlier.phase_names.iter().position(|n| n == name).ok_or_else(|| {
+                            ctx.invalid(
+                                format!("initial.keep[{name}]"),
+                                format!(
+                                    "the earlier run has no phase `{name}` (it has {})",
+                                    earlier.phase_names.join(", ")
+                                ),
+                                None,
+                            )
+                        })? as u8;
+                        Ok((there, here))
+                    })
+                    .collect::<Result<_, SceneError>>()?;
+                let s = &earlier.state;
+                let nf = s.n_fluid;
+                positions = s.position[..nf].to_vec();
+                volumes = s.reference_volume[..nf].to_vec();
+                phase = s.phase[..nf]
+                    .iter()
+                    .map(|p| keep_ids.iter().find(|(there, _)| there == p).map_or(u8::MAX, |&(_, here)| here))
+                    .collect();
+            } else if let Some(p) = self.perturbation {
+                if !(0.0..=0.4).contains(&p.amplitude) {
+                    return Err(ctx.invalid(
+                        "perturbation.amplitude",
+                        format!("{} is outside [0, 0.4] (a fraction of Δx)", p.amplitude),
+                        None,
+                    ));
+                }
+                let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
+                for x in positions.iter_mut() {
+                    let a = p.amplitude * dx;
+                    *x = Vec2::new(x.x + rng.random_range(-a..=a), x.y + rng.random_range(-a..=a));
+                }
+            }
+            let repaint: Vec<bool> =
+                phase.iter().map(|&p| p == u8::MAX || matches!(self.initial, Initial::Lattice)).collect();
+            for (i, p) in phase.iter_mut().enumerate() {
+                if repaint[i] {
+                    *p = 0;
+                }
+            }
+            for (k, region) in self.regions.iter().enumerate() {
+                let field = format!("regions[{k}]");
+                let id = phase_index(&region.phase, format!("{field}.phase"))? as u8;
+                match &region.shape {
+                    Shape::Circle { radius, .. } if !finite_positive(*radius) => {
+                        return Err(ctx.invalid(
+                            format!("{field}.shape"),
+                            format!("circle radius must be positive, got {radius}"),
+                            None,
+                        ));
+                    }
+                    Shape::Polygon { vertices } if vertices.len() < 3 => {
+                        return Err(ctx.invalid(
+                            format!("{field}.shape"),
+                            format!("a polygon needs at least 3 vertices, got {}", vertices.len()),
+                            None,
+                        ));
+                    }
+                    Shape::HalfPlane { normal, .. } if normal.0 == 0.0 && normal.1 == 0.0 => {
+                        return Err(ctx.invalid(format!("{field}.shape"), "half-plane normal is zero", None));
+                    }
+                    _ => {}
+                }
+                if let Some((lo, hi)) = region.shape.bounds()
+                    && (hi.0 <= d.min.0 || lo.0 >= d.max.0 || hi.1 <= d.min.1 || lo.1 >= d.max.1)
+                {
+                    return Err(ctx.invalid(
+                        format!("{field}.shape"),
+                        format!("the region {lo:?}..{hi:?} lies outside the domain {:?}..{:?}", d.min, d.max),
+                        None,
+                    ));
+                }
+                for (i, &x) in positions.iter().enumerate() {
+                    if repaint[i] && region.shape.contains(x) {
+                        phase[i] = id;
+                    }
+                }
+            }
+            (positions, phase, volumes)
+        };
+        let mut particles_per_phase = vec![0usize; names.len()];
+        for &p in &phase {
+            particles_per_phase[p as usize] += 1;
+        }
+        if let Some(empty) = particles_per_phase.iter().position(|&c| c == 0) {
+            return Err(ctx.invalid(
+                format!("phases[{}]", names[empty]),
+                format!(
+                    "phase `{}` has no particles: no region paints any lattice point with it",
+                    names[empty]
+                ),
+                Some("enlarge its region, refine the resolution, or remove the phase".into()),
+            ));
+        }
+
+        // Velocity.
+        let velocity: Vec<Vec2> =
+            positions.iter().map(|&x| initial_velocity(self.velocity.as_ref(), x)).collect();
+        if !restoring && positions.is_empty() {
+            return Err(ctx.invalid("domain", "no particles", None));
+        }
+
+        // Walls.
+        let periodic = [d.periodic.0, d.periodic.1];
+        let walls = match &self.walls.sides {
+            Sides::All => {
+                WallSides { left: !periodic[0], right: !periodic[0], bottom: !periodic[1], top: !periodic[1] }
+            }
+            Sides::None => WallSides::NONE,
+            Sides::Only(list) => {
+                let mut w = WallSides::NONE;
+                for s in list {
+                    match s.as_str() {
+                        "left" => w.left = true,
+                        "right" => w.right = true,
+                        "bottom" => w.bottom = true,
+                        "top" => w.top = true,
+                        other => {
+                            let hint = suggest(other, ["left", "right", "bottom", "top"])
+                                .map(|s| format!("did you mean `{s}`?"));
+                            return Err(ctx.invalid(
+                                "walls.sides",
+                                format!("unknown side `{other}` (left, right, bottom, top)"),
+                                hint,
+                            ));
+                        }
+                    }
+                }
+                w
+            }
+        };
+        for (axis, (lo, hi, name)) in
+            [(walls.left, walls.right, "x"), (walls.bottom, walls.top, "y")].into_iter().enumerate()
+        {
+            if periodic[axis] && (lo || hi) {
+                return Err(ctx.invalid(
+                    "walls.sides",
+                    format!("a wall on the periodic {name} axis"),
+                    Some("drop the wall or the periodicity".into()),
+                ));
+            }
+            if !(periodic[axis] || lo && hi) {
+                return Err(ctx.invalid(
+                    "walls.sides",
+                    format!("the {name} axis is neither periodic nor closed by walls on both sides"),
+                    Some("tripsph has no free surfaces: add the walls or make the axis periodic".into()),
+                ));
+            }
+        }
+
+        let physics = Physics {
+            domain,
+            phases: self
+                .phases
+                .iter()
+                .map(|p| PhaseProperties { density: p.density, viscosity: p.viscosity })
+                .collect(),
+            gravity: self.gravity.map(|g| Vec2::new(g.0, g.1)),
+            walls,
+            slip: self.walls.slip,
+            wall_pressure: self.walls.pressure,
+        };
+        let numerics = self.numerics(dx, &ctx)?;
+        let restored_first_dt = restored.as_ref().and_then(|r| r.1);
+        let state = match restored {
+            Some((state, _)) => state,
+            None => {
+                let mut state = ParticleState::fluid(positions, velocity, phase, dx);
+                state.reference_volume = volumes;
+                state
+            }
+        };
+        let densities: Vec<f64> = self.phases.iter().map(|p| p.density).collect();
+        let tension = if tensions.is_zero() {
+            None
+        } else {
+            let params = CsfParams { normal_threshold: self.csf.normal_threshold, ..CsfParams::default() };
+            if !finite_positive(params.normal_threshold) {
+                return Err(ctx.invalid(
+                    "csf.normal_threshold",
+                    format!("must be positive, got {}", params.normal_threshold),
+                    None,
+                ));
+            }
+            Some(
+                SurfaceTension::new(tensions.clone(), params, &densities, dx)
+                    .map_err(|e| ctx.invalid("tension", e.to_string(), None))?,
+            )
+        };
+        let simulation = if restoring {
+            Simulation::restore(physics, numerics, state, restored_first_dt)
+        } else {
+            Simulation::new(physics, numerics, state)
+        }
+        .map_err(|e| ctx.invalid("scene", e.to_string(), None))?;
+        if let TimeStep::Fixed { dt } = self.solver.time_step {
+            let limits =
+                simulation.limits(tension.as_ref().map(|t| t as &dyn tripsph_projection::InterfaceForce));
+            if let Some((limit, value)) = limits.exceeded_by(dt).first() {
+                return Err(ctx.invalid(
+                    "solver.time_step",
+                    format!("the fixed Δt = {dt:e} exceeds the {limit} stability limit {value:.3e}"),
+                    Some(format!("use Δt ≤ {value:.3e}, or the adaptive time step")),
+                ));
+            }
+        }
+
+        // Outputs and diagnostics.
+        if !finite_positive(self.end_time) {
+            return Err(ctx.invalid("end_time", format!("must be positive, got {}", self.end_time), None));
+        }
+        let output_every = self.output.every.unwrap_or(self.end_time / 20.0);
+        let diagnostics_every = self.output.diagnostics_every.unwrap_or(output_every / 5.0);
+        let checkpoint_every = self.output.checkpoint_every.unwrap_or(output_every);
+        for (field, v) in [
+            ("output.every", output_every),
+            ("output.diagnostics_every", diagnostics_every),
+            ("output.checkpoint_every", checkpoint_every),
+        ] {
+            if !finite_positive(v) {
+                return Err(ctx.invalid(field, format!("must be positive, got {v}"), None));
+            }
+        }
+        if !["phase", "pressure", "speed", "tension_force", "curvature"]
+            .contains(&self.output.png_field.as_str())
+        {
+            let hint =
+                suggest(&self.output.png_field, ["phase", "pressure", "speed", "tension_force", "curvature"]);
+            return Err(ctx.invalid(
+                "output.png_field",
+                format!(
+                    "unknown field `{}` (phase, pressure, speed, tension_force, curvature)",
+                    self.output.png_field
+                ),
+                hint.map(|h| format!("did you mean `{h}`?")),
+            ));
+        }
+        if !(64..=8192).contains(&self.output.png_size) {
+            return Err(ctx.invalid(
+                "output.png_size",
+                format!("{} is outside 64..8192 pixels", self.output.png_size),
+                None,
+            ));
+        }
+        let mut diagnostics = Vec::new();
+        for (k, dgn) in self.diagnostics.iter().enumerate() {
+            let field = |f: &str| format!("diagnostics[{k}].{f}");
+            diagnostics.push(match dgn {
+                Diagnostic::PhaseAreas => DiagnosticPlan::PhaseAreas,
+                Diagnostic::Lens { top, bottom, lens } => DiagnosticPlan::Lens {
+                    top: phase_index(top, field("top"))?,
+                    bottom: phase_index(bottom, field("bottom"))?,
+                    lens: phase_index(lens, field("lens"))?,
+                },
+                Diagnostic::Drop { phase } => {
+                    DiagnosticPlan::Drop { phase: phase_index(phase, field("phase"))? }
+                }
+            });
+        }
+        let mut scene = self.clone();
+        scene.output.every = Some(output_every);
+        scene.output.diagnostics_every = Some(diagnostics_every);
+        scene.output.checkpoint_every = Some(checkpoint_every);
+        warnings.extend(simulation.warnings().iter().cloned());
+        Ok(SceneSetup {
+            scene,
+            simulation,
+            tension,
+            tensions,
+            phase_names: names,
+            particles_per_phase,
+            output_every,
+            diagnostics_every,
+            checkpoint_every,
+            diagnostics,
+            memory_estimate,
+            warnings,
+        })
+    }
+
+    fn numerics(&self, dx: f64, ctx: &Ctx<'_>) -> Result<Numerics, SceneError> {
+        let mut n = Numerics::with_spacing(dx);
+        n.kernel = self.kernel;
+        n.h_over_dx = self.h_over_dx;
+        let s = &self.solver;
+        if !(finite_positive(s.tolerance) && s.tolerance < 1.0) {
+            return Err(ctx.invalid(
+                "solver.tolerance",
+                format!("must be in (0, 1), got {}", s.tolerance),
+                None,
+            ));
+        }
+        if s.max_iterations == 0 {
+            return Err(ctx.invalid("solver.max_iterations", "must be at least 1", None));
+        }
+        let (method, preconditioner) = match s.pressure {
+            PressureSolver::CgIlu0 => (Method::ConjugateGradient, Preconditioner::Ilu0),
+            PressureSolver::CgJacobi => (Method::ConjugateGradient, Preconditioner::Jacobi),
+            PressureSolver::BicgstabIlu0 => (Method::BiCgStab, Preconditioner::Ilu0),
+            PressureSolver::BicgstabJacobi => (Method::BiCgStab, Preconditioner::Jacobi),
+            PressureSolver::Direct => (Method::Direct, Preconditioner::None),
+        };
+        n.pressure.solver.method = method;
+        n.pressure.solver.preconditioner = preconditioner;
+        n.pressure.solver.rel_tol = s.tolerance;
+        n.pressure.solver.max_iter = s.max_iterations;
+        n.viscosity.mode = match s.viscosity {
+            Viscosity::Implicit => ViscosityMode::Implicit,
+            Viscosity::Explicit => ViscosityMode::Explicit,
+        };
+        n.shifting = match s.shifting {
+            Shifting::Off => None,
+            Shifting::Xu { beta } => {
+                if !(beta.is_finite() && (0.0..=1.0).contains(&beta)) {
+                    return Err(ctx.invalid(
+                        "solver.shifting",
+                        format!("β = {beta} is outside [0, 1]"),
+                        None,
+                    ));
+                }
+                Some(ShiftingSettings { kind: ShiftingKind::Xu { beta }, ..ShiftingSettings::default() })
+            }
+            Shifting::Fickian { coefficient } => {
+                if !(coefficient.is_finite() && (0.0..=20.0).contains(&coefficient)) {
+                    return Err(ctx.invalid(
+                        "solver.shifting",
+                        format!("A = {coefficient} is outside [0, 20]"),
+                        None,
+                    ));
+                }
+                Some(ShiftingSettings {
+                    kind: ShiftingKind::Fickian { coefficient },
+                    ..ShiftingSettings::default()
+                })
+            }
+        };
+        n.time_step = match s.time_step {
+            TimeStep::Adaptive { advection, viscous, capillary, body_force, max } => {
+                for (name, v) in [
+                    ("advection", advection),
+                    ("viscous", viscous),
+                    ("capillary", capillary),
+                    ("body_force", body_force),
+                ] {
+                    if !(finite_positive(v) && v <= 2.0) {
+                        return Err(ctx.invalid(
+                            format!("solver.time_step.{name}"),
+                            format!("factor {v} is outside (0, 2]"),
+                            Some(
+                                "the factors scale the stability limits; defaults are 0.25, 0.125, 1, 0.25"
+                                    .into(),
+                            ),
+                        ));
+                    }
+                }
+                if let Some(m) = max.filter(|m| !finite_positive(*m)) {
+                    return Err(ctx.invalid(
+                        "solver.time_step.max",
+                        format!("must be positive, got {m}"),
+                        None,
+                    ));
+                }
+                TimeStepMode::Adaptive {
+                    factors: TimeStepFactors { advection, viscous, capillary, body_force },
+                    max: max.unwrap_or(f64::INFINITY),
+                }
+            }
+            TimeStep::Fixed { dt } => {
+                if !finite_positive(dt) {
+                    return Err(ctx.invalid(
+                        "solver.time_step",
+                        format!("fixed dt must be positive, got {dt}"),
+                        None,
+                    ));
+                }
+                TimeStepMode::Fixed { dt }
+            }
+        };
+        Ok(n)
+    }
+}
+
+fn square_lattice(domain: &Domain, dx: f64) -> Vec<Vec2> {
+    let nx = ((domain.max[0] - domain.min[0]) / dx).round() as usize;
+    let ny = ((domain.max[1] - domain.min[1]) / dx).round() as usize;
+    (0..nx * ny)
+        .map(|k| {
+            Vec2::new(
+                domain.min[0] + ((k % nx) as f64 + 0.5) * dx,
+                domain.min[1] + ((k / nx) as f64 + 0.5) * dx,
+            )
+        })
+        .collect()
+}
+
+/// Rows a√3/2 apart, a chosen so that each particle holds Δx² of area, rounded to fill the box
+/// (an even row count, so a periodic y axis closes).
+fn hexagonal_lattice(domain: &Domain, dx: f64) -> (Vec<Vec2>, f64) {
+    let (lx, ly) = (domain.max[0] - domain.min[0], domain.max[1] - domain.min[1]);
+    let a = dx * (2.0 / 3f64.sqrt()).sqrt();
+    let nx = (lx / a).round().max(1.0) as usize;
+    let ny = ((ly / (a * 3f64.sqrt() / 2.0) / 2.0).round().max(1.0) as usize) * 2;
+    let (ax, ay) = (lx / nx as f64, ly / ny as f64);
+    let mut pts = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        let shift = if j % 2 == 0 { 0.25 } else { 0.75 };
+        for i in 0..nx {
+            pts.push(Vec2::new(
+                domain.min[0] + (i as f64 + shift) * ax,
+                domain.min[1] + (j as f64 + 0.5) * ay,
+            ));
+        }
+    }
+    (pts, ax * ay)
+}
+
+fn initial_velocity(profile: Option<&VelocityProfile>, x: Vec2) -> Vec2 {
+    match profile {
+        None => Vec2::zeros(),
+        Some(VelocityProfile::Uniform { velocity }) => Vec2::new(velocity.0, velocity.1),
+        Some(VelocityProfile::TaylorGreen { amplitude }) => {
+            let k = 2.0 * PI;
+            Vec2::new(-(k * x.x).cos() * (k * x.y).sin(), (k * x.x).sin() * (k * x.y).cos()) * *amplitude
+        }
+        Some(VelocityProfile::OscillatingDrop { centre, radius, amplitude, mode }) => {
+            let d = x - Vec2::new(centre.0, centre.1);
+            let r = d.norm();
+            if r == 0.0 {
+                return Vec2::zeros();
+            }
+            let theta = d.y.atan2(d.x);
+            let n = *mode as f64;
+            // Potential flow of mode n with radial velocity A cos nθ at r = R: inside
+            // φ = (A R/n)(r/R)^n cos nθ, outside φ = −(A R/n)(R/r)^n cos nθ.
+            let (vr, vt) = if r < *radius {
+                let s = (r / radius).powf(n - 1.0);
+                (amplitude * s * (n * theta).cos(), -amplitude * s * (n * theta).sin())
+            } else {
+                let s = (radius / r).powf(n + 1.0);
+                (amplitude * s * (n * theta).cos(), amplitude * s * (n * theta).sin())
+            };
+            let (er, et) = (d / r, Vec2::new(-d.y / r, d.x / r));
+            er * vr + et * vt
+        }
+    }
+}
+
+/// MemAvailable from /proc/meminfo, in bytes; `None` where it cannot be read.
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_contain_what_they_should() {
+        let diamond = Shape::Polygon { vertices: vec![(0.5, 0.3), (0.7, 0.5), (0.5, 0.7), (0.3, 0.5)] };
+        assert!(diamond.contains(Vec2::new(0.5, 0.5)));
+        assert!(!diamond.contains(Vec2::new(0.35, 0.35)));
+        let above = Shape::HalfPlane { point: (0.0, 0.5), normal: (0.0, 1.0) };
+        assert!(above.contains(Vec2::new(0.2, 0.6)) && !above.contains(Vec2::new(0.2, 0.4)));
+    }
+
+    #[test]
+    fn hexagonal_lattice_keeps_the_area_per_particle() {
+        let d = Domain::new([0.0, 0.0], [1.0, 1.0]);
+        let (pts, v) = hexagonal_lattice(&d, 0.02);
+        assert!((pts.len() as f64 * v - 1.0).abs() < 1e-12);
+        assert!((v / 4e-4 - 1.0).abs() < 0.05, "{v}");
+    }
+
+    #[test]
+    fn locate_points_at_nested_fields() {
+        let t =
+            "(\n phases: [(name: \"a\", density: 1.0), (name: \"b\", density: -2.0)],\n end_time: 1.0,\n)";
+        let (at, len) = locate(t, "phases[b].density").unwrap();
+        assert_eq!(&t[at..at + len], "density");
+        assert!(t[at..].starts_with("density: -2.0"));
+        let (at, _) = locate(t, "end_time").unwrap();
+        assert!(t[at..].starts_with("end_time"));
+        assert!(locate(t, "gravity").is_none());
+    }
+}

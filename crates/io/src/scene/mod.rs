@@ -1,0 +1,492 @@
+//! Scenes: everything about a run in one RON file, and nothing it does not need.
+//!
+//! The schema is the set of types below; every optional field has its default in the type's
+//! `Default` (or a `default_*` function), documented on the field, and `tripsph check` prints
+//! the scene with every default filled in. Unknown fields are errors. A scene is read by
+//! [`Scene::parse`] (syntax and types, with spans), changed by [`Scene::set`] (`--set
+//! path=value`), and turned into solver inputs by [`Scene::build`] (every rule that a
+//! well-formed scene can still break, each naming its field).
+//!
+//! A minimal scene:
+//!
+//! ```
+//! let scene = tripsph_io::Scene::parse("drop.ron", r#"(
+//!     domain: (max: (1.0, 1.0)),
+//!     resolution: 40,
+//!     phases: [(name: "outer"), (name: "drop")],
+//!     tension: {"outer": {"drop": 1.0}},
+//!     regions: [(phase: "drop", shape: circle(centre: (0.5, 0.5), radius: 0.2))],
+//!     end_time: 0.1,
+//! )"#).unwrap();
+//! let setup = scene.build(None).unwrap();
+//! assert_eq!(setup.particles_per_phase, vec![1600 - 208, 208]);
+//! ```
+
+mod build;
+mod parse;
+
+pub use build::{DiagnosticPlan, SceneSetup, Source};
+pub use parse::{SceneError, suggest};
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use tripsph_projection::{PressureCondition, SlipCondition};
+use tripsph_sph_kernels::KernelKind;
+
+/// A run: domain, particles, phases, physics, numerics and outputs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// What the scene reproduces (free text, shown by `tripsph check`). Default empty.
+    #[serde(default)]
+    pub description: String,
+    /// The box.
+    pub domain: DomainSpec,
+    /// Particles per unit length (Δx = 1/resolution). Give this or `spacing`.
+    #[serde(default)]
+    pub resolution: Option<f64>,
+    /// Particle spacing Δx. Give this or `resolution`.
+    #[serde(default)]
+    pub spacing: Option<f64>,
+    /// Kernel function. Default `quintic_spline`.
+    #[serde(default = "default_kernel")]
+    pub kernel: KernelKind,
+    /// h/Δx. Default 1.3.
+    #[serde(default = "default_h_over_dx")]
+    pub h_over_dx: f64,
+    /// The fluids, by name; the first is the background that fills what no region paints.
+    pub phases: Vec<PhaseSpec>,
+    /// Pairwise tensions by phase names, `{"a": {"b": γ_ab}}`; a pair left out has none.
+    /// Default: none.
+    #[serde(default)]
+    pub tension: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Regions painted in order over the background phase, later ones winning.
+    #[serde(default)]
+    pub regions: Vec<Region>,
+    /// How the particles are laid out. Default `square`.
+    #[serde(default)]
+    pub lattice: Lattice,
+    /// Random displacement of every particle, uniform in ±amplitude·Δx per axis. Default none.
+    #[serde(default)]
+    pub perturbation: Option<Perturbation>,
+    /// Where the particles come from. Default `lattice`.
+    #[serde(default)]
+    pub initial: Initial,
+    /// Solid walls. Default: every side of a non-periodic axis, no-slip, p = 0 (the paper's).
+    #[serde(default)]
+    pub walls: WallSpec,
+    /// Body force per unit mass (g_x, g_y). Default none (no gravity pass at all).
+    #[serde(default)]
+    pub gravity: Option<(f64, f64)>,
+    /// Initial velocity. Default: at rest.
+    #[serde(default)]
+    pub velocity: Option<VelocityProfile>,
+    /// Solver settings. Defaults: see [`SolverSpec`].
+    #[serde(default)]
+    pub solver: SolverSpec,
+    /// Surface-tension model settings. Defaults: see [`TensionSpec`].
+    #[serde(default)]
+    pub csf: TensionSpec,
+    /// Simulated end time.
+    pub end_time: f64,
+    /// Output cadence and formats. Defaults: see [`OutputSpec`].
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// Diagnostics recorded in the CSV time series beyond the standard ones (time, step, Δt,
+    /// kinetic energy, max|v|, pressure iterations and residual). Default none.
+    #[serde(default)]
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+fn default_kernel() -> KernelKind {
+    KernelKind::QuinticSpline
+}
+
+fn default_h_over_dx() -> f64 {
+    1.3
+}
+
+/// The rectangular domain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// Lower corner. Default (0, 0).
+    #[serde(default)]
+    pub min: (f64, f64),
+    /// Upper corner.
+    pub max: (f64, f64),
+    /// Periodic axes (x, y). Default (false, false).
+    #[serde(default)]
+    pub periodic: (bool, bool),
+}
+
+/// One fluid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseSpec {
+    /// Name used by regions, tensions and diagnostics.
+    pub name: String,
+    /// Density ρ (mass per area). Default 1.
+    #[serde(default = "one")]
+    pub density: f64,
+    /// Dynamic viscosity μ. Default 1.
+    #[serde(default = "one")]
+    pub viscosity: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A painted region.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    /// Phase name given to the particles inside.
+    pub phase: String,
+    /// The shape.
+    pub shape: Shape,
+}
+
+/// Region shapes. A point on the boundary counts as outside.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    /// Axis-aligned rectangle.
+    Rectangle {
+        /// Lower corner.
+        min: (f64, f64),
+        /// Upper corner.
+        max: (f64, f64),
+    },
+    /// Disc.
+    Circle {
+        /// Centre.
+        centre: (f64, f64),
+        /// Radius.
+        radius: f64,
+    },
+    /// Simple polygon, vertices in order (a diamond is a polygon of four).
+    Polygon {
+        /// Vertices.
+        vertices: Vec<(f64, f64)>,
+    },
+    /// The half-plane (x − point)·normal > 0: a layer above (normal (0, 1)) or below a level.
+    HalfPlane {
+        /// A point on the boundary line.
+        point: (f64, f64),
+        /// Normal pointing into the region.
+        normal: (f64, f64),
+    },
+}
+
+/// Particle arrangement.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Lattice {
+    /// Cell-centred square lattice, spacing Δx.
+    #[default]
+    Square,
+    /// Hexagonal (triangular) lattice with the same area per particle Δx², rows offset by half
+    /// a spacing; the row count is rounded so that the rows fill the height.
+    Hexagonal,
+}
+
+/// Random particle displacement.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Perturbation {
+    /// Amplitude as a fraction of Δx (at most 0.4).
+    pub amplitude: f64,
+    /// Seed of the generator (ChaCha8): the same seed gives the same particles everywhere.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// Where the initial particles come from.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Initial {
+    /// A fresh lattice, painted by the regions.
+    #[default]
+    Lattice,
+    /// The fluid particles of an earlier run (its `state.json`, or a checkpoint), at rest. The
+    /// phases named in `keep` keep their particles (matched by name); every other particle is
+    /// re-painted by this scene's background and regions. This is how a relaxed drop becomes
+    /// the start of a lens.
+    Run {
+        /// Path of the earlier run's state file, relative to the scene file.
+        path: String,
+        /// Phases whose particles keep their phase.
+        #[serde(default)]
+        keep: Vec<String>,
+    },
+}
+
+/// Which sides carry walls.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sides {
+    /// Every side of a non-periodic axis.
+    #[default]
+    All,
+    /// None: the scene must then be periodic on both axes.
+    None,
+    /// The listed sides: "left", "right", "bottom", "top".
+    Only(Vec<String>),
+}
+
+/// Solid walls.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WallSpec {
+    /// Sides with walls. Default `all`.
+    pub sides: Sides,
+    /// Velocity condition. Default `no_slip`.
+    pub slip: SlipCondition,
+    /// Pressure condition. Default `dirichlet` (p = 0, the paper's).
+    pub pressure: PressureCondition,
+}
+
+impl Default for WallSpec {
+    fn default() -> Self {
+        Self { sides: Sides::All, slip: SlipCondition::NoSlip, pressure: PressureCondition::Dirichlet }
+    }
+}
+
+/// Named initial velocity fields.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum VelocityProfile {
+    /// Uniform velocity.
+    Uniform {
+        /// (u, v).
+        velocity: (f64, f64),
+    },
+    /// Taylor–Green vortex on the unit square: u = −U cos 2πx sin 2πy, v = U sin 2πx cos 2πy.
+    TaylorGreen {
+        /// U.
+        amplitude: f64,
+    },
+    /// The mode-n oscillating drop's potential flow (drop of radius R at `centre`): inside,
+    /// φ = (U/n)(r/R)^n cos nθ... the velocity v = ∇φ, outside the mirrored decaying field
+    /// (r/R)^{−n}; continuous normal velocity at r = R.
+    OscillatingDrop {
+        /// Drop centre.
+        centre: (f64, f64),
+        /// Drop radius.
+        radius: f64,
+        /// Radial velocity amplitude at the interface.
+        amplitude: f64,
+        /// Mode number n ≥ 2. Default 2.
+        #[serde(default = "two")]
+        mode: u32,
+    },
+}
+
+fn two() -> u32 {
+    2
+}
+
+/// The pressure solver choices.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureSolver {
+    /// Conjugate gradients with ILU(0) (BiCGSTAB where the matrix is not symmetric).
+    #[default]
+    CgIlu0,
+    /// Conjugate gradients with Jacobi.
+    CgJacobi,
+    /// BiCGSTAB with ILU(0).
+    BicgstabIlu0,
+    /// BiCGSTAB with Jacobi.
+    BicgstabJacobi,
+    /// Sparse direct LU (faer): exact, slow, the oracle.
+    Direct,
+}
+
+/// Viscous term.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Viscosity {
+    /// Backward Euler, no viscous Δt limit.
+    #[default]
+    Implicit,
+    /// Forward Euler, Δt ≤ 0.125 ρh²/μ.
+    Explicit,
+}
+
+/// Particle shifting.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shifting {
+    /// None.
+    Off,
+    /// Xu et al. (2009).
+    Xu {
+        /// β. Default 0.04.
+        #[serde(default = "default_beta")]
+        beta: f64,
+    },
+    /// Lind et al. (2012).
+    Fickian {
+        /// A. Default 2.
+        #[serde(default = "default_fickian")]
+        coefficient: f64,
+    },
+}
+
+fn default_beta() -> f64 {
+    0.04
+}
+
+fn default_fickian() -> f64 {
+    2.0
+}
+
+/// Time-step control.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum TimeStep {
+    /// The smallest of the limits, each times its factor (defaults 0.25, 0.125, 1, 0.25).
+    Adaptive {
+        /// Δt ≤ C h/max|v|.
+        #[serde(default = "default_advection")]
+        advection: f64,
+        /// Δt ≤ C ρh²/μ (explicit viscosity only).
+        #[serde(default = "default_viscous")]
+        viscous: f64,
+        /// Δt ≤ C √(ρ̄Δx³/(2πγ)).
+        #[serde(default = "one")]
+        capillary: f64,
+        /// Δt ≤ C √(h/|g|).
+        #[serde(default = "default_advection")]
+        body_force: f64,
+        /// Upper bound on Δt. Default: none.
+        #[serde(default)]
+        max: Option<f64>,
+    },
+    /// A fixed Δt; refused if above a stability limit.
+    Fixed {
+        /// Δt.
+        dt: f64,
+    },
+}
+
+fn default_advection() -> f64 {
+    0.25
+}
+
+fn default_viscous() -> f64 {
+    0.125
+}
+
+impl Default for TimeStep {
+    fn default() -> Self {
+        Self::Adaptive { advection: 0.25, viscous: 0.125, capillary: 1.0, body_force: 0.25, max: None }
+    }
+}
+
+/// Solver settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSpec {
+    /// PPE solver. Default `cg_ilu0`.
+    pub pressure: PressureSolver,
+    /// Relative tolerance of the PPE solve. Default 1e-8.
+    pub tolerance: f64,
+    /// Iteration cap of the PPE solve. Default 2000.
+    pub max_iterations: usize,
+    /// Viscous term. Default `implicit`.
+    pub viscosity: Viscosity,
+    /// Shifting. Default `xu(beta: 0.04)`.
+    pub shifting: Shifting,
+    /// Time step. Default adaptive with factors 0.25, 0.125, 1, 0.25.
+    pub time_step: TimeStep,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        Self {
+            pressure: PressureSolver::CgIlu0,
+            tolerance: 1e-8,
+            max_iterations: 2000,
+            viscosity: Viscosity::Implicit,
+            shifting: Shifting::Xu { beta: 0.04 },
+            time_step: TimeStep::default(),
+        }
+    }
+}
+
+/// Surface-tension model settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TensionSpec {
+    /// ε of the reliable-normal filter |∇C| > ε/h. Default 0.01.
+    pub normal_threshold: f64,
+}
+
+impl Default for TensionSpec {
+    fn default() -> Self {
+        Self { normal_threshold: 0.01 }
+    }
+}
+
+/// Outputs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Simulated time between snapshots. Default: end_time/20.
+    pub every: Option<f64>,
+    /// Simulated time between diagnostics rows. Default: every/5.
+    pub diagnostics_every: Option<f64>,
+    /// Simulated time between checkpoints. Default: every snapshot.
+    pub checkpoint_every: Option<f64>,
+    /// VTU snapshots and the PVD collection. Default true.
+    pub vtu: bool,
+    /// PNG pictures of the particles and plots of the diagnostics. Default true.
+    pub png: bool,
+    /// Field the particle pictures are coloured by: "phase", "pressure", "speed",
+    /// "tension_force", "curvature". Default "phase".
+    pub png_field: String,
+    /// Picture width in pixels. Default 800.
+    pub png_size: u32,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            every: None,
+            diagnostics_every: None,
+            checkpoint_every: None,
+            vtu: true,
+            png: true,
+            png_field: "phase".into(),
+            png_size: 800,
+        }
+    }
+}
+
+/// Diagnostics a scene can ask for.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Diagnostic {
+    /// Area of each phase (Σ reference volumes) and interface length per phase.
+    PhaseAreas,
+    /// A lens of `lens` between `top` and `bottom`: transverse diameter, junction angles, and
+    /// the theory for its area (the corrected eq. 13).
+    Lens {
+        /// Upper layer.
+        top: String,
+        /// Lower layer.
+        bottom: String,
+        /// The lens phase.
+        lens: String,
+    },
+    /// A drop of `phase`: radius and circularity of the fitted interface, pressure jump against
+    /// Laplace's γ/R, spurious capillary number.
+    Drop {
+        /// The drop phase.
+        phase: String,
+    },
+}

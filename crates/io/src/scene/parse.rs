@@ -1,0 +1,305 @@
+//! Reading a scene: RON's span turned into a diagnostic with file, line, column, a label on the
+//! offending text and a hint; unknown names answered with the nearest valid one; `--set`
+//! overrides applied on the resolved scene.
+
+use super::Scene;
+use miette::{Diagnostic, NamedSource, SourceSpan};
+use ron::extensions::Extensions;
+
+/// Why a scene cannot be used. Every variant names the file (or the `--set` argument) and says
+/// what to do.
+#[derive(Debug, thiserror::Error, Diagnostic)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{file}: cannot read the scene: {source}")]
+    #[diagnostic(
+        code(tripsph::scene::read),
+        help("check the path; scenes are RON files such as cases/lens-crude.ron")
+    )]
+    Read {
+        /// The path.
+        file: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Malformed RON, a wrong type, an unknown or missing field.
+    #[error("{file}:{line}:{column}: {message}")]
+    #[diagnostic(code(tripsph::scene::syntax))]
+    Syntax {
+        /// The path.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+        /// The text, for the label.
+        #[source_code]
+        src: NamedSource<String>,
+        /// The offending text.
+        #[label("{label}")]
+        span: SourceSpan,
+        /// The label.
+        label: String,
+        /// What to do.
+        #[help]
+        help: Option<String>,
+    },
+    /// A well-formed scene that breaks a rule.
+    #[error("{file}: {field}: {rule}")]
+    #[diagnostic(code(tripsph::scene::invalid))]
+    Invalid {
+        /// The path.
+        file: String,
+        /// The field, as a path (`phases[2].density`).
+        field: String,
+        /// The rule broken, with the value.
+        rule: String,
+        /// The text, when the field could be located.
+        #[source_code]
+        src: Option<NamedSource<String>>,
+        /// The field's text.
+        #[label("here")]
+        span: Option<SourceSpan>,
+        /// What to do.
+        #[help]
+        help: Option<String>,
+    },
+    /// A `--set` argument that does not apply.
+    #[error("--set {argument}: {message}")]
+    #[diagnostic(code(tripsph::scene::set))]
+    Override {
+        /// The argument as given.
+        argument: String,
+        /// What is wrong.
+        message: String,
+        /// What to do.
+        #[help]
+        help: Option<String>,
+    },
+}
+
+/// RON options of scenes: `Some(..)` may be left out around optional values.
+fn options() -> ron::Options {
+    ron::Options::default().with_default_extension(Extensions::IMPLICIT_SOME)
+}
+
+/// Byte offset of a 1-based (line, column) in `text` (columns count characters).
+fn offset(text: &str, line: usize, column: usize) -> usize {
+    let mut start = 0;
+    for (k, l) in text.split_inclusive('\n').enumerate() {
+        if k + 1 == line {
+            return start + l.char_indices().nth(column.saturating_sub(1)).map_or(l.len(), |(b, _)| b);
+        }
+        start += l.len();
+    }
+    text.len()
+}
+
+/// Levenshtein distance, for suggestions.
+fn distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(row[j + 1] + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+/// The candidate nearest to `found`, if it is near enough to be a likely typo.
+pub fn suggest<'a>(found: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    candidates
+        .into_iter()
+        .map(|c| (distance(found, c), c))
+        .filter(|&(d, c)| d <= (c.chars().count().max(found.chars().count()) / 2).max(1))
+        .min()
+        .map(|(_, c)| c)
+}
+
+fn help_for(code: &ron::Error) -> (String, Option<String>) {
+    use ron::Error as E;
+    match code {
+        E::NoSuchStructField { expected, found, outer } => {
+            let within = outer.as_ref().map_or(String::new(), |o| format!(" in `{o}`"));
+            let hint = match suggest(found, expected.iter().copied()) {
+                Some(s) => format!("did you mean `{s}`?"),
+                None => format!("valid fields{within}: {}", expected.join(", ")),
+            };
+            ("unknown field".into(), Some(hint))
+        }
+        E::NoSuchEnumVariant { expected, found, .. } => {
+            let hint = match suggest(found, expected.iter().copied()) {
+                Some(s) => format!("did you mean `{s}`?"),
+                None => format!("choices: {}", expected.join(", ")),
+            };
+            ("unknown name".into(), Some(hint))
+        }
+        E::MissingStructField { field, .. } => (
+            "this is missing a field".into(),
+            Some(format!("add `{field}: ...`; `tripsph check` lists every field")),
+        ),
+        E::DuplicateStructField { field, .. } => {
+            ("given twice".into(), Some(format!("remove one of the `{field}` entries")))
+        }
+        E::ExpectedDifferentStructName { .. } | E::ExpectedStructLike | E::ExpectedNamedStructLike(_) => {
+            ("expected a structure here".into(), Some("structures are written `(field: value, ...)`".into()))
+        }
+        E::TrailingCharacters => {
+            ("unexpected text after the scene".into(), Some("a scene is one `( ... )` value".into()))
+        }
+        E::Eof => ("the file ends here".into(), Some("a bracket or parenthesis is not closed".into())),
+        _ => ("here".into(), None),
+    }
+}
+
+impl Scene {
+    /// Parses a scene from `text`; `file` names it in errors.
+    pub fn parse(file: &str, text: &str) -> Result<Self, SceneError> {
+        options().from_str::<Scene>(text).map_err(|e| {
+            let (label, help) = help_for(&e.code);
+            let (line, column) = (e.span.start.line, e.span.start.col);
+            // A label of at least one character, inside the text (an error at the very end gets
+            // an empty label at the end).
+            let start = offset(text, line, column).min(text.len());
+            let end =
+                offset(text, e.span.end.line, e.span.end.col).clamp((start + 1).min(text.len()), text.len());
+            SceneError::Syntax {
+                file: file.to_string(),
+                line,
+                column,
+                message: e.code.to_string(),
+                src: NamedSource::new(file, text.to_string()),
+                span: (start, end - start).into(),
+                label,
+                help,
+            }
+        })
+    }
+
+    /// Reads and parses a scene file.
+    pub fn read(path: &std::path::Path) -> Result<(Self, String), SceneError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SceneError::Read { file: file.clone(), source })?;
+        Ok((Self::parse(&file, &text)?, text))
+    }
+
+    /// The scene as RON, every default written out (what `tripsph check` prints and the run
+    /// manifest keeps).
+    pub fn to_ron(&self) -> String {
+        let config = ron::ser::PrettyConfig::new().depth_limit(4).struct_names(false);
+        options().to_string_pretty(self, config).unwrap_or_else(|e| format!("(unprintable scene: {e})"))
+    }
+
+    /// Applies `path.to.field=value` (the CLI's `--set`). The value is RON (`200`, `0.8`,
+    /// `wendland_c2`, `(0.0, -1.0)`, `"lens"`); a bare word is taken as a name. Map keys are
+    /// created as needed, so `tension.top.lens=0.8` adds a pair.
+    pub fn set(&self, argument: &str) -> Result<Self, SceneError> {
+        let err = |message: String, help: Option<String>| SceneError::Override {
+            argument: argument.to_string(),
+            message,
+            help,
+        };
+        let (path, value) = argument.split_once('=').ok_or_else(|| {
+            err("expected `path.to.field=value`".into(), Some("e.g. --set resolution=200".into()))
+        })?;
+        let value_json = parse_value(value.trim()).map_err(|m| err(m, None))?;
+        let mut tree = serde_json::to_value(self).map_err(|e| err(e.to_string(), None))?;
+        let mut node = &mut tree;
+        let keys: Vec<&str> = path.trim().split('.').collect();
+        for (depth, key) in keys.iter().enumerate() {
+            let last = depth + 1 == keys.len();
+            node = match node {
+                serde_json::Value::Object(map) => {
+                    let in_map = is_free_map(&keys[..depth]);
+                    if !map.contains_key(*key) && !in_map {
+                        let names: Vec<&str> = map.keys().map(String::as_str).collect();
+                        let hint = suggest(key, names.iter().copied())
+                            .map(|s| format!("did you mean `{s}`?"))
+                            .or_else(|| Some(format!("fields here: {}", names.join(", "))));
+                        return Err(err(format!("no field `{key}` in `{}`", prefix(&keys[..depth])), hint));
+                    }
+                    map.entry(key.to_string()).or_insert(if last {
+                        serde_json::Value::Null
+                    } else {
+                        serde_json::Value::Object(Default::default())
+                    })
+                }
+                serde_json::Value::Array(items) => {
+                    let index: usize = key.parse().map_err(|_| {
+                        err(format!("`{}` is a list: index it by number", prefix(&keys[..depth])), None)
+                    })?;
+                    let len = items.len();
+                    items
+                        .get_mut(index)
+                        .ok_or_else(|| err(format!("`{}` has {len} entries", prefix(&keys[..depth])), None))?
+                }
+                serde_json::Value::Null => {
+                    return Err(err(
+                        format!("`{}` is not set, so it has no `{key}`", prefix(&keys[..depth])),
+                        Some(format!("set the whole value, e.g. --set {}=...", prefix(&keys[..depth]))),
+                    ));
+                }
+                _ => {
+                    return Err(err(
+                        format!("`{}` is a value, not a structure", prefix(&keys[..depth])),
+                        None,
+                    ));
+                }
+            };
+        }
+        *node = value_json;
+        serde_json::from_value(tree)
+            .map_err(|e| err(e.to_string(), Some("`tripsph check` shows every field and its type".into())))
+    }
+}
+
+/// Paths whose keys are free names (the tension map), where `--set` may add entries.
+fn is_free_map(path: &[&str]) -> bool {
+    matches!(path, ["tension"] | ["tension", _])
+}
+
+fn prefix(keys: &[&str]) -> String {
+    if keys.is_empty() { "the scene".into() } else { keys.join(".") }
+}
+
+/// An override value: RON first (numbers, tuples, strings), a bare word as a name.
+fn parse_value(text: &str) -> Result<serde_json::Value, String> {
+    // A bare word is a name (`wendland_c2`); RON would read it as a unit value.
+    let word = text.chars().next().is_some_and(char::is_alphabetic)
+        && text.chars().all(|c| c.is_alphanumeric() || c == '_');
+    if word && !matches!(text, "true" | "false") {
+        return Ok(serde_json::Value::String(text.to_string()));
+    }
+    if let Ok(v) = options().from_str::<serde_json::Value>(text) {
+        return Ok(v);
+    }
+    Err(format!("`{text}` is not a value (numbers, names, \"strings\" and (tuples) are)"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn suggestions_find_typos_only() {
+        assert_eq!(suggest("resolutin", ["resolution", "spacing"]), Some("resolution"));
+        assert_eq!(suggest("densty", ["density", "viscosity", "name"]), Some("density"));
+        assert_eq!(suggest("zzz", ["density", "viscosity"]), None);
+    }
+
+    #[test]
+    fn offsets_follow_lines_and_columns() {
+        let t = "ab\ncdé\nf";
+        assert_eq!(offset(t, 1, 1), 0);
+        assert_eq!(offset(t, 2, 3), 5);
+        assert_eq!(offset(t, 3, 1), 8);
+    }
+}

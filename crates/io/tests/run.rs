@@ -1,0 +1,128 @@
+//! Runs end to end through the library: a folder of valid results (VTU read back with vtkio, the
+//! PVD listing every snapshot, the CSV, PNGs, manifest), a run stopped mid-way and resumed ending
+//! bit-identical to an uninterrupted one, and an existing run not overwritten without `force`.
+
+use std::path::Path;
+use tripsph_io::run::{BuildInfo, Observer, Progress, RunError, Runner};
+use tripsph_io::scene::{Scene, Source};
+use vtkio::model::{Attribute, DataSet, Piece};
+
+const LENS: &str = r#"(
+    domain: (max: (1.0, 1.0)),
+    resolution: 24,
+    phases: [(name: "top"), (name: "bottom"), (name: "lens")],
+    tension: {"top": {"bottom": 1.0, "lens": 1.0}, "bottom": {"lens": 1.0}},
+    regions: [
+        (phase: "bottom", shape: half_plane(point: (0.0, 0.5), normal: (0.0, -1.0))),
+        (phase: "lens", shape: circle(centre: (0.5, 0.5), radius: 0.2)),
+    ],
+    end_time: 0.06,
+    output: (every: 0.02, checkpoint_every: 0.01),
+    diagnostics: [lens(top: "top", bottom: "bottom", lens: "lens"), phase_areas],
+)"#;
+
+struct Quiet {
+    stop_after: Option<u64>,
+    steps: u64,
+}
+
+impl Observer for Quiet {
+    fn progress(&mut self, _: &Progress) {
+        self.steps += 1;
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop_after.is_some_and(|k| self.steps >= k)
+    }
+}
+
+fn start(dir: &Path, force: bool) -> Result<Runner, RunError> {
+    let scene = Scene::parse("lens.ron", LENS).unwrap();
+    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: LENS.into() })).unwrap();
+    Runner::start(setup, "lens.ron", dir, force, BuildInfo::default())
+}
+
+#[test]
+fn a_run_leaves_a_folder_of_valid_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("lens");
+    let summary = start(&dir, false).unwrap().run(&mut Quiet { stop_after: None, steps: 0 }).unwrap();
+    assert!(summary.steps > 10);
+    assert_eq!(summary.comparisons.len(), 1, "the lens diameter is compared with theory");
+
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    let files: Vec<&str> = pvd.split("file=\"").skip(1).map(|s| s.split('"').next().unwrap()).collect();
+    assert_eq!(files.len(), 4, "t = 0, 0.02, 0.04, 0.06: {pvd}");
+    let last = dir.join(files[3]);
+    let vtk = vtkio::Vtk::import(&last).unwrap();
+    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else { panic!("not an unstructured grid") };
+    let Piece::Inline(piece) = &pieces[0] else { panic!("not inline") };
+    let names: Vec<String> = piece
+        .data
+        .point
+        .iter()
+        .filter_map(|a| match a {
+            Attribute::DataArray(d) => Some(d.name.clone()),
+            _ => None,
+        })
+        .collect();
+    for want in
+        ["velocity", "pressure", "phase", "number_density", "tension_force", "curvature", "colour_lens"]
+    {
+        assert!(names.iter().any(|n| n == want), "field {want} missing from {names:?}");
+    }
+    let n_points = piece.num_points();
+    let state: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("state.json")).unwrap()).unwrap();
+    assert_eq!(n_points, state["state"]["position"].as_array().unwrap().len());
+
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for want in
+        ["time", "dt", "kinetic_energy", "max_speed", "pressure_iterations", "lens_diameter", "area_lens"]
+    {
+        assert!(header.contains(&want), "{want} not in {header:?}");
+    }
+    assert!(csv.lines().count() >= 7, "diagnostics every 0.004 by default");
+    for png in ["particles_00000000.png", "energy.png", "lens_diameter.png"] {
+        let bytes = std::fs::read(dir.join("png").join(png)).unwrap_or_else(|e| panic!("{png}: {e}"));
+        assert_eq!(&bytes[1..4], b"PNG");
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["status"], "finished");
+    assert!(manifest["wall_seconds_by_part"].as_array().unwrap().len() >= 7);
+
+    // A second run into the same folder is refused, then allowed with force.
+    assert!(matches!(start(&dir, false), Err(RunError::Exists { .. })));
+    assert!(start(&dir, true).is_ok());
+}
+
+#[test]
+fn an_interrupted_run_resumes_bit_identical() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    let cut = tmp.path().join("cut");
+    start(&whole, false).unwrap().run(&mut Quiet { stop_after: None, steps: 0 }).unwrap();
+
+    // Stop after 13 steps: past a checkpoint, between snapshots and diagnostics rows.
+    let err = start(&cut, false).unwrap().run(&mut Quiet { stop_after: Some(13), steps: 0 }).unwrap_err();
+    assert!(matches!(err, RunError::Interrupted { .. }), "{err}");
+    let manifest = std::fs::read_to_string(cut.join("manifest.json")).unwrap();
+    assert!(manifest.contains("interrupted"));
+    Runner::resume(&cut, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+
+    let a = std::fs::read(whole.join("state.json")).unwrap();
+    let b = std::fs::read(cut.join("state.json")).unwrap();
+    assert!(a == b, "final states differ");
+    assert_eq!(
+        std::fs::read_to_string(whole.join("diagnostics.csv")).unwrap(),
+        std::fs::read_to_string(cut.join("diagnostics.csv")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read_to_string(whole.join("particles.pvd")).unwrap(),
+        std::fs::read_to_string(cut.join("particles.pvd")).unwrap()
+    );
+}

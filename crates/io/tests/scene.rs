@@ -1,0 +1,215 @@
+//! Scenes: every case in `cases/` builds; malformed and impossible scenes get errors that name
+//! the file, the place and the rule; `--set` overrides; no input panics (a property test over
+//! mutated scenes, plus the corpus of inputs that once failed).
+
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+use tripsph_io::scene::{Scene, SceneError, Source};
+
+fn cases_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases")
+}
+
+const DROP: &str = r#"(
+    domain: (max: (1.0, 1.0)),
+    resolution: 20,
+    phases: [(name: "outer"), (name: "drop", density: 2.0)],
+    tension: {"outer": {"drop": 1.0}},
+    regions: [(phase: "drop", shape: circle(centre: (0.5, 0.5), radius: 0.25))],
+    end_time: 0.1,
+)"#;
+
+#[allow(clippy::result_large_err)] // the error carries the scene text; built once
+fn build(text: &str) -> Result<tripsph_io::SceneSetup, SceneError> {
+    let scene = Scene::parse("test.ron", text)?;
+    scene.build(Some(&Source { file: "test.ron".into(), text: text.into() }))
+}
+
+fn invalid(text: &str) -> (String, String, bool) {
+    match build(text) {
+        Err(SceneError::Invalid { field, rule, span, .. }) => (field, rule, span.is_some()),
+        Err(other) => panic!("expected a rule error, got {other}"),
+        Ok(_) => panic!("expected an error"),
+    }
+}
+
+#[test]
+fn every_case_parses_and_all_but_the_relaxed_lens_build() {
+    let mut n = 0;
+    for entry in std::fs::read_dir(cases_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "ron") {
+            continue;
+        }
+        n += 1;
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.starts_with("//"),
+            "{} must open with a comment saying what it reproduces",
+            path.display()
+        );
+        let (scene, _) = Scene::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // lens-relaxed starts from the diamond run's output, which a clean checkout lacks; it
+        // must fail on exactly that, naming the path.
+        let source = Source { file: path.display().to_string(), text };
+        let coarse = scene.set("resolution=20").unwrap();
+        match coarse.build(Some(&source)) {
+            Ok(_) => assert!(!path.ends_with("lens-relaxed.ron")),
+            Err(SceneError::Invalid { field, .. }) if path.ends_with("lens-relaxed.ron") => {
+                assert_eq!(field, "initial.path")
+            }
+            Err(e) => panic!("{}: {e}", path.display()),
+        }
+    }
+    assert!(n >= 8, "only {n} cases");
+}
+
+#[test]
+fn unknown_field_names_line_column_and_the_nearest_field() {
+    let text = DROP.replace("resolution: 20", "resolutin: 20");
+    match Scene::parse("drop.ron", &text) {
+        Err(SceneError::Syntax { file, line, column, help, .. }) => {
+            assert_eq!((file.as_str(), line), ("drop.ron", 3));
+            assert!(column >= 5, "{column}");
+            assert!(help.unwrap().contains("did you mean `resolution`"));
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn malformed_ron_is_located() {
+    let text = DROP.replace("radius: 0.25))]", "radius: 0.25)]");
+    let err = Scene::parse("drop.ron", &text).unwrap_err();
+    let SceneError::Syntax { line, .. } = err else { panic!("{err}") };
+    assert!((6..=8).contains(&line), "line {line}");
+    let misspelt_shape = DROP.replace("circle(", "circel(");
+    match Scene::parse("drop.ron", &misspelt_shape) {
+        Err(SceneError::Syntax { help, .. }) => assert!(help.unwrap().contains("`circle`")),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn impossible_scenes_name_the_field_and_the_rule() {
+    let (field, rule, located) = invalid(&DROP.replace("density: 2.0", "density: -2.0"));
+    assert_eq!(field, "phases[drop].density");
+    assert!(rule.contains("positive") && rule.contains("-2"), "{rule}");
+    assert!(located, "the span points at the density");
+
+    let (field, rule, _) = invalid(&DROP.replace(r#"{"drop": 1.0}"#, r#"{"dorp": 1.0}"#));
+    assert_eq!(field, "tension.outer.dorp");
+    assert!(rule.contains("unknown phase `dorp`"));
+
+    let (field, rule, _) = invalid(&DROP.replace("centre: (0.5, 0.5)", "centre: (3.0, 0.5)"));
+    assert_eq!(field, "regions[0].shape");
+    assert!(rule.contains("outside the domain"), "{rule}");
+
+    let (field, rule, _) = invalid(&DROP.replace("radius: 0.25", "radius: 0.001"));
+    assert_eq!(field, "phases[drop]");
+    assert!(rule.contains("no particles"));
+
+    let (field, _, _) = invalid(&DROP.replace("resolution: 20", "resolution: 30.5"));
+    assert_eq!(field, "resolution");
+
+    let (field, rule, _) = invalid(&DROP.replace("resolution: 20", "resolution: 200000"));
+    assert_eq!(field, "resolution");
+    assert!(rule.contains("GiB"), "the memory estimate is stated: {rule}");
+
+    let fixed = DROP.replace("end_time: 0.1,", "end_time: 0.1, solver: (time_step: fixed(dt: 0.1)),");
+    let (field, rule, _) = invalid(&fixed);
+    assert_eq!(field, "solver.time_step");
+    assert!(rule.contains("capillary"), "names the binding limit: {rule}");
+
+    let three = r#"(
+        domain: (max: (1.0, 1.0)), resolution: 20,
+        phases: [(name: "a"), (name: "b"), (name: "c")],
+        tension: {"a": {"b": 2.0, "c": 0.1}, "b": {"c": 0.1}},
+        regions: [(phase: "b", shape: rectangle(min: (0.0, 0.0), max: (1.0, 0.5))),
+                  (phase: "c", shape: circle(centre: (0.5, 0.5), radius: 0.2))],
+        end_time: 1.0,
+    )"#;
+    let (field, rule, _) = invalid(three);
+    assert_eq!(field, "tension");
+    assert!(rule.contains("ill-posed") && rule.contains("γ(a,b) = 2"), "{rule}");
+
+    let open = DROP.replace("end_time: 0.1,", "end_time: 0.1, walls: (sides: only([\"left\", \"right\"])),");
+    let (field, rule, _) = invalid(&open);
+    assert_eq!(field, "walls.sides");
+    assert!(rule.contains("y axis"), "{rule}");
+}
+
+#[test]
+fn overrides_change_nested_fields_and_refuse_unknown_paths() {
+    let scene = Scene::parse("drop.ron", DROP).unwrap();
+    assert_eq!(scene.set("resolution=40").unwrap().resolution, Some(40.0));
+    assert_eq!(scene.set("tension.outer.drop=0.5").unwrap().tension["outer"]["drop"], 0.5);
+    assert_eq!(scene.set("kernel=wendland_c2").unwrap().kernel, tripsph_sph_kernels::KernelKind::WendlandC2);
+    assert_eq!(scene.set("gravity=(0.0, -9.81)").unwrap().gravity, Some((0.0, -9.81)));
+    assert_eq!(scene.set("phases.1.viscosity=3").unwrap().phases[1].viscosity, 3.0);
+    match scene.set("resolutoin=40") {
+        Err(SceneError::Override { help, .. }) => assert!(help.unwrap().contains("resolution")),
+        other => panic!("{other:?}"),
+    }
+    assert!(scene.set("resolution=abc").is_err());
+    assert!(scene.set("no_equals_sign").is_err());
+    assert!(scene.set("phases.7.density=1").is_err());
+}
+
+#[test]
+fn defaults_are_written_out_and_read_back() {
+    let scene = Scene::parse("drop.ron", DROP).unwrap();
+    let setup = scene.build(None).unwrap();
+    let text = setup.scene.to_ron();
+    assert!(
+        text.contains("h_over_dx") && text.contains("quintic_spline") && text.contains("every"),
+        "{text}"
+    );
+    let again = Scene::parse("resolved.ron", &text).unwrap();
+    assert_eq!(again, setup.scene);
+}
+
+/// Parses and, when small enough to be quick, builds: either may fail, neither may panic.
+fn exercise(text: &str) {
+    if let Ok(scene) = Scene::parse("fuzz.ron", text) {
+        let small = scene.spacing().is_some_and(|dx| dx.is_finite() && dx >= 1.0 / 64.0)
+            && scene.domain.max.0 - scene.domain.min.0 <= 4.0
+            && scene.domain.max.1 - scene.domain.min.1 <= 4.0;
+        if small {
+            let _ = scene.build(Some(&Source { file: "fuzz.ron".into(), text: text.into() }));
+        }
+    }
+}
+
+#[test]
+fn corpus_of_past_failures_still_fails_cleanly() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus");
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let bytes = std::fs::read(entry.unwrap().path()).unwrap();
+        exercise(&String::from_utf8_lossy(&bytes));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_scenes_never_panic(edits in prop::collection::vec((0usize..400, 0u8..3, prop::char::any()), 1..6)) {
+        let mut text: Vec<char> = DROP.chars().collect();
+        for (at, kind, c) in edits {
+            let at = at % (text.len() + 1);
+            match kind {
+                0 if at < text.len() => { text.remove(at); }
+                1 => text.insert(at, c),
+                _ if at < text.len() => text[at] = c,
+                _ => {}
+            }
+        }
+        exercise(&text.into_iter().collect::<String>());
+    }
+
+    #[test]
+    fn random_text_never_panics(text in "\\PC{0,200}") {
+        exercise(&text);
+    }
+}
