@@ -99,8 +99,11 @@ impl Default for ViscositySettings {
         Self {
             mode: ViscosityMode::Implicit,
             solver: SolverParams {
+                // ILU(0) takes a quarter of Jacobi's iterations on this matrix (ν Δt/h² ≈ 2 in
+                // the paper's lens) and is built once per step for both components and every
+                // wall pass (measured: the lens step 45 → 29 ms at 50²).
                 method: Method::ConjugateGradient,
-                preconditioner: Preconditioner::Jacobi,
+                preconditioner: Preconditioner::Ilu0,
                 rel_tol: 1e-10,
                 abs_tol: 1e-14,
                 max_iter: 1000,

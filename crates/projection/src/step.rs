@@ -589,7 +589,7 @@ impl Simulation {
                     // from vⁿ lags the wall by a step and drags a free-slip wall.
                     let passes = if self.state.n_wall() > 0 { WALL_VELOCITY_PASSES } else { 1 };
                     let mut infos: Option<[SolveInfo; 2]> = None;
-                    for _ in 0..passes {
+                    for pass in 0..passes {
                         for i in 0..nf {
                             self.state.velocity[i] = Vec2::new(x[i], y[i]);
                         }
@@ -603,13 +603,17 @@ impl Simulation {
                             &self.state.velocity,
                             &acc_total,
                         );
-                        let ix = self
-                            .viscosity_solver
-                            .solve(&k, &bx, &mut x)
-                            .map_err(|source| StepError::ViscositySolve { step, source })?;
+                        // The matrix is the same for both components and every pass (the
+                        // wall velocities enter the right-hand side only): one preconditioner.
+                        let ix = if pass == 0 {
+                            self.viscosity_solver.solve(&k, &bx, &mut x)
+                        } else {
+                            self.viscosity_solver.resolve(&k, &bx, &mut x)
+                        }
+                        .map_err(|source| StepError::ViscositySolve { step, source })?;
                         let iy = self
                             .viscosity_solver
-                            .solve(&k, &by, &mut y)
+                            .resolve(&k, &by, &mut y)
                             .map_err(|source| StepError::ViscositySolve { step, source })?;
                         infos = Some(match infos {
                             None => [ix, iy],

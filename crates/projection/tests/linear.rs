@@ -621,3 +621,34 @@ fn abs_tol_stops_a_solve_whose_rhs_is_nearly_zero() {
     let info = solver.solve(&a, &b, &mut x);
     assert!(info.is_ok_and(|i| i.iterations == 0 && i.converged && i.tolerance > 1.0));
 }
+
+#[test]
+fn resolve_reuses_the_preconditioner_and_matches_solve_bit_for_bit() {
+    let a = implicit_diffusion(20, 2.0);
+    let b1 = matvec(&a, &manufactured(400));
+    let b2: Vec<f64> = b1.iter().map(|v| 0.5 - v).collect();
+    for pre in [Preconditioner::Jacobi, Preconditioner::Ilu0] {
+        let p = params(Method::ConjugateGradient, pre, 1e-10);
+        let mut fresh = LinearSolver::new(p);
+        let mut x_fresh = vec![0.0; 400];
+        fresh.solve(&a, &b2, &mut x_fresh).unwrap();
+
+        let mut reused = LinearSolver::new(p);
+        let mut x1 = vec![0.0; 400];
+        reused.solve(&a, &b1, &mut x1).unwrap();
+        let mut x2 = vec![0.0; 400];
+        reused.resolve(&a, &b2, &mut x2).unwrap();
+        assert_eq!(x2, x_fresh, "{pre:?}");
+
+        // A zero right-hand side returns before building anything: the next resolve must
+        // build the preconditioner itself rather than use a stale one.
+        let mut after_zero = LinearSolver::new(p);
+        let other = implicit_diffusion(20, 0.1);
+        let mut scratch = vec![0.0; 400];
+        after_zero.solve(&other, &b1, &mut scratch).unwrap();
+        after_zero.solve(&a, &vec![0.0; 400], &mut scratch).unwrap();
+        let mut x3 = vec![0.0; 400];
+        after_zero.resolve(&a, &b2, &mut x3).unwrap();
+        assert_eq!(x3, x_fresh, "{pre:?} after a zero right-hand side");
+    }
+}

@@ -31,6 +31,8 @@ pub(crate) struct Problem<'a> {
     pub target: f64,
     /// The parameters asked for.
     pub params: SolverParams,
+    /// The preconditioner storage already holds the one for `a`: do not rebuild it.
+    pub reuse_preconditioner: bool,
 }
 
 impl Problem<'_> {
@@ -131,10 +133,13 @@ pub(crate) fn conjugate_gradient(
     if !r_norm.is_finite() {
         return Err(SolveError::NonFinite { info: pb.info(method, 0, r_norm, false) });
     }
+    // Built before the early exit, so that a solver reused for the same matrix always finds it.
+    if !pb.reuse_preconditioner {
+        pc.setup(kind, a).map_err(|e| pb.setup_failed(method, r_norm, e))?;
+    }
     if r_norm <= pb.target {
         return Ok(pb.info(method, 0, r_norm, true));
     }
-    pc.setup(kind, a).map_err(|e| pb.setup_failed(method, r_norm, e))?;
 
     pc.apply(kind, a, r, z);
     let mut rz = dot(r, z);
@@ -217,10 +222,13 @@ pub(crate) fn bicgstab(
     if !r_norm.is_finite() {
         return Err(SolveError::NonFinite { info: pb.info(method, 0, r_norm, false) });
     }
+    // Built before the early exit, so that a solver reused for the same matrix always finds it.
+    if !pb.reuse_preconditioner {
+        pc.setup(kind, a).map_err(|e| pb.setup_failed(method, r_norm, e))?;
+    }
     if r_norm <= pb.target {
         return Ok(pb.info(method, 0, r_norm, true));
     }
-    pc.setup(kind, a).map_err(|e| pb.setup_failed(method, r_norm, e))?;
 
     let mut iterations = 0;
     loop {

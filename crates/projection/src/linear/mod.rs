@@ -235,6 +235,8 @@ impl SolveError {
 #[derive(Default)]
 pub struct LinearSolver {
     params: SolverParams,
+    /// The preconditioner storage holds the one of the matrix of the last solve.
+    preconditioner_ready: bool,
     krylov: krylov::Workspace,
     preconditioner: precond::PreconditionerStorage,
     direct: direct::DirectSolver,
@@ -265,6 +267,28 @@ impl LinearSolver {
     /// initial guess already meets the tolerance it is returned untouched with 0 iterations.
     /// On error, `x` holds the last iterate (see [`SolveError`]).
     pub fn solve(&mut self, a: &CsMat<f64>, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
+        self.solve_with(a, b, x, false)
+    }
+
+    /// Like [`LinearSolver::solve`] for a matrix equal to the one of the previous call (another
+    /// right-hand side, e.g. the second velocity component of an implicit viscous step): the
+    /// preconditioner built then is reused instead of rebuilt. The results are those of
+    /// `solve`, bit for bit, when `a` is indeed the same.
+    pub fn resolve(&mut self, a: &CsMat<f64>, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
+        self.solve_with(a, b, x, true)
+    }
+
+    fn solve_with(
+        &mut self,
+        a: &CsMat<f64>,
+        b: &[f64],
+        x: &mut [f64],
+        reuse_preconditioner: bool,
+    ) -> Result<SolveInfo, SolveError> {
+        // Reuse only what a previous solve of this matrix actually built (it may have returned
+        // before building anything, for a zero right-hand side).
+        let reuse_preconditioner = reuse_preconditioner && self.preconditioner_ready;
+        self.preconditioner_ready = false;
         let (rows, cols) = (a.rows(), a.cols());
         if rows != cols || b.len() != rows || x.len() != rows {
             let rhs = if b.len() == rows { x.len() } else { b.len() };
@@ -302,13 +326,18 @@ impl LinearSolver {
             b_norm,
             target: (params.rel_tol * b_norm).max(params.abs_tol),
             params,
+            reuse_preconditioner,
         };
-        match params.method {
+        let result = match params.method {
             Method::ConjugateGradient => {
                 krylov::conjugate_gradient(&problem, x, &mut self.preconditioner, &mut self.krylov)
             }
             Method::BiCgStab => krylov::bicgstab(&problem, x, &mut self.preconditioner, &mut self.krylov),
             Method::Direct => self.direct.solve(&problem, x),
-        }
+        };
+        // A Krylov solve that got past its setup leaves the preconditioner of `a` behind.
+        self.preconditioner_ready = params.method != Method::Direct
+            && !matches!(result, Err(SolveError::SingularMatrix { .. } | SolveError::NonFinite { .. }));
+        result
     }
 }
