@@ -492,6 +492,7 @@ fn columns(setup: &SceneSetup) -> Vec<String> {
             DiagnosticPlan::PhaseAreas => {
                 for n in &setup.phase_names {
                     c.push(format!("area_{n}"));
+                    c.push(format!("volume_{n}"));
                     c.push(format!("interface_length_{n}"));
                 }
             }
@@ -548,6 +549,11 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                         full.resize(s.len(), 0.0);
                         let g = corrected_gradient(disc, &corr, &full);
                         row.push(*area);
+                        // Σ 1/ψ: the area the phase's particles actually fill, which
+                        // incompressibility should keep at `area`.
+                        row.push(
+                            (0..nf).filter(|&i| s.phase[i] as usize == a).map(|i| disc.volumes[i]).sum(),
+                        );
                         row.push(idiag::interface_length(&g, &disc.volumes[..nf]));
                     }
                 }

@@ -39,11 +39,29 @@ pub struct CsfParams {
     /// variation drives spurious currents. Off by default: it did not lower the spurious currents of
     /// the static drop (measured) and it spreads the band-edge error inwards.
     pub smooth_curvature: bool,
+    /// How ∇·n̂ is summed over the reliable neighbours.
+    pub curvature: CurvatureForm,
+}
+
+/// The discrete divergence of the unit normals.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CurvatureForm {
+    /// Corrected by the tensor of the reliable neighbours: exact for linear normal fields.
+    #[default]
+    Corrected,
+    /// Morris (2000): the plain sum Σ_j V_j (n̂_j − n̂_i)·∇W_ij over reliable neighbours,
+    /// divided by their Shepard weight Σ_j V_j W_ij / Σ_all V_j W_ij.
+    Morris,
 }
 
 impl Default for CsfParams {
     fn default() -> Self {
-        Self { normal_threshold: 0.01, interface_curvature: false, smooth_curvature: false }
+        Self {
+            normal_threshold: 0.01,
+            interface_curvature: false,
+            smooth_curvature: false,
+            curvature: CurvatureForm::Corrected,
+        }
     }
 }
 
@@ -161,7 +179,8 @@ impl Csf {
             let grad = disc.map_rows(|i| corr.inverse[i] * gradient_sum(disc, i, &smooth));
             let normal: Vec<Option<Vec2>> =
                 grad.iter().map(|g| (g.norm() > threshold).then(|| g / g.norm())).collect();
-            let mut kappa = disc.map_rows(|i| curvature(disc, &normal, i));
+            let form = self.params.curvature;
+            let mut kappa = disc.map_rows(|i| curvature(disc, &normal, i, form));
             if self.params.interface_curvature {
                 kappa = disc.map_rows(|i| to_interface(kappa[i], smooth[i], grad[i].norm()));
             }
@@ -262,7 +281,7 @@ const RELIABLE_SINGULAR: f64 = 1e-3;
 
 /// κ_i = −∇·n̂ over the reliable fluid neighbours (walls carry no normal), corrected by the
 /// tensor of that same set; Morris's Shepard renormalisation where that tensor is singular.
-fn curvature(disc: &Discretisation<'_>, normal: &[Option<Vec2>], i: usize) -> f64 {
+fn curvature(disc: &Discretisation<'_>, normal: &[Option<Vec2>], i: usize, form: CurvatureForm) -> f64 {
     let Some(ni) = normal[i] else { return 0.0 };
     let nf = disc.n_updated;
     let mut a = Mat2::zeros();
@@ -282,7 +301,9 @@ fn curvature(disc: &Discretisation<'_>, normal: &[Option<Vec2>], i: usize) -> f6
     }
     let det = a.determinant();
     let div = match a.try_inverse() {
-        Some(inv) if det.is_finite() && det > RELIABLE_SINGULAR => (b * inv).trace(),
+        Some(inv) if form == CurvatureForm::Corrected && det.is_finite() && det > RELIABLE_SINGULAR => {
+            (b * inv).trace()
+        }
         _ => b.trace() * (w_all / w_reliable),
     };
     -div

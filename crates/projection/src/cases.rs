@@ -147,7 +147,11 @@ fn paper_box(n: usize, n_phases: usize, paint: impl Fn(Vec2) -> u8) -> (Physics,
     let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);
     let vel = vec![Vec2::zeros(); pos.len()];
     let phase = pos.iter().map(|&p| paint(p)).collect();
-    (physics, Numerics::with_spacing(dx), ParticleState::fluid(pos, vel, phase, dx))
+    let mut numerics = Numerics::with_spacing(dx);
+    // The scenes' default (see the io crate's SolverSpec): keeps voids from opening at the
+    // interfaces over the long capillary relaxations.
+    numerics.pressure.density_invariance = 0.05;
+    (physics, numerics, ParticleState::fluid(pos, vel, phase, dx))
 }
 
 /// A circular drop (phase 1) of radius `radius` at the centre of the paper's box (phase 0),

@@ -63,6 +63,20 @@ pub struct PressureSettings {
     pub gradient: PressureGradient,
     /// Density between particles of different phases.
     pub pair_density: PairDensity,
+    /// Defect-correction passes after the PPE solve: each solves L δp = D(v* − Δt∇p/ρ)/Δt with
+    /// the same matrix and adds δp, driving the projection towards the exact one (D of the
+    /// corrected velocity zero in the discrete divergence the corrector is checked with). The
+    /// approximate projection cannot absorb a force that is a sharp gradient (surface tension
+    /// across the interface band) and leaves spurious currents of order Δt; Dirichlet walls or
+    /// no walls only (skipped where the pressure is pinned). Default 0.
+    #[serde(default)]
+    pub corrections: usize,
+    /// α of the density-invariance source added to the PPE (Shao & Lo 2003; Asai et al. 2012):
+    /// ∇·(∇p/ρ) = ∇·v*/Δt + α (ψ₀ − ψ)/(ψ₀ Δt²), ψ₀ = 1/V₀. The divergence-free condition
+    /// alone lets particle volumes drift, and near interfaces, where shifting may not move
+    /// particles across, the drift opens voids; this term pulls ψ back to ψ₀. Default 0.
+    #[serde(default)]
+    pub density_invariance: f64,
 }
 
 impl Default for PressureSettings {
@@ -81,6 +95,8 @@ impl Default for PressureSettings {
             laplacian: PressureLaplacianForm::NumberDensity,
             gradient: PressureGradient::Corrected,
             pair_density: PairDensity::InterfaceFraction,
+            corrections: 0,
+            density_invariance: 0.0,
         }
     }
 }

@@ -652,7 +652,14 @@ impl Simulation {
             n_fluid: nf,
             dt,
         };
-        let div = pressure::divergence(&disc, &corr, &self.state.velocity, wall_pressure.condition);
+        let mut div = pressure::divergence(&disc, &corr, &self.state.velocity, wall_pressure.condition);
+        let alpha = self.numerics.pressure.density_invariance;
+        if alpha > 0.0 {
+            // As a divergence source: D v*/Δt + α(ψ₀ − ψ)/(ψ₀Δt²) = (D v* + α(1 − V₀/V)/Δt)/Δt.
+            for (i, d) in div.iter_mut().enumerate() {
+                *d += alpha * (1.0 - self.state.reference_volume[i] / self.volumes[i]) / dt;
+            }
+        }
         let system =
             pressure::assemble(&disc, &self.state.position, &inv_pair, &density, &div, dt, wall_pressure);
         timings.assembly = t.elapsed();
@@ -679,6 +686,27 @@ impl Simulation {
         })?;
         self.state.pressure[..n_unknown].copy_from_slice(&p);
         set_wall_pressures(&mut self.state, &self.physics, &walls);
+        let mut pressure_info = pressure_info;
+        let corrections = if system.pinned.is_none() { self.numerics.pressure.corrections } else { 0 };
+        for _ in 0..corrections {
+            let grad = pressure_gradient(&self.state.pressure, wall_pressure, &self.state.reference_volume);
+            let mut v_tmp = self.state.velocity.clone();
+            for i in 0..nf {
+                v_tmp[i] = v_star[i] - grad[i] * dt;
+            }
+            let residual = pressure::divergence(&disc, &corr, &v_tmp, wall_pressure.condition);
+            let rhs: Vec<f64> = (0..n_unknown).map(|i| -self.volumes[i] * residual[i] / dt).collect();
+            let mut dp = vec![0.0; n_unknown];
+            let info = self
+                .pressure_solver
+                .resolve(&system.matrix, &rhs, &mut dp)
+                .map_err(|source| StepError::PressureSolve { step, source })?;
+            pressure_info.iterations += info.iterations;
+            for (p, d) in self.state.pressure[..n_unknown].iter_mut().zip(&dp) {
+                *p += d;
+            }
+            set_wall_pressures(&mut self.state, &self.physics, &walls);
+        }
         timings.pressure_solve = t.elapsed();
 
         // Corrector and positions.

@@ -8,6 +8,7 @@ use tripsph_projection::cases;
 use tripsph_projection::multiphase_tension::diagnostics::{self, Circle};
 use tripsph_projection::multiphase_tension::{CsfParams, TensionError, TensionTable};
 use tripsph_projection::*;
+use tripsph_projection::{ForceContext, InterfaceForce};
 
 fn run(case: &cases::CapillaryCase, t_end: f64) -> Simulation {
     let mut sim = Simulation::new(case.physics.clone(), case.numerics.clone(), case.state.clone()).unwrap();
@@ -31,13 +32,14 @@ fn laplace_error(sim: &Simulation) -> f64 {
 
 #[test]
 fn static_drop_obeys_laplace_at_coarse_resolution() {
-    // 32², R = 0.25 (R/Δx = 8), t = 0.1. Measured: Δp error +7.8 %, max|v| 1.9e-2. The static
+    // 32², R = 0.25 (R/Δx = 8), t = 0.1. Measured: Δp error +4.1 %, max|v| 9.5e-3 (+7.8 %, 1.9e-2 without the
+    // density-invariance term the capillary cases use). The static
     // drop of `cargo xtask validate` gives +4.9 % at R/Δx = 10 after t = 0.05 and +3 % at 20;
-    // the bound 12 % is the R/Δx = 8 error with room for the start-up transient, far below
+    // the bound 8 % is twice the R/Δx = 8 error with room for the start-up transient, far below
     // what a missing factor (2 for two phases, ±) would give.
     let sim = run(&cases::static_drop(32, 0.25), 0.1);
     let e = laplace_error(&sim);
-    assert!(e.abs() < 0.12, "Laplace error {:.2} %", e * 100.0);
+    assert!(e.abs() < 0.08, "Laplace error {:.2} %", e * 100.0);
     let (vmax, _) = diagnostics::speed_stats(&sim.state().velocity[..sim.state().n_fluid]);
     assert!(vmax < 0.1, "spurious currents {vmax:e}");
 }
@@ -46,7 +48,7 @@ fn static_drop_obeys_laplace_at_coarse_resolution() {
 fn lens_opens_symmetrically_towards_its_neumann_shape() {
     // 40², equal tensions, from the crude circle (D = 0.3) to t = 0.4: the transverse diameter
     // grows from 0.3 towards the theory (0.41) and the two junctions mirror each other.
-    // Measured: d = 0.341, angles (107.0°, 107.0°, 145.9°) at both junctions.
+    // Measured: d = 0.347, angles (106.1°, 106.1°, 147.9°) at both junctions.
     let case = cases::lens(40, [1.0; 3]);
     let sim = run(&case, 0.4);
     let s = sim.state();
@@ -110,4 +112,71 @@ fn tension_run_is_bit_identical_for_one_and_two_threads() {
     let (b, fb) = go(2);
     assert_eq!(a, b);
     assert_eq!(fa, fb);
+}
+
+/// The CSF force with the curvature replaced by the drop's exact 1/R: a pure discrete gradient,
+/// which an exact projection absorbs completely.
+struct ConstantCurvature {
+    inner: SurfaceTension,
+    kappa: f64,
+}
+
+impl InterfaceForce for ConstantCurvature {
+    fn force(&mut self, ctx: &ForceContext<'_>, out: &mut [Vec2]) {
+        self.inner.force(ctx, out);
+        // Phase 0 (outside) carries the colour: its gradient points out of the drop.
+        for (o, g) in out.iter_mut().zip(&self.inner.fields().gradient[0]) {
+            *o = g * -self.kappa;
+        }
+    }
+    fn capillary_time_scale(&self) -> f64 {
+        self.inner.capillary_time_scale()
+    }
+}
+
+fn spurious_speed(corrections: usize) -> f64 {
+    let case = cases::static_drop(32, 0.25);
+    let mut numerics = case.numerics.clone();
+    numerics.pressure.corrections = corrections;
+    let mut sim = Simulation::new(case.physics.clone(), numerics, case.state.clone()).unwrap();
+    let mut force = ConstantCurvature { inner: case.surface_tension(), kappa: 4.0 };
+    for _ in 0..30 {
+        sim.step_with(Some(&mut force)).unwrap();
+    }
+    diagnostics::speed_stats(&sim.state().velocity[..sim.state().n_fluid]).0
+}
+
+#[test]
+fn defect_corrections_absorb_a_gradient_force() {
+    // Measured at 50² (t = 0.5): max|v| 1.1e-2 without corrections, 2.3e-3 with 3, 6e-4 with 10.
+    // The approximate projection leaves O(Δt) currents where a sharp gradient force sits; each
+    // pass removes part of them. This test (32², 30 steps): 7.2e-3 → 2.3e-3. At least a factor
+    // 2 with 3 passes, or the passes do nothing.
+    let (plain, corrected) = (spurious_speed(0), spurious_speed(3));
+    assert!(corrected < 0.5 * plain, "max|v| {plain:e} → {corrected:e}");
+}
+
+fn worst_volume_drift(alpha: f64) -> f64 {
+    let case = cases::lens(30, [1.0; 3]);
+    let mut numerics = case.numerics.clone();
+    numerics.pressure.density_invariance = alpha;
+    let mut sim = Simulation::new(case.physics.clone(), numerics, case.state.clone()).unwrap();
+    let mut force = case.surface_tension();
+    while sim.state().time < 0.5 {
+        sim.step_with(Some(&mut force)).unwrap();
+    }
+    let s = sim.state();
+    sim.with_discretisation(|disc| {
+        (0..s.n_fluid).map(|i| (1.0 - s.reference_volume[i] / disc.volumes[i]).abs()).fold(0.0, f64::max)
+    })
+    .unwrap()
+}
+
+#[test]
+fn density_invariance_keeps_particle_volumes_at_their_reference() {
+    // Without the source the particle volumes drift and voids open around the lens (seen at 50²,
+    // t = 2); with α = 0.05 the worst |1 − V₀/V| must be clearly smaller. This test (30², t = 0.5):
+    // 0.30 → 0.056.
+    let (free, held) = (worst_volume_drift(0.0), worst_volume_drift(0.05));
+    assert!(held < 0.8 * free, "worst volume drift {free:.3e} → {held:.3e}");
 }

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 use tripsph_projection::linear::{Method, Preconditioner};
-use tripsph_projection::multiphase_tension::{CsfParams, TensionError, TensionTable};
+use tripsph_projection::multiphase_tension::{CsfParams, CurvatureForm, TensionError, TensionTable};
 use tripsph_projection::{
     Numerics, ParticleState, PhaseProperties, Physics, ShiftingKind, ShiftingSettings, Simulation,
     SurfaceTension, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
@@ -630,7 +630,14 @@ impl Scene {
         let tension = if tensions.is_zero() {
             None
         } else {
-            let params = CsfParams { normal_threshold: self.csf.normal_threshold, ..CsfParams::default() };
+            let params = CsfParams {
+                normal_threshold: self.csf.normal_threshold,
+                curvature: match self.csf.curvature {
+                    CurvatureSpec::Corrected => CurvatureForm::Corrected,
+                    CurvatureSpec::Morris => CurvatureForm::Morris,
+                },
+                ..CsfParams::default()
+            };
             if !finite_positive(params.normal_threshold) {
                 return Err(ctx.invalid(
                     "csf.normal_threshold",
@@ -760,6 +767,22 @@ impl Scene {
         n.pressure.solver.preconditioner = preconditioner;
         n.pressure.solver.rel_tol = s.tolerance;
         n.pressure.solver.max_iter = s.max_iterations;
+        if s.pressure_corrections > 20 {
+            return Err(ctx.invalid(
+                "solver.pressure_corrections",
+                format!("{} passes; more than 20 buy nothing", s.pressure_corrections),
+                None,
+            ));
+        }
+        n.pressure.corrections = s.pressure_corrections;
+        if !(s.density_invariance.is_finite() && (0.0..=1.0).contains(&s.density_invariance)) {
+            return Err(ctx.invalid(
+                "solver.density_invariance",
+                format!("α = {} is outside [0, 1]", s.density_invariance),
+                Some("0.01 to 0.1 is usual".into()),
+            ));
+        }
+        n.pressure.density_invariance = s.density_invariance;
         n.viscosity.mode = match s.viscosity {
             Viscosity::Implicit => ViscosityMode::Implicit,
             Viscosity::Explicit => ViscosityMode::Explicit,

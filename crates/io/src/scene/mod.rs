@@ -397,6 +397,14 @@ pub struct SolverSpec {
     pub tolerance: f64,
     /// Iteration cap of the PPE solve. Default 2000.
     pub max_iterations: usize,
+    /// Defect-correction passes towards an exact projection after each PPE solve (Dirichlet
+    /// walls or none). Default 0.
+    pub pressure_corrections: usize,
+    /// α of the density-invariance PPE source (ψ₀ − ψ)/(ψ₀Δt²). Default 0.05: without it the
+    /// paper's lens opens voids around the lens and overshoots the theory (measured at 50²:
+    /// +4.3 % at t = 2 with voids, −3.1 % and converging with α = 0.05; 0.01 and 0.1 give
+    /// −4.2 % and −3.0 %).
+    pub density_invariance: f64,
     /// Viscous term. Default `implicit`.
     pub viscosity: Viscosity,
     /// Shifting. Default `xu(beta: 0.04)`.
@@ -411,6 +419,8 @@ impl Default for SolverSpec {
             pressure: PressureSolver::CgIlu0,
             tolerance: 1e-8,
             max_iterations: 2000,
+            pressure_corrections: 0,
+            density_invariance: 0.05,
             viscosity: Viscosity::Implicit,
             shifting: Shifting::Xu { beta: 0.04 },
             time_step: TimeStep::default(),
@@ -424,11 +434,26 @@ impl Default for SolverSpec {
 pub struct TensionSpec {
     /// ε of the reliable-normal filter |∇C| > ε/h. Default 0.01.
     pub normal_threshold: f64,
+    /// Divergence of the normals: `corrected` (by the reliable neighbours' tensor) or `morris`
+    /// (Shepard-renormalised plain sum). Default `corrected`; on the static drop at R/Δx = 10
+    /// the two differ by 0.6 % of the Laplace jump (measured).
+    pub curvature: CurvatureSpec,
+}
+
+/// The curvature forms a scene can choose.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CurvatureSpec {
+    /// Corrected divergence over the reliable neighbours.
+    #[default]
+    Corrected,
+    /// Morris (2000).
+    Morris,
 }
 
 impl Default for TensionSpec {
     fn default() -> Self {
-        Self { normal_threshold: 0.01 }
+        Self { normal_threshold: 0.01, curvature: CurvatureSpec::Corrected }
     }
 }
 

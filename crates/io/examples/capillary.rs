@@ -1,0 +1,325 @@
+//! The surface-tension validation for `cargo xtask validate capillary`: the scenes of `cases/`
+//! run through the same runner as `tripsph run`, each into `target/validation/<study>/` (VTU,
+//! CSV, PNGs), and each figure printed beside its analytic value with pass or fail.
+//!
+//! Studies (name them as arguments to run only some; `--fast` halves the resolution and does
+//! not enforce the goals):
+//! - `drop`: static drop, Laplace's law at R/Δx = 10 and 20, and the observed order;
+//! - `diamond`: the paper's diamond relaxing to a circle (area and circularity);
+//! - `lens`: the lens from the diamond's relaxed circle and from the crude circle (diameter and
+//!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
+//!   `target/validation/fig4_lens_diameter.png`, fig. 3 (|f| at t = 0.015 for both starts);
+//! - `asymmetric`: the lens with γ = (1, 0.8, 0.8);
+//! - `oscillation`: Lamb's mode-2 drop, period and damping.
+//!
+//! Measurement methods are those of the run diagnostics (tripsph_multiphase_tension::
+//! diagnostics): interface points where the smoothed colour crosses ½ along close pairs; the lens
+//! diameter is the distance between the intersections of circles fitted to the two caps away
+//! from the flat interface (margin 3h); circularity is max/min of a Fourier fit (modes 0, 2..6)
+//! of the interface radius; Δp is the mean pressure deeper than 3h inside the drop minus the mean
+//! farther than 3h outside; areas are Σ 1/ψ over the phase's particles.
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use tripsph_io::picture;
+use tripsph_io::run::{BuildInfo, Observer, Progress, Runner};
+use tripsph_io::scene::{Scene, Source};
+use tripsph_projection::multiphase_tension::theory::{NeumannAngles, lamb_damping_rate, lamb_period};
+
+struct Quiet;
+impl Observer for Quiet {
+    fn progress(&mut self, _: &Progress) {}
+}
+
+struct Report {
+    failed: Vec<String>,
+}
+
+impl Report {
+    fn check(&mut self, what: &str, measured: String, goal: &str, pass: Option<bool>) {
+        let verdict = match pass {
+            Some(true) => "pass",
+            Some(false) => "FAIL",
+            None => "",
+        };
+        println!("  {what:<52} {measured:<34} {goal:<16} {verdict}");
+        if pass == Some(false) {
+            self.failed.push(what.to_string());
+        }
+    }
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A run's diagnostics table.
+struct Table {
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    fn read(dir: &Path) -> Table {
+        let text =
+            std::fs::read_to_string(dir.join("diagnostics.csv")).expect("the run wrote its diagnostics");
+        let mut lines = text.lines();
+        let columns = lines.next().unwrap_or_default().split(',').map(String::from).collect();
+        let rows = lines.map(|l| l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect()).collect();
+        Table { columns, rows }
+    }
+    fn col(&self, name: &str) -> Vec<f64> {
+        let k = self.columns.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"));
+        self.rows.iter().map(|r| r[k]).collect()
+    }
+    fn last(&self, name: &str) -> f64 {
+        *self.col(name).last().unwrap_or(&f64::NAN)
+    }
+}
+
+/// Runs `case` (a file in cases/) with overrides into target/validation/`name`.
+fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
+    let path = root().join("cases").join(case);
+    let (mut scene, text) = Scene::read(&path).unwrap_or_else(|e| panic!("{e}"));
+    for s in set {
+        scene = scene.set(s).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let source = Source { file: path.display().to_string(), text };
+    let setup = scene.build(Some(&source)).unwrap_or_else(|e| panic!("{e:?}"));
+    let dir = root().join("target/validation").join(name);
+    let start = std::time::Instant::now();
+    let mut runner = Runner::start(setup, &source.file, &dir, true, BuildInfo::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let summary = runner.run(&mut Quiet).unwrap_or_else(|e| panic!("{name}: {e}"));
+    println!(
+        "  [{name}: {} steps, {:.0} s wall, outputs in {}]",
+        summary.steps,
+        start.elapsed().as_secs_f64(),
+        dir.display()
+    );
+    (Table::read(&dir), dir)
+}
+
+fn drop_study(r: &mut Report, fast: bool) {
+    println!("\nStatic drop, Laplace's law (R = 0.2, γ = ρ = μ = 1, t = 0.5)");
+    let mut errors = Vec::new();
+    for n in if fast { [25, 50] } else { [50, 100] } {
+        let (t, _) =
+            run("static-drop.ron", &format!("drop-{n}"), &[format!("resolution={n}"), "end_time=0.5".into()]);
+        let ratio = 0.2 * n as f64;
+        let goal = (ratio - 20.0).abs() < 1e-9;
+        let (dp, lap) = (t.last("drop_pressure_jump"), t.last("drop_laplace"));
+        let err = (dp / lap - 1.0) * 100.0;
+        r.check(
+            &format!("R/Δx = {ratio:.0}: Δp vs γ/R"),
+            format!("{dp:.4} vs {lap:.4} ({err:+.2} %)"),
+            if goal { "≤ 1 %" } else { "" },
+            goal.then_some(err.abs() <= 1.0),
+        );
+        let ca = t.last("drop_capillary_number");
+        r.check(
+            &format!("R/Δx = {ratio:.0}: spurious Ca = μ max|v|/γ"),
+            format!("{ca:.2e}"),
+            if goal { "≤ 1e-4" } else { "" },
+            goal.then_some(ca <= 1e-4),
+        );
+        errors.push(err.abs());
+    }
+    println!("  observed order of the Δp error: {:.2}", (errors[0] / errors[1]).log2());
+}
+
+fn diamond_study(r: &mut Report, fast: bool) -> PathBuf {
+    let n = if fast { 50 } else { 100 };
+    println!("\nDiamond relaxing to a circle ({n}², γ_12 = 0, γ_13 = γ_23 = 1, t = 1)");
+    let (t, dir) = run("diamond.ron", "diamond", &[format!("resolution={n}")]);
+    let vol = t.col("volume_lens");
+    let drift = (vol[vol.len() - 1] / vol[0] - 1.0) * 100.0;
+    r.check(
+        "area Σ1/ψ of the drop, end vs start",
+        format!("{:.5} vs {:.5} ({drift:+.2} %)", vol[vol.len() - 1], vol[0]),
+        "≤ 0.5 %",
+        Some(drift.abs() <= 0.5),
+    );
+    let radius = t.last("drop_radius");
+    let area = t.last("area_lens");
+    r.check(
+        "fitted circle πR² vs particle area (interface bias)",
+        format!("{:.5} vs {area:.5}", PI * radius * radius),
+        "",
+        None,
+    );
+    let c = t.last("drop_circularity");
+    r.check("circularity max r / min r", format!("{c:.4}"), "≤ 1.01", Some(c <= 1.01));
+    let (dp, lap) = (t.last("drop_pressure_jump"), t.last("drop_laplace"));
+    r.check(
+        "pressure jump vs γ/R",
+        format!("{dp:.4} vs {lap:.4} ({:+.2} %)", (dp / lap - 1.0) * 100.0),
+        "",
+        None,
+    );
+    dir
+}
+
+fn lens_check(
+    r: &mut Report,
+    label: &str,
+    t: &Table,
+    goal: f64,
+    angles: [f64; 3],
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (d, th) = (t.last("lens_diameter"), t.last("lens_theory"));
+    let err = (d / th - 1.0) * 100.0;
+    r.check(
+        &format!("{label}: transverse diameter"),
+        format!("{d:.4} vs {th:.4} ({err:+.2} %)"),
+        &format!("≤ {goal} %"),
+        Some(err.abs() <= goal),
+    );
+    let got = [t.last("phi_top"), t.last("phi_bottom"), t.last("phi_lens")];
+    let worst = got.iter().zip(angles).map(|(g, a)| (g - a).abs()).fold(0.0, f64::max);
+    r.check(
+        &format!("{label}: angles top/bottom/lens"),
+        format!("{:.1}° {:.1}° {:.1}°", got[0], got[1], got[2]),
+        &format!("±2° of {:.1}/{:.1}/{:.1}", angles[0], angles[1], angles[2]),
+        Some(worst <= 2.0),
+    );
+    (t.col("time"), t.col("lens_diameter"), t.col("lens_theory"))
+}
+
+fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
+    let n = if fast { 50 } else { 100 };
+    let end = if fast { "end_time=1.0" } else { "end_time=2.0" };
+    let equal = NeumannAngles::new(1.0, 1.0, 1.0).expect("triangle").phase_angles().map(f64::to_degrees);
+    println!("\nLiquid lens, equal tensions, {n}² (the paper: relaxed 0.3–0.5 %, crude 4.2 %)");
+    let state = diamond.join("state.json");
+    let (relaxed, _) = run(
+        "lens-relaxed.ron",
+        "lens-relaxed",
+        &[format!("resolution={n}"), end.into(), format!("initial.run.path=\"{}\"", state.display())],
+    );
+    let a = lens_check(r, "relaxed start", &relaxed, 0.5, equal);
+    let (crude, _) = run("lens-crude.ron", "lens-crude", &[format!("resolution={n}"), end.into()]);
+    let b = lens_check(r, "crude start", &crude, 2.0, equal);
+    let out = root().join("target/validation/fig4_lens_diameter.png");
+    // Two starts on one time axis: the relaxed run's times (both use the same cadence).
+    let len = a.0.len().min(b.0.len());
+    picture::plot(
+        &a.0[..len],
+        &[("relaxed", &a.1[..len]), ("crude", &b.1[..len]), ("theory (relaxed A)", &a.2[..len])],
+        "lens transverse diameter (paper fig. 4)",
+        "time",
+        900,
+        520,
+    )
+    .write(&out)
+    .expect("figure written");
+    println!("  fig. 4 written to {}", out.display());
+    for (case, label, set) in [
+        ("lens-crude.ron", "fig3-crude", vec![]),
+        ("lens-relaxed.ron", "fig3-relaxed", vec![format!("initial.run.path=\"{}\"", state.display())]),
+    ] {
+        let mut set = set;
+        set.extend([
+            format!("resolution={n}"),
+            "end_time=0.015".into(),
+            "output.every=0.015".into(),
+            "output.png_field=tension_force".into(),
+        ]);
+        run(case, label, &set);
+    }
+    println!("  fig. 3 (|f| at t = 0.015): target/validation/fig3-{{crude,relaxed}}/png/");
+}
+
+fn asymmetric_study(r: &mut Report, fast: bool) {
+    let n = if fast { 50 } else { 100 };
+    println!("\nLens with γ = (1, 0.8, 0.8), {n}², crude start, t = 2");
+    let (t, _) = run("lens-asymmetric.ron", "lens-asymmetric", &[format!("resolution={n}")]);
+    let angles = NeumannAngles::new(1.0, 0.8, 0.8).expect("triangle").phase_angles().map(f64::to_degrees);
+    lens_check(r, "γ = (1, 0.8, 0.8)", &t, 2.0, angles);
+}
+
+fn oscillation_study(r: &mut Report, fast: bool) {
+    let n = if fast { 50 } else { 100 };
+    println!("\nOscillating drop, mode 2 (R = 0.2, ρ = γ = 1, μ = 0.01), {n}²");
+    let (t, _) = run("oscillating-drop.ron", "oscillation", &[format!("resolution={n}")]);
+    let (time, a2) = (t.col("time"), t.col("drop_mode2"));
+    // Zero crossings of the cos 2θ amplitude, linearly interpolated: half-periods.
+    let mut crossings = Vec::new();
+    for k in 1..a2.len() {
+        if a2[k - 1].is_finite() && a2[k].is_finite() && a2[k - 1].signum() != a2[k].signum() {
+            crossings.push(time[k - 1] + (time[k] - time[k - 1]) * a2[k - 1] / (a2[k - 1] - a2[k]));
+        }
+    }
+    let theory = lamb_period(2, 1.0, 1.0, 1.0, 0.2);
+    if crossings.len() >= 3 {
+        let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+        let err = (period / theory - 1.0) * 100.0;
+        r.check(
+            "period from zero crossings",
+            format!("{period:.4} vs {theory:.4} ({err:+.2} %)"),
+            "≤ 3 %",
+            Some(err.abs() <= 3.0),
+        );
+        // Damping: the peaks of |a2| between crossings, fitted as exp(−λt).
+        let mut peaks = Vec::new();
+        for w in crossings.windows(2) {
+            let (lo, hi) = (w[0], w[1]);
+            let best = time
+                .iter()
+                .zip(&a2)
+                .filter(|(t, _)| **t > lo && **t < hi)
+                .map(|(t, a)| (*t, a.abs()))
+                .fold((0.0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
+            if best.1 > 0.0 {
+                peaks.push(best);
+            }
+        }
+        if peaks.len() >= 2 {
+            let (t0, a0) = peaks[0];
+            let (t1, a1) = peaks[peaks.len() - 1];
+            let rate = (a0 / a1).ln() / (t1 - t0);
+            let expect = lamb_damping_rate(2, 0.01, 0.2);
+            r.check(
+                "damping rate of |a2| peaks",
+                format!("{rate:.3} vs {expect:.3} /time"),
+                "(against theory)",
+                None,
+            );
+        }
+    } else {
+        r.check("period", format!("{} zero crossings only", crossings.len()), "≤ 3 %", Some(false));
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let fast = args.iter().any(|a| a == "--fast");
+    let only: Vec<&str> = args.iter().filter(|a| !a.starts_with("--")).map(String::as_str).collect();
+    let wants = |s: &str| only.is_empty() || only.contains(&s);
+    let mut r = Report { failed: Vec::new() };
+    if wants("drop") {
+        drop_study(&mut r, fast);
+    }
+    let diamond_dir = root().join("target/validation/diamond");
+    // The relaxed lens starts from this run's diamond, at the same resolution.
+    if wants("diamond") || wants("lens") {
+        diamond_study(&mut r, fast);
+    }
+    if wants("lens") {
+        lens_study(&mut r, fast, &diamond_dir);
+    }
+    if wants("asymmetric") {
+        asymmetric_study(&mut r, fast);
+    }
+    if wants("oscillation") {
+        oscillation_study(&mut r, fast);
+    }
+    if r.failed.is_empty() {
+        println!("\ncapillary validation: all goals met");
+    } else {
+        println!("\ncapillary validation: {} goal(s) missed: {}", r.failed.len(), r.failed.join("; "));
+        if !fast {
+            std::process::exit(1);
+        }
+    }
+}
