@@ -240,7 +240,7 @@ fn asymmetric_study(r: &mut Report, fast: bool) {
 
 fn oscillation_study(r: &mut Report, fast: bool) {
     let n = if fast { 50 } else { 100 };
-    println!("\nOscillating drop, mode 2 (R = 0.2, ρ = γ = 1, μ = 0.01), {n}²");
+    println!("\nOscillating drop, mode 2 (R = 0.2, ρ = γ = 1, μ = 0.05), {n}²");
     let (t, _) = run("oscillating-drop.ron", "oscillation", &[format!("resolution={n}")]);
     let (time, a2) = (t.col("time"), t.col("drop_mode2"));
     // Zero crossings of the cos 2θ amplitude, linearly interpolated: half-periods.
@@ -250,7 +250,10 @@ fn oscillation_study(r: &mut Report, fast: bool) {
             crossings.push(time[k - 1] + (time[k] - time[k - 1]) * a2[k - 1] / (a2[k - 1] - a2[k]));
         }
     }
-    let theory = lamb_period(2, 1.0, 1.0, 1.0, 0.2);
+    // Lamb's period, lengthened by the damping: 2π/√(ω₀² − λ²).
+    let lambda = lamb_damping_rate(2, 0.05, 0.2);
+    let omega0 = 2.0 * PI / lamb_period(2, 1.0, 1.0, 1.0, 0.2);
+    let theory = 2.0 * PI / (omega0 * omega0 - lambda * lambda).sqrt();
     if crossings.len() >= 3 {
         let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
         let err = (period / theory - 1.0) * 100.0;
@@ -278,7 +281,7 @@ fn oscillation_study(r: &mut Report, fast: bool) {
             let (t0, a0) = peaks[0];
             let (t1, a1) = peaks[peaks.len() - 1];
             let rate = (a0 / a1).ln() / (t1 - t0);
-            let expect = lamb_damping_rate(2, 0.01, 0.2);
+            let expect = lambda;
             r.check(
                 "damping rate of |a2| peaks",
                 format!("{rate:.3} vs {expect:.3} /time"),

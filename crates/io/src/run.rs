@@ -142,6 +142,8 @@ struct Checkpoint {
 struct Manifest<'a> {
     tripsph: &'a BuildInfo,
     scene_file: &'a str,
+    /// The scene as run, every default resolved (also in scene.ron).
+    scene: String,
     status: &'a str,
     threads: usize,
     particles: usize,
@@ -392,6 +394,7 @@ impl Runner {
         let manifest = Manifest {
             tripsph: &self.build,
             scene_file: &self.scene_file,
+            scene: self.setup.scene.to_ron(),
             status,
             threads: rayon::current_num_threads(),
             particles: s.len(),

@@ -52,7 +52,7 @@ fn every_case_parses_and_all_but_the_relaxed_lens_build() {
         // lens-relaxed starts from the diamond run's output, which a clean checkout lacks; it
         // must fail on exactly that, naming the path.
         let source = Source { file: path.display().to_string(), text };
-        let coarse = scene.set("resolution=20").unwrap();
+        let coarse = scene.set("resolution=40").unwrap();
         match coarse.build(Some(&source)) {
             Ok(_) => assert!(!path.ends_with("lens-relaxed.ron")),
             Err(SceneError::Invalid { field, .. }) if path.ends_with("lens-relaxed.ron") => {
