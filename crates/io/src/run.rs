@@ -203,8 +203,19 @@ impl Runner {
             if !force {
                 return Err(RunError::Exists { dir: dir.to_path_buf() });
             }
+            // The earlier run's files go, so that nothing in the folder belongs to it: its
+            // snapshots (other step numbers than this run's) and pictures included.
             for f in [files::CHECKPOINT, files::STATE, files::DIAGNOSTICS] {
                 let _ = std::fs::remove_file(dir.join(f));
+            }
+            let _ = std::fs::remove_dir_all(dir.join(files::PNG));
+            if let Ok(entries) = std::fs::read_dir(dir) {
+                for e in entries.flatten() {
+                    let name = e.file_name().to_string_lossy().into_owned();
+                    if name.starts_with(files::SERIES) && name.ends_with(".vtu") {
+                        let _ = std::fs::remove_file(e.path());
+                    }
+                }
             }
         }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;

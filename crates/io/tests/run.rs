@@ -94,7 +94,10 @@ fn a_run_leaves_a_folder_of_valid_results() {
 
     // A second run into the same folder is refused, then allowed with force.
     assert!(matches!(start(&dir, false), Err(RunError::Exists { .. })));
+    std::fs::write(dir.join("particles_99999999.vtu"), "stale").unwrap();
     assert!(start(&dir, true).is_ok());
+    assert!(!dir.join("particles_99999999.vtu").exists(), "a forced run clears the earlier snapshots");
+    assert!(!dir.join("png").join("energy.png").exists(), "and its pictures");
 }
 
 #[test]
