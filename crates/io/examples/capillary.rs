@@ -10,7 +10,8 @@
 //!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
 //!   `target/validation/fig4_lens_diameter.png`, fig. 3 (|f| at t = 0.015 for both starts);
 //! - `asymmetric`: the lens with γ = (1, 0.8, 0.8);
-//! - `oscillation`: Lamb's mode-2 drop, period and damping.
+//! - `oscillation`: Lamb's mode-2 drop, period and damping;
+//! - `figures`: figs. 3 and 4 again from lens runs made earlier (e.g. with `tripsph run`).
 //!
 //! Measurement methods are those of the run diagnostics (tripsph_multiphase_tension::
 //! diagnostics): interface points where the smoothed colour crosses ½ along close pairs; the lens
@@ -160,13 +161,7 @@ fn diamond_study(r: &mut Report, fast: bool) -> PathBuf {
     dir
 }
 
-fn lens_check(
-    r: &mut Report,
-    label: &str,
-    t: &Table,
-    goal: f64,
-    angles: [f64; 3],
-) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3]) {
     let (d, th) = (t.last("lens_diameter"), t.last("lens_theory"));
     let err = (d / th - 1.0) * 100.0;
     r.check(
@@ -183,7 +178,6 @@ fn lens_check(
         &format!("±2° of {:.1}/{:.1}/{:.1}", angles[0], angles[1], angles[2]),
         Some(worst <= 2.0),
     );
-    (t.col("time"), t.col("lens_diameter"), t.col("lens_theory"))
 }
 
 fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
@@ -197,15 +191,29 @@ fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
         "lens-relaxed",
         &[format!("resolution={n}"), end.into(), format!("initial.run.path=\"{}\"", state.display())],
     );
-    let a = lens_check(r, "relaxed start", &relaxed, 0.5, equal);
+    lens_check(r, "relaxed start", &relaxed, 0.5, equal);
     let (crude, _) = run("lens-crude.ron", "lens-crude", &[format!("resolution={n}"), end.into()]);
-    let b = lens_check(r, "crude start", &crude, 2.0, equal);
-    let out = root().join("target/validation/fig4_lens_diameter.png");
-    // Two starts on one time axis: the relaxed run's times (both use the same cadence).
-    let len = a.0.len().min(b.0.len());
+    lens_check(r, "crude start", &crude, 2.0, equal);
+    figures(&state, n);
+}
+
+/// Fig. 4 from the two lens runs' histories (on the shorter run's times), and fig. 3: |f| at
+/// t = 0.015 for both starts. Also a study of its own (`figures`), for runs made separately.
+fn figures(diamond_state: &Path, n: usize) {
+    let dir = root().join("target/validation");
+    let relaxed = Table::read(&dir.join("lens-relaxed"));
+    let crude_dir =
+        if dir.join("lens-crude/diagnostics.csv").exists() { "lens-crude" } else { "lens-crude-100" };
+    let crude = Table::read(&dir.join(crude_dir));
+    let (ta, da, th) = (relaxed.col("time"), relaxed.col("lens_diameter"), relaxed.col("lens_theory"));
+    let (tb, db) = (crude.col("time"), crude.col("lens_diameter"));
+    let len = ta.len().min(tb.len());
+    let same_times = ta[..len].iter().zip(&tb[..len]).all(|(x, y)| (x - y).abs() < 1e-9);
+    assert!(same_times, "the two lens runs record diagnostics at different times");
+    let out = dir.join("fig4_lens_diameter.png");
     picture::plot(
-        &a.0[..len],
-        &[("relaxed", &a.1[..len]), ("crude", &b.1[..len]), ("theory (relaxed A)", &a.2[..len])],
+        &ta[..len],
+        &[("relaxed", &da[..len]), ("crude", &db[..len]), ("theory (relaxed A)", &th[..len])],
         "lens transverse diameter (paper fig. 4)",
         "time",
         900,
@@ -216,7 +224,11 @@ fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
     println!("  fig. 4 written to {}", out.display());
     for (case, label, set) in [
         ("lens-crude.ron", "fig3-crude", vec![]),
-        ("lens-relaxed.ron", "fig3-relaxed", vec![format!("initial.run.path=\"{}\"", state.display())]),
+        (
+            "lens-relaxed.ron",
+            "fig3-relaxed",
+            vec![format!("initial.run.path=\"{}\"", diamond_state.display())],
+        ),
     ] {
         let mut set = set;
         set.extend([
@@ -310,6 +322,9 @@ fn main() {
     }
     if wants("lens") {
         lens_study(&mut r, fast, &diamond_dir);
+    }
+    if only.contains(&"figures") {
+        figures(&diamond_dir.join("state.json"), if fast { 50 } else { 100 });
     }
     if wants("asymmetric") {
         asymmetric_study(&mut r, fast);
