@@ -22,7 +22,12 @@ use tripsph_io::scene::{Scene, SceneError, Source};
 const DEFAULT_SCENE: &str = include_str!("../../../cases/lens-quick.ron");
 
 #[derive(Parser)]
-#[command(name = "tripsph", version, about = "Two- and three-phase incompressible SPH with surface tension")]
+#[command(
+    name = "tripsph",
+    version,
+    about = "Two- and three-phase incompressible SPH with surface tension",
+    after_help = "With no command, runs the paper's liquid lens (50², embedded scene) into ./tripsph-lens and compares its diameter with theory. Scenes: cases/*.ron; `tripsph check SCENE` shows every default."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
