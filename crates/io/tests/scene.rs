@@ -169,13 +169,14 @@ fn defaults_are_written_out_and_read_back() {
     assert_eq!(again, setup.scene);
 }
 
-/// Parses and, when small enough to be quick, builds: either may fail, neither may panic.
-fn exercise(text: &str) {
+/// Parses and, when small enough to be quick (or `always`), builds: either may fail, neither may
+/// panic.
+fn exercise(text: &str, always: bool) {
     if let Ok(scene) = Scene::parse("fuzz.ron", text) {
         let small = scene.spacing().is_some_and(|dx| dx.is_finite() && dx >= 1.0 / 64.0)
             && scene.domain.max.0 - scene.domain.min.0 <= 4.0
             && scene.domain.max.1 - scene.domain.min.1 <= 4.0;
-        if small {
+        if small || always {
             let _ = scene.build(Some(&Source { file: "fuzz.ron".into(), text: text.into() }));
         }
     }
@@ -186,7 +187,7 @@ fn corpus_of_past_failures_still_fails_cleanly() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus");
     for entry in std::fs::read_dir(dir).unwrap() {
         let bytes = std::fs::read(entry.unwrap().path()).unwrap();
-        exercise(&String::from_utf8_lossy(&bytes));
+        exercise(&String::from_utf8_lossy(&bytes), true);
     }
 }
 
@@ -205,11 +206,11 @@ proptest! {
                 _ => {}
             }
         }
-        exercise(&text.into_iter().collect::<String>());
+        exercise(&text.into_iter().collect::<String>(), false);
     }
 
     #[test]
     fn random_text_never_panics(text in "\\PC{0,200}") {
-        exercise(&text);
+        exercise(&text, false);
     }
 }
