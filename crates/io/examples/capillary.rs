@@ -206,14 +206,19 @@ fn figures(diamond_state: &Path, n: usize) {
         if dir.join("lens-crude/diagnostics.csv").exists() { "lens-crude" } else { "lens-crude-100" };
     let crude = Table::read(&dir.join(crude_dir));
     let (ta, da, th) = (relaxed.col("time"), relaxed.col("lens_diameter"), relaxed.col("lens_theory"));
-    let (tb, db) = (crude.col("time"), crude.col("lens_diameter"));
+    let (tb, db, thb) = (crude.col("time"), crude.col("lens_diameter"), crude.col("lens_theory"));
     let len = ta.len().min(tb.len());
     let same_times = ta[..len].iter().zip(&tb[..len]).all(|(x, y)| (x - y).abs() < 1e-9);
     assert!(same_times, "the two lens runs record diagnostics at different times");
     let out = dir.join("fig4_lens_diameter.png");
     picture::plot(
         &ta[..len],
-        &[("relaxed", &da[..len]), ("crude", &db[..len]), ("theory (relaxed A)", &th[..len])],
+        &[
+            ("relaxed", &da[..len]),
+            ("crude", &db[..len]),
+            ("theory, relaxed A", &th[..len]),
+            ("theory, crude A", &thb[..len]),
+        ],
         "lens transverse diameter (paper fig. 4)",
         "time",
         900,
