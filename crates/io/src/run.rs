@@ -257,23 +257,12 @@ impl Runner {
     /// Continues the run in `dir` from its checkpoint; the result is bit-identical to a run that
     /// was never interrupted.
     pub fn resume(dir: &Path, build: BuildInfo) -> Result<Self, RunError> {
-        let path = dir.join(files::CHECKPOINT);
-        let bytes = std::fs::read(&path)
-            .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: e.to_string() })?;
-        let cp: Checkpoint = serde_json::from_slice(&bytes).map_err(|e| RunError::NoCheckpoint {
-            dir: dir.to_path_buf(),
-            reason: format!("unreadable: {e}"),
-        })?;
-        let scene_path = dir.join(files::SCENE);
-        let (scene, text) = Scene::read(&scene_path).map_err(boxed)?;
-        let source = Source { file: scene_path.display().to_string(), text };
-        let setup = scene.build_with(Some(&source), Some((cp.state.state, cp.first_dt))).map_err(boxed)?;
+        let (setup, schedule, source) = load_checkpoint(dir)?;
         let columns = columns(&setup);
         let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
-        let (csv, rows) =
-            CsvWriter::resume(dir.join(files::DIAGNOSTICS), &refs, cp.schedule.diagnostics_rows)?;
+        let (csv, rows) = CsvWriter::resume(dir.join(files::DIAGNOSTICS), &refs, schedule.diagnostics_rows)?;
         let series = if setup.scene.output.vtu {
-            Some(VtuSeries::resume(dir, files::SERIES, Encoding::Binary, cp.schedule.snapshots.clone())?)
+            Some(VtuSeries::resume(dir, files::SERIES, Encoding::Binary, schedule.snapshots.clone())?)
         } else {
             None
         };
@@ -286,7 +275,7 @@ impl Runner {
             csv: Some(csv),
             rows,
             series,
-            schedule: cp.schedule,
+            schedule,
             timings: StepTimings::default(),
         };
         run.write_manifest("running")?;
@@ -715,6 +704,21 @@ fn particle_picture(setup: &SceneSetup, snap: &Snapshot) -> picture::Canvas {
     picture::particles(snap.positions(), &colouring, d.min, d.max, setup.scene.output.png_size, &title)
 }
 
+/// The run in `dir` as its checkpoint left it: the scene rebuilt around the checkpoint's
+/// particles, the cadence bookkeeping, and where the scene came from.
+fn load_checkpoint(dir: &Path) -> Result<(SceneSetup, Schedule, Source), RunError> {
+    let path = dir.join(files::CHECKPOINT);
+    let bytes = std::fs::read(&path)
+        .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: e.to_string() })?;
+    let cp: Checkpoint = serde_json::from_slice(&bytes)
+        .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: format!("unreadable: {e}") })?;
+    let scene_path = dir.join(files::SCENE);
+    let (scene, text) = Scene::read(&scene_path).map_err(boxed)?;
+    let source = Source { file: scene_path.display().to_string(), text };
+    let setup = scene.build_with(Some(&source), Some((cp.state.state, cp.first_dt))).map_err(boxed)?;
+    Ok((setup, cp.schedule, source))
+}
+
 /// Draws the latest state of the run in `dir` (its checkpoint) coloured by `field`, and the plots
 /// of its diagnostics; returns the files written.
 pub fn render(dir: &Path, field: &str) -> Result<Vec<PathBuf>, RunError> {
@@ -748,17 +752,7 @@ pub fn render(dir: &Path, field: &str) -> Result<Vec<PathBuf>, RunError> {
 impl Runner {
     /// The run in `dir` as of its checkpoint, without touching its files (for rendering).
     fn resume_quietly(dir: &Path) -> Result<Self, RunError> {
-        let path = dir.join(files::CHECKPOINT);
-        let bytes = std::fs::read(&path)
-            .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: e.to_string() })?;
-        let cp: Checkpoint = serde_json::from_slice(&bytes).map_err(|e| RunError::NoCheckpoint {
-            dir: dir.to_path_buf(),
-            reason: format!("unreadable: {e}"),
-        })?;
-        let scene_path = dir.join(files::SCENE);
-        let (scene, text) = Scene::read(&scene_path).map_err(boxed)?;
-        let source = Source { file: scene_path.display().to_string(), text };
-        let setup = scene.build_with(Some(&source), Some((cp.state.state, cp.first_dt))).map_err(boxed)?;
+        let (setup, schedule, source) = load_checkpoint(dir)?;
         let columns = columns(&setup);
         let text = std::fs::read_to_string(dir.join(files::DIAGNOSTICS)).unwrap_or_default();
         let rows: Vec<Vec<f64>> = text
@@ -776,7 +770,7 @@ impl Runner {
             csv: None,
             rows,
             series: None,
-            schedule: cp.schedule,
+            schedule,
             timings: StepTimings::default(),
         })
     }

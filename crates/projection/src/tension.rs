@@ -23,19 +23,13 @@ impl SurfaceTension {
         densities: &[f64],
         dx: f64,
     ) -> Result<Self, TensionError> {
-        let capillary = table.capillary_time_scale(densities, dx);
-        Ok(Self { csf: Csf::new(table, params)?, capillary, fields: InterfaceFields::default() })
+        Ok(Self::from_csf(Csf::new(table, params)?, densities, dx))
     }
 
-    /// The same force evaluated through the general Σ_a path even for two phases (for tests).
-    pub fn general(
-        table: TensionTable,
-        params: CsfParams,
-        densities: &[f64],
-        dx: f64,
-    ) -> Result<Self, TensionError> {
-        let capillary = table.capillary_time_scale(densities, dx);
-        Ok(Self { csf: Csf::general(table, params)?, capillary, fields: InterfaceFields::default() })
+    /// A prepared force model (e.g. [`Csf::general`], the literal Σ_a path, for comparisons).
+    pub fn from_csf(csf: Csf, densities: &[f64], dx: f64) -> Self {
+        let capillary = csf.table().capillary_time_scale(densities, dx);
+        Self { csf, capillary, fields: InterfaceFields::default() }
     }
 
     /// The force model.
