@@ -55,6 +55,11 @@ fn drop_phases(l: &Lattice, radius: f64, inside: u8, outside: impl Fn(Vec2) -> u
         .collect()
 }
 
+/// Plain two-phase CSF with γ = 1 and the default settings.
+fn unit_two_phase() -> Csf {
+    Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap()
+}
+
 fn max_norm(f: &[Vec2]) -> f64 {
     f.iter().map(|v| v.norm()).fold(0.0, f64::max)
 }
@@ -85,10 +90,7 @@ fn three_phases_with_two_acting_as_one_equal_plain_csf() {
             .unwrap(),
         &three,
     );
-    let f2 = l.force(
-        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
-        &two,
-    );
+    let f2 = l.force(&unit_two_phase(), &two);
     let scale = max_norm(&f2.force);
     let diff = f3.force.iter().zip(&f2.force).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
     assert!(diff <= 1e-12 * scale, "{diff:e} vs {scale:e}");
@@ -100,10 +102,7 @@ fn a_flat_interface_feels_no_force() {
     // lattice by symmetry, so the force is round-off.
     let l = Lattice::new(40, 0.0);
     let phase: Vec<u8> = l.positions.iter().map(|p| u8::from((0.25..0.75).contains(&p.y))).collect();
-    let f = l.force(
-        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
-        &phase,
-    );
+    let f = l.force(&unit_two_phase(), &phase);
     let grad = max_norm(&f.gradient[0]);
     assert!(grad > 1.0, "the interface is seen");
     assert!(max_norm(&f.force) < 1e-10 * grad, "{:e}", max_norm(&f.force));
@@ -113,10 +112,7 @@ fn a_flat_interface_feels_no_force() {
 fn mean_curvature(n: usize, radius: f64, eps: f64) -> f64 {
     let l = Lattice::new(n, eps);
     let phase = drop_phases(&l, radius, 1, |_| 0);
-    let f = l.force(
-        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
-        &phase,
-    );
+    let f = l.force(&unit_two_phase(), &phase);
     let (k, g) = (&f.curvature[0], &f.gradient[0]);
     let (mut sw, mut skw) = (0.0, 0.0);
     for (ki, gi) in k.iter().zip(g) {
@@ -146,10 +142,7 @@ fn force_points_into_the_drop_with_laplace_magnitude() {
     // ∫ f·(−r̂) dA / (2πR) ≈ γ/R: the force integrated across the band is the pressure jump.
     let l = Lattice::new(80, 0.0);
     let phase = drop_phases(&l, 0.25, 1, |_| 0);
-    let f = l.force(
-        &Csf::new(TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap(), CsfParams::default()).unwrap(),
-        &phase,
-    );
+    let f = l.force(&unit_two_phase(), &phase);
     let dx2 = 1.0 / (80.0 * 80.0);
     let mut jump = 0.0;
     for (p, fi) in l.positions.iter().zip(&f.force) {
