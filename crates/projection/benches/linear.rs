@@ -46,7 +46,8 @@ fn poisson(nx: usize) -> CsMat<f64> {
 }
 
 /// The configurations timed, by name.
-const CONFIGS: [(&str, Method, Preconditioner); 5] = [
+const CONFIGS: [(&str, Method, Preconditioner); 6] = [
+    ("cg_amg", Method::ConjugateGradient, Preconditioner::Amg),
     ("cg_jacobi", Method::ConjugateGradient, Preconditioner::Jacobi),
     ("cg_ilu0", Method::ConjugateGradient, Preconditioner::Ilu0),
     ("bicgstab_jacobi", Method::BiCgStab, Preconditioner::Jacobi),

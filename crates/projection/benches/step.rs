@@ -1,6 +1,6 @@
 //! One full projection step (Taylor–Green vortex, periodic box, implicit viscosity, Xu shifting)
-//! at 10⁴, 4·10⁴ and 1.6·10⁵ particles, with the pressure solved by CG + ILU(0) (the default),
-//! BiCGSTAB + ILU(0), CG + Jacobi and the direct sparse LU. Besides criterion's medians, the
+//! at 10⁴, 4·10⁴ and 1.6·10⁵ particles, with the pressure solved by CG + AMG (the default),
+//! CG + ILU(0), BiCGSTAB + ILU(0), CG + Jacobi and the direct sparse LU. Besides criterion's medians, the
 //! split of the step time into its parts and the solver iteration counts are printed once per
 //! configuration (stderr), from the same run, so the table in a note comes from one place.
 
@@ -9,8 +9,9 @@ use tripsph_projection::cases::taylor_green;
 use tripsph_projection::linear::{Method, Preconditioner};
 use tripsph_projection::{Simulation, StepTimings};
 
-fn configs() -> [(&'static str, Method, Preconditioner); 4] {
+fn configs() -> [(&'static str, Method, Preconditioner); 5] {
     [
+        ("cg_amg", Method::ConjugateGradient, Preconditioner::Amg),
         ("cg_ilu0", Method::ConjugateGradient, Preconditioner::Ilu0),
         ("bicgstab_ilu0", Method::BiCgStab, Preconditioner::Ilu0),
         ("cg_jacobi", Method::ConjugateGradient, Preconditioner::Jacobi),

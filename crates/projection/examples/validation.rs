@@ -86,12 +86,14 @@ fn trade_offs() {
     };
     type Tune = Box<dyn Fn(&mut Numerics)>;
     let mut rows: Vec<(String, Tune)> = Vec::new();
-    rows.push(("defaults (quintic, h=1.3Δx, CG+ILU0 1e-8)".into(), Box::new(|_| {})));
+    rows.push(("defaults (quintic, h=1.3Δx, CG+AMG 1e-8)".into(), Box::new(|_| {})));
     for tol in [1e-4, 1e-6, 1e-10] {
         rows.push((format!("PPE rel_tol {tol:e}"), Box::new(move |n| n.pressure.solver.rel_tol = tol)));
     }
     for (name, m, p) in [
+        ("PPE CG + ILU(0)", Method::ConjugateGradient, Preconditioner::Ilu0),
         ("PPE CG + Jacobi", Method::ConjugateGradient, Preconditioner::Jacobi),
+        ("PPE BiCGSTAB + AMG", Method::BiCgStab, Preconditioner::Amg),
         ("PPE BiCGSTAB + ILU(0)", Method::BiCgStab, Preconditioner::Ilu0),
     ] {
         rows.push((

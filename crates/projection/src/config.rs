@@ -82,12 +82,14 @@ pub struct PressureSettings {
 impl Default for PressureSettings {
     fn default() -> Self {
         Self {
-            // The number-density form scaled by V_i is symmetric, and ILU(0) of a symmetric
-            // matrix is symmetric, so CG applies at half BiCGSTAB's cost per iteration. A set-up
-            // whose matrix is not symmetric is switched to BiCGSTAB (see `Simulation::new`).
+            // The number-density form scaled by V_i is symmetric, and the AMG W-cycle of a
+            // symmetric matrix is symmetric, so CG applies at half BiCGSTAB's cost per
+            // iteration. A set-up whose matrix is not symmetric is switched to BiCGSTAB (see
+            // `Simulation::new`). AMG rather than ILU(0): 17 → 24 iterations from 10⁴ to
+            // 1.6·10⁵ particles where ILU(0) needs 46 → 86 from 10⁴ to 4·10⁴ (Taylor–Green).
             solver: SolverParams {
                 method: Method::ConjugateGradient,
-                preconditioner: Preconditioner::Ilu0,
+                preconditioner: Preconditioner::Amg,
                 rel_tol: 1e-8,
                 abs_tol: 1e-14,
                 max_iter: 2000,

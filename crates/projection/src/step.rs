@@ -589,22 +589,18 @@ impl Simulation {
                     // from vⁿ lags the wall by a step and drags a free-slip wall.
                     let passes = if self.state.n_wall() > 0 { WALL_VELOCITY_PASSES } else { 1 };
                     let mut infos: Option<[SolveInfo; 2]> = None;
+                    // The matrix is the same for both components and every pass (the wall
+                    // velocities enter the right-hand side only): one assembly, one
+                    // preconditioner.
+                    let k = viscosity::implicit_matrix(&disc, &c, &mass, dt);
                     for pass in 0..passes {
                         for i in 0..nf {
                             self.state.velocity[i] = Vec2::new(x[i], y[i]);
                         }
                         walls.apply_velocity(&mut self.state, self.physics.slip);
                         self.state.velocity[..nf].copy_from_slice(&v_n);
-                        let (k, [bx, by]) = viscosity::implicit_system(
-                            &disc,
-                            &c,
-                            &mass,
-                            dt,
-                            &self.state.velocity,
-                            &acc_total,
-                        );
-                        // The matrix is the same for both components and every pass (the
-                        // wall velocities enter the right-hand side only): one preconditioner.
+                        let [bx, by] =
+                            viscosity::implicit_rhs(&disc, &c, &mass, dt, &self.state.velocity, &acc_total);
                         let ix = if pass == 0 {
                             self.viscosity_solver.solve(&k, &bx, &mut x)
                         } else {

@@ -49,32 +49,45 @@ pub fn explicit_acceleration(
     })
 }
 
-/// The implicit system K v* = m/Δt v^n + m a + Σ_walls c_iw v_w over fluid unknowns, returned as
-/// the matrix and the two right-hand sides (x and y components).
-pub fn implicit_system(
+/// The implicit matrix K = diag(m/Δt + Σ_j c_ij) − (c_ij off the diagonal) over the fluid
+/// unknowns. It does not depend on the velocities, so a step assembles it once for both
+/// components and every wall pass.
+pub fn implicit_matrix(disc: &Discretisation<'_>, c: &[f64], mass: &[f64], dt: f64) -> CsMat<f64> {
+    let n = disc.n_updated;
+    let (matrix, _) = fluid_matrix(disc, None, |i, row| {
+        let mut diag = mass[i] / dt;
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            diag += c[k];
+            if j < n {
+                row.push(j, -c[k]);
+            }
+        }
+        (diag, ())
+    });
+    matrix
+}
+
+/// The right-hand sides of K v* = m/Δt v^n + m a + Σ_walls c_iw v_w (x and y components):
+/// the wall velocities are known, so they move to the right-hand side.
+pub fn implicit_rhs(
     disc: &Discretisation<'_>,
     c: &[f64],
     mass: &[f64],
     dt: f64,
     velocity: &[Vec2],
     acceleration: &[Vec2],
-) -> (CsMat<f64>, [Vec<f64>; 2]) {
+) -> [Vec<f64>; 2] {
     let n = disc.n_updated;
-    let (matrix, rhs) = fluid_matrix(disc, None, |i, row| {
-        let m_dt = mass[i] / dt;
-        let mut diag = m_dt;
-        let mut b = velocity[i] * m_dt + acceleration[i] * mass[i];
+    let b = disc.map_rows(|i| {
+        let mut b = velocity[i] * (mass[i] / dt) + acceleration[i] * mass[i];
         for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
             let j = j as usize;
-            diag += c[k];
             if j >= n {
                 b += velocity[j] * c[k]; // wall, known velocity
-            } else {
-                row.push(j, -c[k]);
             }
         }
-        (diag, [b.x, b.y])
+        b
     });
-    let (bx, by) = rhs.into_iter().map(|[x, y]| (x, y)).unzip();
-    (matrix, [bx, by])
+    [b.iter().map(|b| b.x).collect(), b.iter().map(|b| b.y).collect()]
 }

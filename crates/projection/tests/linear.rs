@@ -189,8 +189,8 @@ fn cases() -> Vec<Case> {
     ]
 }
 
-const PRECONDITIONERS: [Preconditioner; 3] =
-    [Preconditioner::None, Preconditioner::Jacobi, Preconditioner::Ilu0];
+const PRECONDITIONERS: [Preconditioner; 4] =
+    [Preconditioner::None, Preconditioner::Jacobi, Preconditioner::Ilu0, Preconditioner::Amg];
 
 // ---------------------------------------------------------------------------------------------
 // Accuracy
@@ -392,6 +392,7 @@ fn singular_matrices_are_reported() {
         (Method::Direct, Preconditioner::None),
         (Method::ConjugateGradient, Preconditioner::Jacobi),
         (Method::BiCgStab, Preconditioner::Ilu0),
+        (Method::ConjugateGradient, Preconditioner::Amg),
     ] {
         let result = solve(&singular, &b, params(method, preconditioner, 1e-8));
         let Err(SolveError::SingularMatrix { info }) = result else {
@@ -488,6 +489,28 @@ fn ilu0_needs_fewer_iterations_than_jacobi_on_poisson() {
     }
 }
 
+#[test]
+fn amg_iterations_barely_grow_with_the_resolution() {
+    // Unpreconditioned, Jacobi- or ILU(0)-preconditioned CG needs O(1/h) iterations on the
+    // Poisson matrix (4× more from 32² to 128²); a multigrid cycle removes the smooth error on
+    // coarse levels, so its count should stay nearly flat.
+    let count = |nx: usize, pc| {
+        let a = poisson(nx);
+        let b = matvec(&a, &manufactured(a.rows()));
+        match solve(&a, &b, params(Method::ConjugateGradient, pc, 1e-8)) {
+            Ok((_, info)) => info.iterations,
+            Err(e) => panic!("{nx}²/{pc:?}: {e}"),
+        }
+    };
+    let amg: Vec<usize> = [32, 64, 128].iter().map(|&nx| count(nx, Preconditioner::Amg)).collect();
+    let ilu: Vec<usize> = [32, 128].iter().map(|&nx| count(nx, Preconditioner::Ilu0)).collect();
+    // Measured: AMG 12, 14, 15; ILU(0) 32, 98. The bound 1.5× leaves room for the two or three
+    // extra iterations per doubling that aggregation multigrid typically shows.
+    eprintln!("CG iterations, 32², 64², 128²: AMG {amg:?}; ILU(0) 32², 128²: {ilu:?}");
+    assert!(amg[2] as f64 <= 1.5 * amg[0] as f64, "AMG: {amg:?}");
+    assert!(2 * amg[2] < ilu[1], "AMG {amg:?} vs ILU(0) {ilu:?}");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Determinism and reuse
 
@@ -509,6 +532,8 @@ fn results_are_bit_identical_for_1_2_and_4_threads() {
             for (matrix, method, preconditioner) in [
                 (&spd, Method::ConjugateGradient, Preconditioner::Jacobi),
                 (&spd, Method::ConjugateGradient, Preconditioner::Ilu0),
+                (&spd, Method::ConjugateGradient, Preconditioner::Amg),
+                (&a, Method::BiCgStab, Preconditioner::Amg),
                 (&a, Method::BiCgStab, Preconditioner::None),
                 (&a, Method::BiCgStab, Preconditioner::Jacobi),
                 (&a, Method::BiCgStab, Preconditioner::Ilu0),
@@ -575,8 +600,12 @@ fn spmv_matches_a_sequential_product() {
     let x = manufactured(a.rows());
     let y = matvec(&a, &x);
     for (i, row) in a.outer_iterator().enumerate() {
+        // Rows are summed in four fixed lanes rather than left to right, so the two agree to
+        // rounding: |Δ| ≤ k ε Σ|a_ij x_j| for a row of k entries (Higham 2002, §3.1).
         let expected: f64 = row.iter().map(|(j, &v)| v * x[j]).sum();
-        assert_eq!(y[i], expected, "row {i}");
+        let magnitude: f64 = row.iter().map(|(j, &v)| (v * x[j]).abs()).sum();
+        let bound = row.nnz() as f64 * f64::EPSILON * magnitude;
+        assert!((y[i] - expected).abs() <= bound, "row {i}: {} vs {expected}", y[i]);
     }
 }
 

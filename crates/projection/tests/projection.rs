@@ -259,6 +259,13 @@ fn reordering_particles_changes_nothing_but_round_off() {
         scramble(&mut state.velocity);
         state.id = perm.clone();
         numerics.reorder_every = reorder;
+        // The preconditioners depend on the order (ILU(0)'s elimination order, AMG's
+        // aggregates), so the two runs' solves stop at different iterates within the
+        // tolerances. At the defaults (PPE 1e-8, viscosity 1e-10) that alone moves positions
+        // by about 1.1e-9 over 12 steps (measured); solved to 1e-12 and 1e-13 the difference
+        // falls below the round-off this test is about.
+        numerics.pressure.solver.rel_tol = 1e-12;
+        numerics.viscosity.solver.rel_tol = 1e-13;
         let mut sim = Simulation::new(physics, numerics, state).unwrap();
         for _ in 0..12 {
             sim.step().unwrap();

@@ -757,10 +757,12 @@ impl Scene {
             return Err(ctx.invalid("solver.max_iterations", "must be at least 1", None));
         }
         let (method, preconditioner) = match s.pressure {
+            PressureSolver::CgAmg => (Method::ConjugateGradient, Preconditioner::Amg),
             PressureSolver::CgIlu0 => (Method::ConjugateGradient, Preconditioner::Ilu0),
             PressureSolver::CgJacobi => (Method::ConjugateGradient, Preconditioner::Jacobi),
             PressureSolver::BicgstabIlu0 => (Method::BiCgStab, Preconditioner::Ilu0),
             PressureSolver::BicgstabJacobi => (Method::BiCgStab, Preconditioner::Jacobi),
+            PressureSolver::BicgstabAmg => (Method::BiCgStab, Preconditioner::Amg),
             PressureSolver::Direct => (Method::Direct, Preconditioner::None),
         };
         n.pressure.solver.method = method;

@@ -292,8 +292,11 @@ fn two() -> u32 {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureSolver {
-    /// Conjugate gradients with ILU(0) (BiCGSTAB where the matrix is not symmetric).
+    /// Conjugate gradients with aggregation AMG (BiCGSTAB where the matrix is not
+    /// symmetric): iterations nearly independent of the resolution.
     #[default]
+    CgAmg,
+    /// Conjugate gradients with ILU(0) (BiCGSTAB where the matrix is not symmetric).
     CgIlu0,
     /// Conjugate gradients with Jacobi.
     CgJacobi,
@@ -301,6 +304,8 @@ pub enum PressureSolver {
     BicgstabIlu0,
     /// BiCGSTAB with Jacobi.
     BicgstabJacobi,
+    /// BiCGSTAB with aggregation AMG.
+    BicgstabAmg,
     /// Sparse direct LU (faer): exact, slow, the oracle.
     Direct,
 }
@@ -391,7 +396,7 @@ impl Default for TimeStep {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
-    /// PPE solver. Default `cg_ilu0`.
+    /// PPE solver. Default `cg_amg`.
     pub pressure: PressureSolver,
     /// Relative tolerance of the PPE solve. Default 1e-8.
     pub tolerance: f64,
@@ -416,7 +421,7 @@ pub struct SolverSpec {
 impl Default for SolverSpec {
     fn default() -> Self {
         Self {
-            pressure: PressureSolver::CgIlu0,
+            pressure: PressureSolver::CgAmg,
             tolerance: 1e-8,
             max_iterations: 2000,
             pressure_corrections: 0,

@@ -41,6 +41,7 @@
 //! # Ok::<(), tripsph_projection::linear::SolveError>(())
 //! ```
 
+mod amg;
 mod direct;
 mod krylov;
 mod parallel;
@@ -88,6 +89,10 @@ pub enum Preconditioner {
     /// Incomplete LU with zero fill on A's own pattern (Saad 2003, Alg. 10.4): far fewer
     /// iterations than Jacobi on Poisson matrices, but its triangular solves are sequential.
     Ilu0,
+    /// Aggregation-based algebraic multigrid, one W-cycle per application (Notay 2010): an
+    /// iteration count nearly independent of the resolution, parallel cycle, O(nnz) setup.
+    /// Symmetric for a symmetric matrix, so valid with CG.
+    Amg,
 }
 
 /// What a [`LinearSolver`] is asked to do.

@@ -82,17 +82,31 @@ pub(crate) fn residual_view(a: CsrView<'_>, b: &[f64], x: &[f64], r: &mut [f64])
     });
 }
 
-/// Σ_j a_ij x_j over the stored entries of row `i`, in storage order.
+/// Σ_j a_ij x_j over the stored entries of row `i`: whole groups of four entries go to four
+/// lanes, the remainder to a fifth sum, combined in a fixed order.
 #[inline]
 fn row_dot(a: CsrView<'_>, i: usize, x: &[f64]) -> f64 {
     let range = a.row_range(i);
-    a.indices[range.clone()].iter().zip(&a.data[range]).map(|(&j, &v)| v * x[j]).sum()
+    let (indices, data) = (&a.indices[range.clone()], &a.data[range]);
+    // Four independent partial sums: one running sum would serialise every row on the
+    // floating-point add latency (rows hold about 50 entries in the SPH pressure matrix).
+    let mut lanes = [0.0; 4];
+    let mut index_chunks = indices.chunks_exact(4);
+    let mut data_chunks = data.chunks_exact(4);
+    for (js, vs) in index_chunks.by_ref().zip(data_chunks.by_ref()) {
+        for lane in 0..4 {
+            lanes[lane] += vs[lane] * x[js[lane]];
+        }
+    }
+    let tail: f64 =
+        index_chunks.remainder().iter().zip(data_chunks.remainder()).map(|(&j, &v)| v * x[j]).sum();
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
 }
 
 /// y = A x for a CSR matrix, parallel over rows.
 ///
-/// Each row is summed sequentially in storage order, so the result does not depend on the
-/// number of threads. A CSC matrix is accepted but converted to CSR first, which allocates.
+/// Each row is summed by one task in four fixed lanes over its storage order, so the result
+/// does not depend on the number of threads. A CSC matrix is accepted but converted to CSR first, which allocates.
 ///
 /// # Panics
 /// If `x.len() != a.cols()` or `y.len() != a.rows()`.

@@ -1,5 +1,5 @@
-//! Preconditioners M ≈ A for the Krylov methods: Jacobi (M = diag A) and ILU(0) (M = L U with
-//! L and U restricted to the sparsity pattern of A).
+//! Preconditioners M ≈ A for the Krylov methods: Jacobi (M = diag A), ILU(0) (M = L U with
+//! L and U restricted to the sparsity pattern of A) and aggregation AMG ([`super::amg`]).
 //!
 //! Both keep their storage between solves: a time-stepping code refactors every step on a
 //! matrix of about the same size, and the vectors are reused rather than reallocated. The
@@ -28,6 +28,8 @@ pub(crate) struct PreconditionerStorage {
     inverse_diagonal: Vec<f64>,
     /// ILU(0) factor, for `Ilu0`.
     ilu: Ilu0,
+    /// Multigrid hierarchy, for `Amg`.
+    amg: super::amg::Amg,
 }
 
 impl PreconditionerStorage {
@@ -37,11 +39,12 @@ impl PreconditionerStorage {
             Preconditioner::None => Ok(()),
             Preconditioner::Jacobi => jacobi_setup(a, &mut self.inverse_diagonal),
             Preconditioner::Ilu0 => self.ilu.factor(a),
+            Preconditioner::Amg => self.amg.setup(a),
         }
     }
 
     /// z = M⁻¹ r for the preconditioner last built by [`setup`](Self::setup) with the same `a`.
-    pub(crate) fn apply(&self, kind: Preconditioner, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
+    pub(crate) fn apply(&mut self, kind: Preconditioner, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
         match kind {
             Preconditioner::None => super::parallel::copy(r, z),
             Preconditioner::Jacobi => {
@@ -52,6 +55,7 @@ impl PreconditionerStorage {
                     .for_each(|((zi, ri), di)| *zi = ri * di);
             }
             Preconditioner::Ilu0 => self.ilu.solve(a, r, z),
+            Preconditioner::Amg => self.amg.apply(a, r, z),
         }
     }
 }
