@@ -25,7 +25,7 @@
 use rayon::prelude::*;
 
 use super::parallel::{CHUNK, CsrView, residual_view};
-use super::precond::SetupError;
+use super::precond::{SetupError, jacobi_setup};
 
 /// A coupling −a_ij counts as strong when it is at least this fraction of the row's strongest.
 const STRENGTH: f64 = 0.25;
@@ -136,7 +136,7 @@ impl Amg {
                 break;
             }
             let mut transfer = old_transfer.next().unwrap_or_default();
-            weighted_inverse_diagonal(matrix, &mut transfer.weighted_inverse_diagonal)?;
+            jacobi_setup(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
             // Two passes of pairwise matching: level → pairs → aggregates of about four.
             let first = self.coarse.is_empty();
             let pairs = match_pairs(matrix, first, &mut transfer.aggregate, &mut self.assigned);
@@ -162,7 +162,7 @@ impl Amg {
             // Coarsening stalled on a large level: a dense LU would cost too much, so that
             // level is smoothed instead (the cycle still converges, only more slowly).
             self.lu.clear();
-            weighted_inverse_diagonal(coarsest, &mut self.coarsest_smoother)?;
+            jacobi_setup(coarsest, JACOBI_WEIGHT, &mut self.coarsest_smoother)?;
         } else {
             self.lu.factor(coarsest)?;
         }
@@ -182,46 +182,6 @@ impl Amg {
         let coarse: Vec<CsrView<'_>> = std::iter::once(a).chain(self.coarse.iter().map(Csr::view)).collect();
         let coarsest = Coarsest { lu: &self.lu, smoother: &self.coarsest_smoother };
         cycle(&coarse, &self.transfer, &mut self.work, coarsest, r, z);
-    }
-}
-
-/// ω / a_ii, failing on a zero, missing or non-finite diagonal.
-fn weighted_inverse_diagonal(a: CsrView<'_>, out: &mut Vec<f64>) -> Result<(), SetupError> {
-    (0..a.n_rows)
-        .into_par_iter()
-        .with_min_len(CHUNK / 4)
-        .map(|i| {
-            let range = a.row_range(i);
-            let aii = match a.indices[range.clone()].binary_search(&i) {
-                Ok(k) => a.data[range.start + k],
-                Err(_) => 0.0,
-            };
-            if !aii.is_finite() {
-                Err(SetupError::NonFinite)
-            } else if aii == 0.0 {
-                Err(SetupError::ZeroPivot)
-            } else {
-                Ok(JACOBI_WEIGHT / aii)
-            }
-        })
-        .collect_into_vec_result(out)
-}
-
-/// Collects a parallel iterator of results into `out`, or returns the first error in index
-/// order (so which error is reported does not depend on the schedule).
-trait CollectResult {
-    fn collect_into_vec_result(self, out: &mut Vec<f64>) -> Result<(), SetupError>;
-}
-
-impl<I: IndexedParallelIterator<Item = Result<f64, SetupError>>> CollectResult for I {
-    fn collect_into_vec_result(self, out: &mut Vec<f64>) -> Result<(), SetupError> {
-        let mut results = Vec::new();
-        self.collect_into_vec(&mut results);
-        out.clear();
-        for r in results {
-            out.push(r?);
-        }
-        Ok(())
     }
 }
 

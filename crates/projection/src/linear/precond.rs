@@ -37,7 +37,7 @@ impl PreconditionerStorage {
     pub(crate) fn setup(&mut self, kind: Preconditioner, a: CsrView<'_>) -> Result<(), SetupError> {
         match kind {
             Preconditioner::None => Ok(()),
-            Preconditioner::Jacobi => jacobi_setup(a, &mut self.inverse_diagonal),
+            Preconditioner::Jacobi => jacobi_setup(a, 1.0, &mut self.inverse_diagonal),
             Preconditioner::Ilu0 => self.ilu.factor(a),
             Preconditioner::Amg => self.amg.setup(a),
         }
@@ -74,8 +74,13 @@ fn find_diagonals(a: CsrView<'_>, diag: &mut Vec<usize>) -> Result<(), SetupErro
     Ok(())
 }
 
-/// Jacobi: stores 1 / a_ii, failing on a zero or missing diagonal.
-fn jacobi_setup(a: CsrView<'_>, inverse_diagonal: &mut Vec<f64>) -> Result<(), SetupError> {
+/// Jacobi: stores weight / a_ii (weight 1 for the preconditioner, the damping ω for the AMG
+/// smoother), failing on a zero, missing or non-finite diagonal.
+pub(crate) fn jacobi_setup(
+    a: CsrView<'_>,
+    weight: f64,
+    inverse_diagonal: &mut Vec<f64>,
+) -> Result<(), SetupError> {
     inverse_diagonal.clear();
     inverse_diagonal.reserve(a.n_rows);
     for i in 0..a.n_rows {
@@ -90,7 +95,7 @@ fn jacobi_setup(a: CsrView<'_>, inverse_diagonal: &mut Vec<f64>) -> Result<(), S
         if aii == 0.0 {
             return Err(SetupError::ZeroPivot);
         }
-        inverse_diagonal.push(1.0 / aii);
+        inverse_diagonal.push(weight / aii);
     }
     Ok(())
 }
