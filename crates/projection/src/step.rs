@@ -198,6 +198,10 @@ pub enum StepError {
 /// Fixed-point passes of the implicit viscous solve over the wall velocities.
 const WALL_VELOCITY_PASSES: usize = 3;
 
+/// Relative tolerance of the implicit viscous solves in the wall passes before the last (the
+/// last one uses the configured tolerance).
+const INNER_PASS_TOLERANCE: f64 = 1e-6;
+
 /// The terms a scene needs, fixed at set-up.
 #[derive(Clone, Debug, PartialEq)]
 struct Plan {
@@ -593,6 +597,7 @@ impl Simulation {
                     // velocities enter the right-hand side only): one assembly, one
                     // preconditioner.
                     let k = viscosity::implicit_matrix(&disc, &c, &mass, dt);
+                    let final_tolerance = self.numerics.viscosity.solver.rel_tol;
                     for pass in 0..passes {
                         for i in 0..nf {
                             self.state.velocity[i] = Vec2::new(x[i], y[i]);
@@ -601,6 +606,13 @@ impl Simulation {
                         self.state.velocity[..nf].copy_from_slice(&v_n);
                         let [bx, by] =
                             viscosity::implicit_rhs(&disc, &c, &mass, dt, &self.state.velocity, &acc_total);
+                        // Passes before the last only supply wall velocities to the next one; the
+                        // fixed point contracts by about ½ a pass (measured in the 100² lens: the
+                        // last pass still moves v by 2 % of |v|), so solving them below
+                        // INNER_PASS_TOLERANCE buys nothing the truncation does not swamp.
+                        let last = pass + 1 == passes;
+                        self.viscosity_solver.params_mut().rel_tol =
+                            if last { final_tolerance } else { final_tolerance.max(INNER_PASS_TOLERANCE) };
                         let ix = if pass == 0 {
                             self.viscosity_solver.solve(&k, &bx, &mut x)
                         } else {

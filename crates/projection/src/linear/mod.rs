@@ -264,6 +264,13 @@ impl LinearSolver {
         &self.params
     }
 
+    /// The parameters, to change between solves (e.g. a looser tolerance for an inner
+    /// iteration); the preconditioner does not depend on them, so [`resolve`](Self::resolve)
+    /// still reuses it.
+    pub fn params_mut(&mut self) -> &mut SolverParams {
+        &mut self.params
+    }
+
     /// Solves A x = b; `x` holds the initial guess on entry (warm start) and the solution on
     /// exit.
     ///
