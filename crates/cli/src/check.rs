@@ -8,9 +8,11 @@ use tripsph_projection::InterfaceForce;
 use tripsph_projection::multiphase_tension::theory::LensTheory;
 use tripsph_projection::multiphase_tension::{WettingRegime, wetting_regime};
 
-/// Measured cost of one step per particle on the 2-core reference machine (the lens at 100²:
-/// about 0.25 s a step for 1.2·10⁴ particles, walls included).
-const SECONDS_PER_PARTICLE_STEP: f64 = 2.0e-5;
+/// Measured cost of one step per particle on the 2-core reference machine: the lens at 100²
+/// (1.17·10⁴ particles, walls included) takes 0.11 s a step on one thread with the AMG pressure
+/// solver (9.5 µs per particle-step); two threads are faster, so the estimate errs long. The
+/// AMG iteration count barely grows with resolution, so one figure serves all sizes.
+const SECONDS_PER_PARTICLE_STEP: f64 = 1.0e-5;
 
 struct Facts {
     limits: Vec<(&'static str, f64)>,
