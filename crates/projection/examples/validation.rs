@@ -194,11 +194,7 @@ fn main() {
         numerics.time_step = TimeStepMode::Adaptive { factors: Default::default(), max: 0.02 };
         let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
         let mut vmax: f64 = 0.0;
-        run_to(&mut sim, 1.0, |s, info| {
-            if s.state().time >= 0.5 {
-                vmax = vmax.max(info.max_speed);
-            }
-        });
+        run_to(&mut sim, 1.0, |_, info| vmax = vmax.max(info.max_speed));
         let s = sim.state();
         let top = (0..s.n_fluid).max_by(|&a, &b| s.position[a].y.total_cmp(&s.position[b].y)).unwrap_or(0);
         let p_ref = s.pressure[top] - stratified_pressure(s.position[top].y, heavy);
@@ -209,7 +205,7 @@ fn main() {
         let (okv, okp) = (vmax <= 1e-6, perr <= 0.01);
         all_ok &= okv && okp;
         println!(
-            "  densities {heavy} | 1: max|v|/√(gH) over t ≥ 0.5 {vmax:.3e} (goal 1e-6: {}), max hydrostatic pressure error {perr:.3e} (goal 1 %: {})",
+            "  densities {heavy} | 1: max|v|/√(gH) over every step {vmax:.3e} (goal 1e-6: {}), max hydrostatic pressure error {perr:.3e} (goal 1 %: {})",
             verdict(okv),
             verdict(okp)
         );

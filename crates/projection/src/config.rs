@@ -96,7 +96,9 @@ impl Default for PressureSettings {
             },
             laplacian: PressureLaplacianForm::NumberDensity,
             gradient: PressureGradient::Corrected,
-            pair_density: PairDensity::InterfaceFraction,
+            // Exact for layers painted on the lattice (a fluid at rest stays at rest to 1e-10
+            // √(gH) at 1000 : 1, 4e-4 with the colour crossing), symmetric for three phases.
+            pair_density: PairDensity::NearestDistance,
             corrections: 0,
             density_invariance: 0.0,
         }

@@ -5,9 +5,19 @@
 //! density averaged along the segment from i to j. Within one phase that is ρ; across an
 //! interface it is ρ_i f + ρ_j (1 − f), f the part of the segment on i's side. The arithmetic
 //! mean (ρ_i + ρ_j)/2 assumes the interface halfway, which on a lattice is wrong for most pairs
-//! and leaves spurious currents of order gΔt at a density jump. [`PairDensity::InterfaceFraction`]
+//! and leaves spurious currents of order gΔt at a density jump. [`PairDensity::ColourCrossing`]
 //! locates the crossing where the smoothed colour of i's phase, interpolated linearly along the
-//! segment, passes ½: f = (C_i − ½)/(C_i − C_j), clamped to [0, 1].
+//! segment, passes ½: f = (C_i − ½)/(C_i − C_j), clamped to [0, 1]. The smoothed colour is not
+//! linear across the interface (it saturates within the kernel support), so for a particle two
+//! rows from a flat interface the crossing is misplaced and a stratified fluid at 1000 : 1 keeps
+//! spurious currents of 4e-4 √(gH). [`PairDensity::NearestDistance`] places it from distances
+//! instead: i's distance to the interface is its distance to the nearest particle of j's phase
+//! less half a spacing (that particle's own distance, on a lattice), φ_i = D_i − Δx/2, and
+//! f = φ_i/(φ_i + φ_j). For layers painted on the lattice (a flat interface halfway between two
+//! rows, however far the pair reaches across it) this is the exact fraction, near walls too, so
+//! such a fluid at rest is an exact discrete equilibrium at any density ratio; on a disordered
+//! interface both estimates are first order in Δx. It is symmetric in i and j for any number of
+//! phases (the colour crossing is not with three), so the PPE stays symmetric.
 //!
 //! Walls are seen with the fluid particle's own density.
 
@@ -24,7 +34,27 @@ pub enum PairDensity {
     /// form, Cummins & Rudman's weighting for the mass form).
     Form,
     /// Segment average with the crossing located from the smoothed colours (see module docs).
-    InterfaceFraction,
+    ColourCrossing,
+    /// Segment average with the crossing located from the distances to the nearest particle of
+    /// the other phase (see module docs): exact for layers painted on the lattice.
+    NearestDistance,
+}
+
+/// Distance from every fluid particle to the nearest fluid neighbour of each phase, within the
+/// kernel support (infinite beyond it, and for the particle's own phase): `out[i * n_phases + a]`.
+pub fn nearest_of_each_phase(disc: &Discretisation<'_>, phase: &[PhaseId], n_phases: usize) -> Vec<f64> {
+    let n = disc.n_updated;
+    let mut out = vec![f64::INFINITY; n * n_phases];
+    out.par_chunks_mut(n_phases).enumerate().for_each(|(i, d)| {
+        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+            let j = j as usize;
+            if j < n && phase[j] != phase[i] {
+                let a = phase[j] as usize;
+                d[a] = d[a].min(disc.pairs.r_ij[k].norm());
+            }
+        }
+    });
+    out
 }
 
 /// Shepard-smoothed colour of every phase at every fluid particle, fluid neighbours only:
@@ -57,10 +87,15 @@ pub fn inverse_pair_density(
     n_phases: usize,
     form: PressureLaplacianForm,
     pair: PairDensity,
+    spacing: f64,
 ) -> Vec<f64> {
     let n = disc.n_updated;
     let colours = match pair {
-        PairDensity::InterfaceFraction if n_phases > 1 => Some(smoothed_colours(disc, phase, n_phases)),
+        PairDensity::ColourCrossing if n_phases > 1 => Some(smoothed_colours(disc, phase, n_phases)),
+        _ => None,
+    };
+    let nearest = match pair {
+        PairDensity::NearestDistance if n_phases > 1 => Some(nearest_of_each_phase(disc, phase, n_phases)),
         _ => None,
     };
     let offsets = &disc.neighbors.offsets()[..=n];
@@ -79,6 +114,13 @@ pub fn inverse_pair_density(
                 let a = phase[i] as usize;
                 let (ci, cj) = (c[i * n_phases + a], c[j * n_phases + a]);
                 let f = if ci > cj { ((ci - 0.5) / (ci - cj)).clamp(0.0, 1.0) } else { 0.5 };
+                1.0 / (rho_i * f + density[j] * (1.0 - f))
+            } else if let Some(d) = &nearest {
+                let phi_i = (d[i * n_phases + phase[j] as usize] - 0.5 * spacing).max(0.0);
+                let phi_j = (d[j * n_phases + phase[i] as usize] - 0.5 * spacing).max(0.0);
+                // Both within half a spacing of the other phase (a compressed, disordered
+                // interface): nothing to tell them apart, take the interface halfway.
+                let f = if phi_i + phi_j > 0.0 { phi_i / (phi_i + phi_j) } else { 0.5 };
                 1.0 / (rho_i * f + density[j] * (1.0 - f))
             } else {
                 form_inverse(form, rho_i, density[j])

@@ -5,6 +5,8 @@
 //! 1. Δt from the limits (or fixed);
 //! 2. predictor r* = rⁿ + vⁿΔt;
 //! 3. neighbour lists, kernel pairs, ψ, volumes, correction tensors and wall stencils at r*;
+//!    on the first step under gravity with no pressure yet, the pressure that holds gravity
+//!    up (one PPE solve for a fluid at rest), so that rest starts in equilibrium;
 //! 4. v* = vⁿ + Δt (viscous + body + interface forces), viscous explicit or implicit;
 //! 5. the PPE ∇·(∇p/ρ) = ∇·v*/Δt, assembled from the lists and solved;
 //! 6. corrector vⁿ⁺¹ = v* − Δt ∇p/ρ;
@@ -225,6 +227,9 @@ pub struct Simulation {
     warnings: Vec<String>,
     /// Δt of the first step, to detect a collapsing adaptive step (a run blowing up slowly).
     first_dt: Option<f64>,
+    /// 1/(Δx² ψ₀), ψ₀ the kernel summed over the infinite square lattice of spacing Δx: what
+    /// 1/ψ is, relative to Δx², for any particle whose support the lattice fills.
+    lattice_volume_factor: f64,
 }
 
 impl Simulation {
@@ -291,6 +296,7 @@ impl Simulation {
             )));
         }
         let kernel = Kernel::new(numerics.kernel, numerics.h())?;
+        let lattice_volume_factor = lattice_volume_factor(&kernel, numerics.dx);
         if state.n_wall() == 0 && physics.walls.any() {
             let layers = layers_for_support(kernel.support_radius(), numerics.dx);
             let walls = box_walls(physics.domain.min, physics.domain.max, numerics.dx, layers, physics.walls)
@@ -311,12 +317,12 @@ impl Simulation {
         let mut numerics = numerics;
         let symmetric = numerics.pressure.laplacian == PressureLaplacianForm::NumberDensity
             && (physics.phases.len() <= 2
-                || numerics.pressure.pair_density == PairDensity::Form
+                || numerics.pressure.pair_density != PairDensity::ColourCrossing
                 || physics.phases.iter().all(|p| p.density == physics.phases[0].density));
         if numerics.pressure.solver.method == Method::ConjugateGradient && !symmetric {
             numerics.pressure.solver.method = Method::BiCgStab;
             warnings.push(
-                "the pressure matrix of this set-up is not symmetric (mass-weighted Laplacian, or three phases of different densities with interface-fraction pair densities): conjugate gradients replaced by BiCGSTAB".to_string(),
+                "the pressure matrix of this set-up is not symmetric (mass-weighted Laplacian, or three phases of different densities with colour-crossing pair densities): conjugate gradients replaced by BiCGSTAB".to_string(),
             );
         }
         if let crate::config::TimeStepMode::Fixed { dt } = numerics.time_step {
@@ -343,6 +349,7 @@ impl Simulation {
             pairs: PairTable::default(),
             volumes: Vec::new(),
             warnings,
+            lattice_volume_factor,
             first_dt: None,
         })
     }
@@ -491,10 +498,15 @@ impl Simulation {
         let t = Instant::now();
         self.pairs.update(&self.state.position, &domain, &self.lists, &self.kernel);
         self.volumes = tripsph_operators::volumes(&number_density(&self.lists, &self.pairs));
-        // Wall particles keep their lattice volume Δx²: the outer wall layers have a cut support,
-        // and 1/ψ there would unbalance the sums of the fluid particles next to the wall (a
-        // hydrostatic pressure would no longer be an exact solution of the PPE).
-        self.volumes[nf..].copy_from_slice(&self.state.reference_volume[nf..]);
+        // Wall particles keep the volume a full lattice would give them: the outer wall layers
+        // have a cut support, and 1/ψ there would unbalance the sums of the fluid particles next
+        // to the wall (a hydrostatic pressure would no longer be an exact solution of the PPE).
+        // That volume is 1/ψ₀ of the lattice, not Δx²: the two differ by 4.5e-5 (Wendland C2,
+        // h = 1.3Δx), and the mismatch alone held a fluid at rest under gravity at 1.3e-6 √(gH)
+        // instead of 2e-10.
+        for (v, v0) in self.volumes[nf..].iter_mut().zip(&self.state.reference_volume[nf..]) {
+            *v = v0 * self.lattice_volume_factor;
+        }
         let disc = Discretisation::with_boundary(&self.lists, &self.pairs, &self.volumes, nf);
         let corr = GradientCorrection::new(&disc);
         let walls = WallStencils::new(&self.state, &self.lists, &self.pairs);
@@ -523,6 +535,7 @@ impl Simulation {
             phases.len(),
             self.numerics.pressure.laplacian,
             self.numerics.pressure.pair_density,
+            self.numerics.dx,
         );
         let gradient_form = self.numerics.pressure.gradient;
         let pressure_gradient = |pressure: &[f64], walls: WallPressure<'_>, reference_volume: &[f64]| {
@@ -539,6 +552,43 @@ impl Simulation {
         };
         walls.apply_velocity(&mut self.state, self.physics.slip);
         timings.operators = t.elapsed();
+
+        // A start under gravity with no pressure (a fresh scene, or a restart at rest) would
+        // otherwise build the hydrostatic field out of a jolt: the first v* = gΔt near a no-slip
+        // wall is diffused by the implicit viscous solve before the projection sees it, and the
+        // box sloshes (7e-3 √(gH) after the first step of the stratified case, decaying on the
+        // viscous time). The pressure that holds the body force up, L p = D(g) with the wall
+        // condition of a fluid at rest, is what the step would reach at rest: solve for it
+        // first, so that the first step starts from the discrete equilibrium.
+        let mut start_iterations = 0;
+        if let Some(g) = self.plan.gravity
+            && step == 0
+            && self.state.pressure[..nf].iter().all(|&p| p == 0.0)
+        {
+            let t = Instant::now();
+            let mut at_rest = vec![Vec2::zeros(); n_all];
+            at_rest[..nf].iter_mut().for_each(|v| *v = g * dt);
+            let walls_at_rest = WallPressure {
+                condition: self.physics.wall_pressure,
+                gravity: balanced_gravity(&self.physics, &self.plan),
+                v_star: &at_rest[..nf],
+                normals: &self.state.wall_normal,
+                n_fluid: nf,
+                dt,
+            };
+            let div = pressure::divergence(&disc, &corr, &at_rest, walls_at_rest.condition);
+            let system =
+                pressure::assemble(&disc, &self.state.position, &inv_pair, &density, &div, dt, walls_at_rest);
+            let mut p = vec![0.0; system.rhs.len()];
+            let info = self
+                .pressure_solver
+                .solve(&system.matrix, &system.rhs, &mut p)
+                .map_err(|source| StepError::PressureSolve { step, source })?;
+            start_iterations = info.iterations;
+            self.state.pressure[..p.len()].copy_from_slice(&p);
+            set_wall_pressures(&mut self.state, &self.physics, &walls);
+            timings.pressure_solve += t.elapsed();
+        }
 
         // Forces and the intermediate velocity.
         let t = Instant::now();
@@ -665,7 +715,10 @@ impl Simulation {
         if alpha > 0.0 {
             // As a divergence source: D v*/Δt + α(ψ₀ − ψ)/(ψ₀Δt²) = (D v* + α(1 − V₀/V)/Δt)/Δt.
             for (i, d) in div.iter_mut().enumerate() {
-                *d += alpha * (1.0 - self.state.reference_volume[i] / self.volumes[i]) / dt;
+                // ψ₀ is the lattice's number density (V₀ · lattice factor), which the fluid has
+                // at rest on the lattice; 1/Δx² would be a uniform source of 4.5e-5 α/Δt.
+                let v0 = self.state.reference_volume[i] * self.lattice_volume_factor;
+                *d += alpha * (1.0 - v0 / self.volumes[i]) / dt;
             }
         }
         let system =
@@ -695,6 +748,7 @@ impl Simulation {
         self.state.pressure[..n_unknown].copy_from_slice(&p);
         set_wall_pressures(&mut self.state, &self.physics, &walls);
         let mut pressure_info = pressure_info;
+        pressure_info.iterations += start_iterations;
         let corrections = if system.pinned.is_none() { self.numerics.pressure.corrections } else { 0 };
         for _ in 0..corrections {
             let grad = pressure_gradient(&self.state.pressure, wall_pressure, &self.state.reference_volume);
@@ -715,7 +769,7 @@ impl Simulation {
             }
             set_wall_pressures(&mut self.state, &self.physics, &walls);
         }
-        timings.pressure_solve = t.elapsed();
+        timings.pressure_solve += t.elapsed();
 
         // Corrector and positions.
         let t = Instant::now();
@@ -819,6 +873,19 @@ fn set_wall_pressures(state: &mut ParticleState, physics: &Physics, walls: &Wall
         };
         state.pressure[nf + w] = p;
     }
+}
+
+/// 1/(Δx² Σ_{a,b∈ℤ} W(Δx √(a² + b²))): the number density of a full square lattice, relative to
+/// 1/Δx². Summed in a fixed order, so every run gets the same bits.
+fn lattice_volume_factor(kernel: &Kernel, dx: f64) -> f64 {
+    let m = (kernel.support_radius() / dx).ceil() as i64;
+    let mut psi = 0.0;
+    for a in -m..=m {
+        for b in -m..=m {
+            psi += kernel.w(dx * ((a * a + b * b) as f64).sqrt());
+        }
+    }
+    1.0 / (psi * dx * dx)
 }
 
 /// The part of the body force that walls hold up: its components along the non-periodic axes.

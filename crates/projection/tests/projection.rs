@@ -92,18 +92,15 @@ fn poiseuille_transient_and_steady_profile() {
     assert!(vmax < 1e-3, "transverse velocity {vmax}");
 }
 
-/// Runs the stratified box to t = 1 and returns (max|v|/√(gH) over t ≥ 0.5, once the start from
-/// p = 0 has been damped, and the max pressure error relative to the bottom pressure).
-fn stratified_rest(heavy: f64) -> (f64, f64) {
+/// Runs the stratified box to t = 1 and returns (max|v|/√(gH) over every step, the first
+/// included, and the max pressure error relative to the bottom pressure).
+fn stratified_rest(heavy: f64, pair_density: PairDensity) -> (f64, f64) {
     let (physics, mut numerics, state) = stratified(20, heavy, 0.05);
     numerics.time_step = TimeStepMode::Adaptive { factors: Default::default(), max: 0.02 };
+    numerics.pressure.pair_density = pair_density;
     let mut sim = Simulation::new(physics, numerics, state).unwrap();
-    let mut worst_after_start: f64 = 0.0;
-    run_to(&mut sim, 1.0, |s, info| {
-        if s.state().time >= 0.5 {
-            worst_after_start = worst_after_start.max(info.max_speed);
-        }
-    });
+    let mut worst: f64 = 0.0;
+    run_to(&mut sim, 1.0, |_, info| worst = worst.max(info.max_speed));
     let s = sim.state();
     let top = (0..s.n_fluid).max_by(|&a, &b| s.position[a].y.total_cmp(&s.position[b].y)).unwrap();
     let p_ref = s.pressure[top] - stratified_pressure(s.position[top].y, heavy);
@@ -111,29 +108,44 @@ fn stratified_rest(heavy: f64) -> (f64, f64) {
     let worst_p = (0..s.n_fluid)
         .map(|i| (s.pressure[i] - p_ref - stratified_pressure(s.position[i].y, heavy)).abs() / scale)
         .fold(0.0, f64::max);
-    (worst_after_start, worst_p)
+    (worst, worst_p)
 }
+
+// Why 1e-8 √(gH) below: rest is an exact discrete equilibrium (hydrostatic Neumann walls, v* = gΔt
+// of zero corrected divergence, the corrected gradient exact for a linear pressure, the start
+// from the pressure that holds gravity up), so what remains is the pressure solver's tolerance
+// (rel 1e-8): measured 2e-10 at 40². What each ingredient was worth when it was missing: the
+// start from p = 0 gave 7e-3 after the first step, wall volumes of Δx² instead of the lattice's
+// 1/ψ₀ gave 1.3e-6, the colour-crossing pair density 4e-4 at 1000 : 1.
 
 #[test]
 fn one_fluid_at_rest_under_gravity_is_a_discrete_equilibrium() {
-    // Hydrostatic walls, zero-divergence v* = gΔt and the corrected gradient make rest exact up
-    // to the pressure solver's tolerance (1e-8) and the first steps' start from p = 0.
-    let (v, p) = stratified_rest(1.0);
-    eprintln!("one fluid, 20²: max|v|/√(gH) after the start {v:.3e}, max pressure error {p:.3e}");
-    assert!(v < 1e-4, "spurious velocity {v}");
-    assert!(p < 1e-3, "hydrostatic pressure error {p}");
+    let (v, p) = stratified_rest(1.0, PairDensity::NearestDistance);
+    eprintln!("one fluid, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
+    assert!(v < 1e-8, "spurious velocity {v}");
+    assert!(p < 1e-6, "hydrostatic pressure error {p}");
 }
 
 #[test]
 fn stratified_layers_stay_at_rest_with_hydrostatic_pressure() {
-    // Density 1000 below 1. The goal, max|v| ≤ 1e-6 √(gH), is NOT met: pairs that cross
-    // the density jump see a segment-averaged density estimated from smoothed colours, which is
-    // not exact on a lattice, and leave spurious currents of about 0.06 gΔt (1.3e-3 here; 4.7e-3
-    // with the arithmetic mean). This bound pins today's behaviour so a regression shows.
-    let (v, p) = stratified_rest(1000.0);
-    eprintln!("stratified 1:1000, 20²: max|v|/√(gH) after the start {v:.3e}, max pressure error {p:.3e}");
+    // Density 1000 below 1, painted on the lattice: the nearest-distance pair density gives every
+    // pair across the jump its exact segment-averaged density, so rest is exact here too.
+    let (v, p) = stratified_rest(1000.0, PairDensity::NearestDistance);
+    eprintln!("stratified 1:1000, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
+    assert!(v < 1e-8, "spurious velocity {v}");
+    assert!(p < 1e-6, "hydrostatic pressure error {p}");
+}
+
+#[test]
+fn colour_crossing_pair_density_leaves_spurious_currents_at_a_density_jump() {
+    // The alternative estimate (the crossing where the smoothed colour passes ½) misplaces the
+    // interface for pairs that reach two rows across it: measured 1.3e-3 √(gH) at 20², about
+    // 0.06 gΔt. The bound pins it so that the option does not silently degrade, and shows what
+    // the default buys.
+    let (v, p) = stratified_rest(1000.0, PairDensity::ColourCrossing);
+    eprintln!("stratified 1:1000, colour crossing, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
+    assert!(v > 1e-5 && v < 2e-3, "spurious velocity {v}");
     assert!(p < 0.01, "hydrostatic pressure error {p}");
-    assert!(v < 2e-3, "spurious velocity {v}");
 }
 
 #[test]

@@ -30,7 +30,7 @@ pub use parse::{SceneError, suggest};
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use tripsph_projection::{PressureCondition, SlipCondition};
+use tripsph_projection::{PairDensity, PressureCondition, SlipCondition};
 use tripsph_sph_kernels::KernelKind;
 
 /// A run: domain, particles, phases, physics, numerics and outputs.
@@ -410,6 +410,12 @@ pub struct SolverSpec {
     /// +4.3 % at t = 2 with voids, −3.1 % and converging with α = 0.05; 0.01 and 0.1 give
     /// −4.2 % and −3.0 %).
     pub density_invariance: f64,
+    /// Density between particles of different phases in the PPE and the corrector:
+    /// `nearest_distance` (default; the segment average with the crossing placed from the
+    /// distances to the nearest particle of the other phase, exact for layers painted on the
+    /// lattice), `colour_crossing` (the crossing where the smoothed colour passes ½) or `form`
+    /// (the Laplacian's own mean). Matters only where the densities differ.
+    pub pair_density: PairDensity,
     /// Viscous term. Default `implicit`.
     pub viscosity: Viscosity,
     /// Shifting. Default `xu(beta: 0.04)`.
@@ -426,6 +432,7 @@ impl Default for SolverSpec {
             max_iterations: 2000,
             pressure_corrections: 0,
             density_invariance: 0.05,
+            pair_density: PairDensity::NearestDistance,
             viscosity: Viscosity::Implicit,
             shifting: Shifting::Xu { beta: 0.04 },
             time_step: TimeStep::default(),
