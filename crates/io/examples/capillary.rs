@@ -10,7 +10,8 @@
 //!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
 //!   `target/validation/fig4_lens_diameter.png`, fig. 3 (|f| at t = 0.015 for both starts);
 //! - `asymmetric`: the lens with γ = (1, 0.8, 0.8);
-//! - `oscillation`: Lamb's mode-2 drop, period and damping;
+//! - `oscillation`: the mode-2 drop at μ = 0.05 and 0.025, period and damping against the exact
+//!   viscous normal mode (Lamb's period in the inviscid limit);
 //! - `figures`: figs. 3 and 4 again from lens runs made earlier (e.g. with `tripsph run`).
 //!
 //! Measurement methods are those of the run diagnostics (tripsph_multiphase_tension::
@@ -25,7 +26,10 @@ use std::path::{Path, PathBuf};
 use tripsph_io::picture;
 use tripsph_io::run::{BuildInfo, Observer, Progress, Runner};
 use tripsph_io::scene::{Scene, Source};
-use tripsph_projection::multiphase_tension::theory::{NeumannAngles, lamb_damping_rate, lamb_period};
+use tripsph_projection::multiphase_tension::diagnostics;
+use tripsph_projection::multiphase_tension::theory::{
+    DropMode, DropModeProblem, Fluid, NeumannAngles, lamb_period,
+};
 
 struct Quiet;
 impl Observer for Quiet {
@@ -104,7 +108,8 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
 fn drop_study(r: &mut Report, fast: bool) {
     println!("\nStatic drop, Laplace's law (R = 0.2, γ = ρ = μ = 1, t = 0.5)");
     let mut errors = Vec::new();
-    for n in if fast { [25, 50] } else { [50, 100] } {
+    // R/Δx = 10, 20, 40 (the 200² run takes about an hour on two cores).
+    for n in if fast { [25, 50, 100] } else { [50, 100, 200] } {
         let (t, _) =
             run("static-drop.ron", &format!("drop-{n}"), &[format!("resolution={n}"), "end_time=0.5".into()]);
         let ratio = 0.2 * n as f64;
@@ -124,9 +129,16 @@ fn drop_study(r: &mut Report, fast: bool) {
             if goal { "≤ 1e-4" } else { "" },
             goal.then_some(ca <= 1e-4),
         );
-        errors.push(err.abs());
+        errors.push(err);
     }
-    println!("  observed order of the Δp error: {:.2}", (errors[0] / errors[1]).log2());
+    // An error that changes sign between resolutions has no order to speak of; say so.
+    for w in errors.windows(2) {
+        if w[0] * w[1] > 0.0 {
+            println!("  observed order of the Δp error, R/Δx doubled: {:.2}", (w[0] / w[1]).log2());
+        } else {
+            println!("  Δp error changes sign ({:+.2} % → {:+.2} %): no order", w[0], w[1]);
+        }
+    }
 }
 
 fn diamond_study(r: &mut Report, fast: bool) -> PathBuf {
@@ -257,57 +269,84 @@ fn asymmetric_study(r: &mut Report, fast: bool) {
 
 fn oscillation_study(r: &mut Report, fast: bool) {
     let n = if fast { 50 } else { 100 };
-    println!("\nOscillating drop, mode 2 (R = 0.2, ρ = γ = 1, μ = 0.05), {n}²");
-    let (t, _) = run("oscillating-drop.ron", "oscillation", &[format!("resolution={n}")]);
-    let (time, a2) = (t.col("time"), t.col("drop_mode2"));
-    // Zero crossings of the cos 2θ amplitude, linearly interpolated: half-periods.
-    let mut crossings = Vec::new();
-    for k in 1..a2.len() {
-        if a2[k - 1].is_finite() && a2[k].is_finite() && a2[k - 1].signum() != a2[k].signum() {
-            crossings.push(time[k - 1] + (time[k] - time[k - 1]) * a2[k - 1] / (a2[k - 1] - a2[k]));
-        }
-    }
-    // Lamb's period, lengthened by the damping: 2π/√(ω₀² − λ²).
-    let lambda = lamb_damping_rate(2, 0.05, 0.2);
-    let omega0 = 2.0 * PI / lamb_period(2, 1.0, 1.0, 1.0, 0.2);
-    let theory = 2.0 * PI / (omega0 * omega0 - lambda * lambda).sqrt();
-    if crossings.len() >= 3 {
-        let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
-        let err = (period / theory - 1.0) * 100.0;
-        r.check(
-            "period from zero crossings",
-            format!("{period:.4} vs {theory:.4} ({err:+.2} %)"),
-            "≤ 3 %",
-            Some(err.abs() <= 3.0),
-        );
-        // Damping: the peaks of |a2| between crossings, fitted as exp(−λt).
-        let mut peaks = Vec::new();
-        for w in crossings.windows(2) {
-            let (lo, hi) = (w[0], w[1]);
-            let best = time
-                .iter()
-                .zip(&a2)
-                .filter(|(t, _)| **t > lo && **t < hi)
-                .map(|(t, a)| (*t, a.abs()))
-                .fold((0.0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
-            if best.1 > 0.0 {
-                peaks.push(best);
+    // The reference is the exact linear viscous mode of the drop in the outer fluid
+    // (theory::DropModeProblem), not Lamb's inviscid period with the free-cylinder damping: with
+    // an outer fluid the interface slip layer lengthens the period by 25 % at μ = 0.05 and by
+    // 16 % at μ = 0.025 over Lamb's 0.3245 (see its module docs), where the free-cylinder
+    // damping alone would explain 3.5 % and 0.8 %. The box is closed by a circle of the same
+    // area (R_w = 1/√π); the spread between an unbounded outer fluid and the inscribed circle
+    // (R_w = 0.5) is how much the square's shape can matter, about ±1 %. Lower viscosities
+    // are where Lamb's period is approached, but there the spurious currents (max|v| ≈ 0.1 at
+    // μ = 0.025, 100²) are as large as the mode itself.
+    println!("\nOscillating drop, mode 2 (R = 0.2, ρ = γ = 1, radial speed 0.3 at the interface), {n}²");
+    for mu in [0.05, 0.025] {
+        let name = format!("oscillation-mu{mu}");
+        let set = [
+            format!("resolution={n}"),
+            format!("phases.0.viscosity={mu}"),
+            format!("phases.1.viscosity={mu}"),
+            "velocity.oscillating_drop.amplitude=0.3".to_string(),
+            // The first full period ends at the third crossing, t ≈ 0.6.
+            "end_time=0.7".to_string(),
+        ];
+        let (t, _) = run("oscillating-drop.ron", &name, &set);
+        let problem = |wall_radius| DropModeProblem {
+            mode: 2,
+            radius: 0.2,
+            tension: 1.0,
+            inner: Fluid { density: 1.0, viscosity: mu },
+            outer: Fluid { density: 1.0, viscosity: mu },
+            wall_radius,
+        };
+        let modes: Vec<DropMode> = [Some(1.0 / PI.sqrt()), None, Some(0.5)]
+            .into_iter()
+            .map(|w| problem(w).solve().expect("the scene's mode is underdamped"))
+            .collect();
+        let (reference, lo, hi) = (modes[0], modes[1], modes[2]);
+        let lamb = lamb_period(2, 1.0, 1.0, 1.0, 0.2);
+        match diagnostics::first_period(&t.col("time"), &t.col("drop_mode2")) {
+            Some(fit) => {
+                let period = fit.period;
+                let err = (period / reference.period() - 1.0) * 100.0;
+                r.check(
+                    &format!("μ = {mu}: period (first full period)"),
+                    format!(
+                        "{period:.4} vs {:.4} [{:.4}, {:.4}] ({err:+.2} %)",
+                        reference.period(),
+                        lo.period(),
+                        hi.period()
+                    ),
+                    "≤ 3 %",
+                    Some(err.abs() <= 3.0),
+                );
+                r.check(
+                    &format!("μ = {mu}: Lamb's inviscid period, for scale"),
+                    format!("{lamb:.4} ({:+.2} %)", (period / lamb - 1.0) * 100.0),
+                    "",
+                    None,
+                );
+                if let Some(rate) = fit.damping {
+                    let err = (rate / reference.damping() - 1.0) * 100.0;
+                    r.check(
+                        &format!("μ = {mu}: damping of the |a₂| peaks"),
+                        format!(
+                            "{rate:.3} vs {:.3} [{:.3}, {:.3}] ({err:+.1} %)",
+                            reference.damping(),
+                            lo.damping(),
+                            hi.damping()
+                        ),
+                        "(against theory)",
+                        None,
+                    );
+                }
             }
+            None => r.check(
+                &format!("μ = {mu}: period"),
+                "fewer than 3 zero crossings".into(),
+                "≤ 3 %",
+                Some(false),
+            ),
         }
-        if peaks.len() >= 2 {
-            let (t0, a0) = peaks[0];
-            let (t1, a1) = peaks[peaks.len() - 1];
-            let rate = (a0 / a1).ln() / (t1 - t0);
-            let expect = lambda;
-            r.check(
-                "damping rate of |a2| peaks",
-                format!("{rate:.3} vs {expect:.3} /time"),
-                "(against theory)",
-                None,
-            );
-        }
-    } else {
-        r.check("period", format!("{} zero crossings only", crossings.len()), "≤ 3 %", Some(false));
     }
 }
 

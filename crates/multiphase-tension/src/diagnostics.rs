@@ -325,6 +325,63 @@ pub fn speed_stats(velocity: &[Vec2]) -> (f64, f64) {
     (max, rms)
 }
 
+/// Period and damping of a decaying oscillation, fitted over its first full period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OscillationFit {
+    /// The time between the first and the third zero crossing.
+    pub period: f64,
+    /// −(slope of ln |peak|) over the first three peaks (the first lobe, before any crossing,
+    /// included); `None` if fewer than two peaks were found.
+    pub damping: Option<f64>,
+}
+
+/// Fits the first full period of a signal that starts at zero (a drop released undeformed with
+/// the flow of its mode, the `drop_mode2` column): zero crossings linearly interpolated, peaks of
+/// |a| between them. For A e^{−λt} sin(ωt + φ) both figures are exact: crossings are π/ω apart,
+/// and so are successive peaks (at tan(ωt + φ) = ω/λ), their ratio e^{−λπ/ω}. Only the first
+/// period counts because later the mode's velocity is no larger than the spurious currents and
+/// its crossings wander (see the oscillation study of the capillary validation). The search
+/// starts after the first maximum of |a|, so the round-off sign of a(0) is not a crossing.
+/// `None` with fewer than three crossings.
+pub fn first_period(time: &[f64], a: &[f64]) -> Option<OscillationFit> {
+    let start = (1..a.len()).find(|&k| a[k].abs() < a[k - 1].abs()).unwrap_or(a.len());
+    let mut crossings = Vec::new();
+    for k in start.max(1)..a.len().min(time.len()) {
+        if a[k - 1] * a[k] < 0.0 {
+            crossings.push(time[k - 1] + (time[k] - time[k - 1]) * a[k - 1] / (a[k - 1] - a[k]));
+            if crossings.len() == 3 {
+                break;
+            }
+        }
+    }
+    if crossings.len() < 3 {
+        return None;
+    }
+    let bounds: Vec<f64> = std::iter::once(f64::NEG_INFINITY).chain(crossings.iter().copied()).collect();
+    let peaks: Vec<(f64, f64)> = bounds
+        .windows(2)
+        .filter_map(|w| {
+            let best = time
+                .iter()
+                .zip(a)
+                .filter(|(t, _)| **t > w[0] && **t < w[1])
+                .map(|(t, a)| (*t, a.abs()))
+                .fold((0.0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
+            (best.1 > 0.0).then_some(best)
+        })
+        .collect();
+    let damping = (peaks.len() >= 2).then(|| {
+        let m = peaks.len() as f64;
+        let (st, sl) = peaks.iter().fold((0.0, 0.0), |(st, sl), (t, a)| (st + t, sl + a.ln()));
+        let (tm, lm) = (st / m, sl / m);
+        let (num, den) = peaks
+            .iter()
+            .fold((0.0, 0.0), |(n, d), (t, a)| (n + (t - tm) * (a.ln() - lm), d + (t - tm).powi(2)));
+        -num / den
+    });
+    Some(OscillationFit { period: crossings[2] - crossings[0], damping })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -380,5 +437,22 @@ mod tests {
             .collect();
         let (e, _) = circularity(&ellipse, 6).unwrap();
         assert!((e - 1.1).abs() < 2e-3, "{e}");
+    }
+    #[test]
+    fn first_period_of_a_damped_sine_is_exact_to_the_sampling() {
+        // a = e^{−4t} sin(16t) sampled every 0.005, a(0) = −1e-16 as a run's round-off: the
+        // crossings are linear interpolations (error O((ωΔt)²) ≈ 1e-3 of a half-period at most,
+        // far less over a whole one) and the peaks fall between samples (amplitude error
+        // ≤ (ωΔt)²/8 = 8e-4).
+        let time: Vec<f64> = (0..400).map(|k| k as f64 * 0.005).collect();
+        let mut a: Vec<f64> = time.iter().map(|t| (-4.0 * t).exp() * (16.0 * t).sin()).collect();
+        a[0] = -1e-16;
+        let fit = first_period(&time, &a).unwrap();
+        let period = 2.0 * std::f64::consts::PI / 16.0;
+        assert!((fit.period / period - 1.0).abs() < 1e-3, "{} vs {period}", fit.period);
+        let damping = fit.damping.unwrap();
+        assert!((damping / 4.0 - 1.0).abs() < 0.01, "{damping}");
+        // Too short a record: no period.
+        assert!(first_period(&time[..60], &a[..60]).is_none());
     }
 }

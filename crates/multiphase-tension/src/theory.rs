@@ -1,8 +1,12 @@
 //! Analytic references the interface diagnostics are compared with: Neumann's triangle at a
 //! triple junction, the equilibrium liquid lens, Laplace's law and Lamb's oscillating drop
-//! (../shared/reference/NOTES.md §§2–3, with the paper's eq. 13 erratum corrected).
+//! (../shared/reference/NOTES.md §§2–3, with the paper's eq. 13 erratum corrected),
+//! and the exact linear viscous mode of a drop in another fluid ([`DropModeProblem`]).
 
 use std::f64::consts::PI;
+
+mod normal_modes;
+pub use normal_modes::{DropMode, DropModeProblem, Fluid, NormalModeError};
 
 /// The Neumann angles of a lens of phase `l` between a top layer `t` and a bottom layer `b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,7 +86,9 @@ pub fn lamb_period(n: u32, gamma: f64, rho_in: f64, rho_out: f64, radius: f64) -
     2.0 * PI / omega2.sqrt()
 }
 
-/// Viscous damping rate of mode n of a free cylinder, ≈ 2n(n − 1)ν/R² (NOTES §3).
+/// Viscous damping rate of mode n of a free cylinder, ≈ 2n(n − 1)ν/R² (NOTES §3), to leading
+/// order in ν. It holds for a drop in vacuum only: an outer fluid adds a slip layer at the
+/// interface that damps at order √(νω) ([`DropModeProblem`] has the exact mode).
 pub fn lamb_damping_rate(n: u32, nu: f64, radius: f64) -> f64 {
     let n = n as f64;
     2.0 * n * (n - 1.0) * nu / radius.powi(2)
