@@ -77,6 +77,16 @@ pub struct PressureSettings {
     /// particles across, the drift opens voids; this term pulls ψ back to ψ₀. Default 0.
     #[serde(default)]
     pub density_invariance: f64,
+    /// Incremental projection (van Kan 1986): v* carries the old pressure gradient and the PPE
+    /// solves for the pressure's change. The approximate projection then errs only on the
+    /// change, so a force that is the discrete gradient of a field (CSF with constant curvature,
+    /// a hydrostatic load) is balanced exactly at rest instead of leaving currents of order Δt:
+    /// on the static drop with exact curvature max|v| falls from 6.6e-4 to 4.6e-5 (50², t = 0.5).
+    /// With the computed curvature the currents come from its tangential noise and barely move
+    /// at t = 0.5, but keep decaying where the plain projection levels off (5.4e-4 against 9e-4
+    /// at t = 3). Default off.
+    #[serde(default)]
+    pub incremental: bool,
 }
 
 impl Default for PressureSettings {
@@ -101,6 +111,7 @@ impl Default for PressureSettings {
             pair_density: PairDensity::NearestDistance,
             corrections: 0,
             density_invariance: 0.0,
+            incremental: false,
         }
     }
 }

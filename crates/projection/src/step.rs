@@ -607,6 +607,26 @@ impl Simulation {
                 acc[i] += f[i] / density[i];
             }
         }
+        // The old pressure gradient: the implicit viscous solve acts on it (see below), and the
+        // incremental projection carries it in v*, so that the PPE solves for the change only.
+        let incremental = self.numerics.pressure.incremental;
+        let implicit = self.plan.viscous && self.numerics.viscosity.mode == ViscosityMode::Implicit;
+        let grad_old = if incremental || implicit {
+            let g = balanced_gravity(&self.physics, &self.plan);
+            let hydrostatic_only = vec![g * dt; nf];
+            let old_walls = WallPressure {
+                condition: self.physics.wall_pressure,
+                gravity: g,
+                v_star: &hydrostatic_only,
+                normals: &self.state.wall_normal,
+                n_fluid: nf,
+                dt,
+            };
+            pressure_gradient(&self.state.pressure, old_walls, &self.state.reference_volume)
+        } else {
+            Vec::new()
+        };
+        let old_in_v_star = |i: usize| if incremental { -grad_old[i] * dt } else { Vec2::zeros() };
         let mut viscous_info = None;
         if self.plan.viscous {
             let c = viscosity::coefficients(&disc, &viscosity_field);
@@ -614,7 +634,7 @@ impl Simulation {
                 ViscosityMode::Explicit => {
                     let a_v = viscosity::explicit_acceleration(&disc, &c, &mass, &self.state.velocity);
                     for i in 0..nf {
-                        self.state.velocity[i] = v_n[i] + (acc[i] + a_v[i]) * dt;
+                        self.state.velocity[i] = v_n[i] + (acc[i] + a_v[i]) * dt + old_in_v_star(i);
                     }
                 }
                 ViscosityMode::Implicit => {
@@ -622,18 +642,6 @@ impl Simulation {
                     // gradient included, which is added back before the projection. Without it
                     // the viscous solve would diffuse the gravity increment near no-slip walls
                     // and a fluid at rest would not stay at rest (a splitting error of order gΔt).
-                    let g = balanced_gravity(&self.physics, &self.plan);
-                    let hydrostatic_only = vec![g * dt; nf];
-                    let old_walls = WallPressure {
-                        condition: self.physics.wall_pressure,
-                        gravity: g,
-                        v_star: &hydrostatic_only,
-                        normals: &self.state.wall_normal,
-                        n_fluid: nf,
-                        dt,
-                    };
-                    let grad_old =
-                        pressure_gradient(&self.state.pressure, old_walls, &self.state.reference_volume);
                     let acc_total: Vec<Vec2> = (0..nf).map(|i| acc[i] - grad_old[i]).collect();
                     let mut x: Vec<f64> = (0..nf).map(|i| v_n[i].x + acc_total[i].x * dt).collect();
                     let mut y: Vec<f64> = (0..nf).map(|i| v_n[i].y + acc_total[i].y * dt).collect();
@@ -683,14 +691,15 @@ impl Simulation {
                     }
                     let [ix, iy] = infos.expect("at least one pass");
                     for i in 0..nf {
-                        self.state.velocity[i] = Vec2::new(x[i], y[i]) + grad_old[i] * dt;
+                        let added_back = if incremental { Vec2::zeros() } else { grad_old[i] * dt };
+                        self.state.velocity[i] = Vec2::new(x[i], y[i]) + added_back;
                     }
                     viscous_info = Some([ix, iy]);
                 }
             }
         } else {
             for i in 0..nf {
-                self.state.velocity[i] = v_n[i] + acc[i] * dt;
+                self.state.velocity[i] = v_n[i] + acc[i] * dt + old_in_v_star(i);
             }
         }
         // The mirrored wall velocities serve the viscous term only; continuity and the
@@ -702,9 +711,11 @@ impl Simulation {
         let t = Instant::now();
         let v_star: Vec<Vec2> = self.state.velocity[..nf].to_vec();
         let wall_normal = self.state.wall_normal.clone();
+        // The increment of an incremental projection carries no hydrostatic part: the old
+        // pressure, in v*, holds gravity up already.
         let wall_pressure = WallPressure {
             condition: self.physics.wall_pressure,
-            gravity: balanced_gravity(&self.physics, &self.plan),
+            gravity: if incremental { Vec2::zeros() } else { balanced_gravity(&self.physics, &self.plan) },
             v_star: &v_star,
             normals: &wall_normal,
             n_fluid: nf,
@@ -726,7 +737,10 @@ impl Simulation {
         timings.assembly = t.elapsed();
         let t = Instant::now();
         let n_unknown = system.rhs.len();
-        let mut p: Vec<f64> = self.state.pressure[..n_unknown].to_vec();
+        // The unknown is the pressure, warm-started from the old one, or (incremental) its change,
+        // started from zero.
+        let p_old: Vec<f64> = self.state.pressure[..n_unknown].to_vec();
+        let mut p: Vec<f64> = if incremental { vec![0.0; n_unknown] } else { p_old.clone() };
         if let Some(k) = system.pinned {
             p[k] = 0.0;
         }
@@ -745,13 +759,11 @@ impl Simulation {
                 StepError::PressureSolve { step, source }
             }
         })?;
-        self.state.pressure[..n_unknown].copy_from_slice(&p);
-        set_wall_pressures(&mut self.state, &self.physics, &walls);
         let mut pressure_info = pressure_info;
         pressure_info.iterations += start_iterations;
         let corrections = if system.pinned.is_none() { self.numerics.pressure.corrections } else { 0 };
         for _ in 0..corrections {
-            let grad = pressure_gradient(&self.state.pressure, wall_pressure, &self.state.reference_volume);
+            let grad = pressure_gradient(&p, wall_pressure, &self.state.reference_volume);
             let mut v_tmp = self.state.velocity.clone();
             for i in 0..nf {
                 v_tmp[i] = v_star[i] - grad[i] * dt;
@@ -764,16 +776,19 @@ impl Simulation {
                 .resolve(&system.matrix, &rhs, &mut dp)
                 .map_err(|source| StepError::PressureSolve { step, source })?;
             pressure_info.iterations += info.iterations;
-            for (p, d) in self.state.pressure[..n_unknown].iter_mut().zip(&dp) {
+            for (p, d) in p.iter_mut().zip(&dp) {
                 *p += d;
             }
-            set_wall_pressures(&mut self.state, &self.physics, &walls);
         }
+        for k in 0..n_unknown {
+            self.state.pressure[k] = if incremental { p_old[k] + p[k] } else { p[k] };
+        }
+        set_wall_pressures(&mut self.state, &self.physics, &walls);
         timings.pressure_solve += t.elapsed();
 
         // Corrector and positions.
         let t = Instant::now();
-        let grad_p = pressure_gradient(&self.state.pressure, wall_pressure, &self.state.reference_volume);
+        let grad_p = pressure_gradient(&p, wall_pressure, &self.state.reference_volume);
         for i in 0..nf {
             let v_new = self.state.velocity[i] - grad_p[i] * dt;
             self.state.velocity[i] = v_new;

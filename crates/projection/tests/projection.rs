@@ -94,10 +94,11 @@ fn poiseuille_transient_and_steady_profile() {
 
 /// Runs the stratified box to t = 1 and returns (max|v|/√(gH) over every step, the first
 /// included, and the max pressure error relative to the bottom pressure).
-fn stratified_rest(heavy: f64, pair_density: PairDensity) -> (f64, f64) {
+fn stratified_rest(heavy: f64, pair_density: PairDensity, incremental: bool) -> (f64, f64) {
     let (physics, mut numerics, state) = stratified(20, heavy, 0.05);
     numerics.time_step = TimeStepMode::Adaptive { factors: Default::default(), max: 0.02 };
     numerics.pressure.pair_density = pair_density;
+    numerics.pressure.incremental = incremental;
     let mut sim = Simulation::new(physics, numerics, state).unwrap();
     let mut worst: f64 = 0.0;
     run_to(&mut sim, 1.0, |_, info| worst = worst.max(info.max_speed));
@@ -120,7 +121,7 @@ fn stratified_rest(heavy: f64, pair_density: PairDensity) -> (f64, f64) {
 
 #[test]
 fn one_fluid_at_rest_under_gravity_is_a_discrete_equilibrium() {
-    let (v, p) = stratified_rest(1.0, PairDensity::NearestDistance);
+    let (v, p) = stratified_rest(1.0, PairDensity::NearestDistance, false);
     eprintln!("one fluid, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
     assert!(v < 1e-8, "spurious velocity {v}");
     assert!(p < 1e-6, "hydrostatic pressure error {p}");
@@ -130,8 +131,18 @@ fn one_fluid_at_rest_under_gravity_is_a_discrete_equilibrium() {
 fn stratified_layers_stay_at_rest_with_hydrostatic_pressure() {
     // Density 1000 below 1, painted on the lattice: the nearest-distance pair density gives every
     // pair across the jump its exact segment-averaged density, so rest is exact here too.
-    let (v, p) = stratified_rest(1000.0, PairDensity::NearestDistance);
+    let (v, p) = stratified_rest(1000.0, PairDensity::NearestDistance, false);
     eprintln!("stratified 1:1000, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
+    assert!(v < 1e-8, "spurious velocity {v}");
+    assert!(p < 1e-6, "hydrostatic pressure error {p}");
+}
+
+#[test]
+fn incremental_projection_keeps_the_stratified_layers_at_rest() {
+    // The incremental PPE solves for the change with Neumann walls that carry no hydrostatic
+    // part (the old pressure holds gravity up): rest must stay exact.
+    let (v, p) = stratified_rest(1000.0, PairDensity::NearestDistance, true);
+    eprintln!("stratified 1:1000, incremental, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
     assert!(v < 1e-8, "spurious velocity {v}");
     assert!(p < 1e-6, "hydrostatic pressure error {p}");
 }
@@ -142,7 +153,7 @@ fn colour_crossing_pair_density_leaves_spurious_currents_at_a_density_jump() {
     // interface for pairs that reach two rows across it: measured 1.3e-3 √(gH) at 20², about
     // 0.06 gΔt. The bound pins it so that the option does not silently degrade, and shows what
     // the default buys.
-    let (v, p) = stratified_rest(1000.0, PairDensity::ColourCrossing);
+    let (v, p) = stratified_rest(1000.0, PairDensity::ColourCrossing, false);
     eprintln!("stratified 1:1000, colour crossing, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
     assert!(v > 1e-5 && v < 2e-3, "spurious velocity {v}");
     assert!(p < 0.01, "hydrostatic pressure error {p}");

@@ -134,10 +134,11 @@ impl InterfaceForce for ConstantCurvature {
     }
 }
 
-fn spurious_speed(corrections: usize) -> f64 {
+fn spurious_speed(corrections: usize, incremental: bool) -> f64 {
     let case = cases::static_drop(32, 0.25);
     let mut numerics = case.numerics.clone();
     numerics.pressure.corrections = corrections;
+    numerics.pressure.incremental = incremental;
     let mut sim = Simulation::new(case.physics.clone(), numerics, case.state.clone()).unwrap();
     let mut force = ConstantCurvature { inner: case.surface_tension(), kappa: 4.0 };
     for _ in 0..30 {
@@ -152,8 +153,20 @@ fn defect_corrections_absorb_a_gradient_force() {
     // The approximate projection leaves O(Δt) currents where a sharp gradient force sits; each
     // pass removes part of them. This test (32², 30 steps): 7.2e-3 → 2.3e-3. At least a factor
     // 2 with 3 passes, or the passes do nothing.
-    let (plain, corrected) = (spurious_speed(0), spurious_speed(3));
+    let (plain, corrected) = (spurious_speed(0, false), spurious_speed(3, false));
     assert!(corrected < 0.5 * plain, "max|v| {plain:e} → {corrected:e}");
+}
+
+#[test]
+fn incremental_projection_balances_a_gradient_force_at_rest() {
+    // With constant curvature the CSF force is the discrete gradient of γκC̃, and rest with
+    // p = γκC̃ is a fixed point of the incremental step (the PPE sees only the change): the
+    // currents are what the start leaves, decaying, instead of O(Δt) every step. Measured at
+    // 50² (t = 0.5): 6.6e-4 → 4.6e-5; this test (32², 30 steps): 7.2e-3 → 6.2e-4. At least a
+    // factor 5, or the old pressure is not carried.
+    let (plain, incremental) = (spurious_speed(0, false), spurious_speed(0, true));
+    eprintln!("max|v| {plain:e} → {incremental:e}");
+    assert!(incremental < 0.2 * plain, "max|v| {plain:e} → {incremental:e}");
 }
 
 fn worst_volume_drift(alpha: f64) -> f64 {

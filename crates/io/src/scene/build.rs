@@ -786,6 +786,7 @@ impl Scene {
         }
         n.pressure.density_invariance = s.density_invariance;
         n.pressure.pair_density = s.pair_density;
+        n.pressure.incremental = s.incremental_pressure;
         n.viscosity.mode = match s.viscosity {
             Viscosity::Implicit => ViscosityMode::Implicit,
             Viscosity::Explicit => ViscosityMode::Explicit,

@@ -416,6 +416,10 @@ pub struct SolverSpec {
     /// lattice), `colour_crossing` (the crossing where the smoothed colour passes ½) or `form`
     /// (the Laplacian's own mean). Matters only where the densities differ.
     pub pair_density: PairDensity,
+    /// Incremental projection: the PPE solves for the pressure's change, the old gradient rides
+    /// in v*. Balances gradient-form forces exactly at rest (see the README's knob table).
+    /// Default false.
+    pub incremental_pressure: bool,
     /// Viscous term. Default `implicit`.
     pub viscosity: Viscosity,
     /// Shifting. Default `xu(beta: 0.04)`.
@@ -433,6 +437,7 @@ impl Default for SolverSpec {
             pressure_corrections: 0,
             density_invariance: 0.05,
             pair_density: PairDensity::NearestDistance,
+            incremental_pressure: false,
             viscosity: Viscosity::Implicit,
             shifting: Shifting::Xu { beta: 0.04 },
             time_step: TimeStep::default(),
