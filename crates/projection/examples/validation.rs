@@ -111,6 +111,7 @@ fn trade_offs() {
         rows.push((format!("h/Δx {r}"), Box::new(move |n| n.h_over_dx = r)));
     }
     rows.push(("explicit viscosity".into(), Box::new(|n| n.viscosity.mode = ViscosityMode::Explicit)));
+    rows.push(("incremental projection".into(), Box::new(|n| n.pressure.incremental = true)));
     rows.push(("no shifting".into(), Box::new(|n| n.shifting = None)));
     rows.push((
         "Fickian shifting (A = 2)".into(),
