@@ -244,7 +244,7 @@ pub struct Numerics {
 }
 
 impl Numerics {
-    /// Defaults for spacing `dx`: quintic spline, h = 1.3Δx, CG + ILU(0) to 1e-8,
+    /// Defaults for spacing `dx`: quintic spline, h = 1.3Δx, CG + AMG to 1e-8,
     /// implicit viscosity, Xu shifting β = 0.04, adaptive Δt.
     pub fn with_spacing(dx: f64) -> Self {
         Self {

@@ -501,9 +501,9 @@ impl Simulation {
         // Wall particles keep the volume a full lattice would give them: the outer wall layers
         // have a cut support, and 1/ψ there would unbalance the sums of the fluid particles next
         // to the wall (a hydrostatic pressure would no longer be an exact solution of the PPE).
-        // That volume is 1/ψ₀ of the lattice, not Δx²: the two differ by 4.5e-5 (Wendland C2,
-        // h = 1.3Δx), and the mismatch alone held a fluid at rest under gravity at 1.3e-6 √(gH)
-        // instead of 2e-10.
+        // That volume is 1/ψ₀ of the lattice, not Δx²: 1/ψ₀ exceeds Δx² by 4.5e-5 (quintic
+        // spline, h = 1.3Δx), and the mismatch alone held a fluid at rest under gravity at
+        // 1.3e-6 √(gH) instead of 2e-10.
         for (v, v0) in self.volumes[nf..].iter_mut().zip(&self.state.reference_volume[nf..]) {
             *v = v0 * self.lattice_volume_factor;
         }
