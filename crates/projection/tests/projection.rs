@@ -137,6 +137,54 @@ fn stratified_layers_stay_at_rest_with_hydrostatic_pressure() {
     assert!(p < 1e-6, "hydrostatic pressure error {p}");
 }
 
+/// Worst relative error of 1/ρ̄_ij over the pairs that cross the flat interface y = 0.5 of the
+/// stratified box (20², 1000 : 1), against the exact segment average.
+fn worst_pair_density_error(pair: PairDensity) -> f64 {
+    let (physics, numerics, state) = stratified(20, 1000.0, 0.05);
+    let density: Vec<f64> = physics.phases.iter().map(|p| p.density).collect();
+    let sim = Simulation::new(physics, numerics, state).unwrap();
+    let s = sim.state();
+    let rho: Vec<f64> = s.phase[..s.n_fluid].iter().map(|&p| density[p as usize]).collect();
+    sim.with_discretisation(|disc| {
+        let inv = pair_density::inverse_pair_density(
+            disc,
+            &s.phase,
+            &rho,
+            2,
+            tripsph_operators::PressureLaplacianForm::NumberDensity,
+            pair,
+            0.05,
+        );
+        let mut worst: f64 = 0.0;
+        for i in 0..s.n_fluid {
+            for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+                let j = j as usize;
+                if j >= s.n_fluid || s.phase[j] == s.phase[i] {
+                    continue;
+                }
+                let (yi, yj) = (s.position[i].y, s.position[j].y);
+                let f = (0.5 - yi) / (yj - yi);
+                let exact = 1.0 / (rho[i] * f + rho[j] * (1.0 - f));
+                worst = worst.max((inv[k] / exact - 1.0).abs());
+            }
+        }
+        worst
+    })
+    .unwrap()
+}
+
+#[test]
+fn nearest_distance_pair_density_is_exact_for_layers_painted_on_the_lattice() {
+    // Every pair across the jump, however far it reaches (the quintic's support, 3.9Δx, spans
+    // four rows), gets the exact segment-averaged density; the colour crossing misplaces the
+    // interface for all but the nearest pairs (measured: 0.45 relative at worst).
+    let exact = worst_pair_density_error(PairDensity::NearestDistance);
+    let colour = worst_pair_density_error(PairDensity::ColourCrossing);
+    eprintln!("worst 1/ρ̄ error: nearest distance {exact:.2e}, colour crossing {colour:.2e}");
+    assert!(exact < 1e-12, "nearest distance: {exact:e}");
+    assert!(colour > 1e-2, "the colour crossing was expected to be inexact: {colour:e}");
+}
+
 #[test]
 fn incremental_projection_keeps_the_stratified_layers_at_rest() {
     // The incremental PPE solves for the change with Neumann walls that carry no hydrostatic
