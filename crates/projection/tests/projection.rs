@@ -119,22 +119,24 @@ fn stratified_rest(heavy: f64, pair_density: PairDensity, incremental: bool) -> 
 // start from p = 0 gave 7e-3 after the first step, wall volumes of Δx² instead of the lattice's
 // 1/ψ₀ gave 1.3e-6, the colour-crossing pair density 4e-4 at 1000 : 1.
 
-#[test]
-fn one_fluid_at_rest_under_gravity_is_a_discrete_equilibrium() {
-    let (v, p) = stratified_rest(1.0, PairDensity::NearestDistance, false);
-    eprintln!("one fluid, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
+/// Rest must be exact (the bounds of the comment above) with the default pair density.
+fn assert_exact_rest(label: &str, heavy: f64, incremental: bool) {
+    let (v, p) = stratified_rest(heavy, PairDensity::NearestDistance, incremental);
+    eprintln!("{label}, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
     assert!(v < 1e-8, "spurious velocity {v}");
     assert!(p < 1e-6, "hydrostatic pressure error {p}");
+}
+
+#[test]
+fn one_fluid_at_rest_under_gravity_is_a_discrete_equilibrium() {
+    assert_exact_rest("one fluid", 1.0, false);
 }
 
 #[test]
 fn stratified_layers_stay_at_rest_with_hydrostatic_pressure() {
     // Density 1000 below 1, painted on the lattice: the nearest-distance pair density gives every
     // pair across the jump its exact segment-averaged density, so rest is exact here too.
-    let (v, p) = stratified_rest(1000.0, PairDensity::NearestDistance, false);
-    eprintln!("stratified 1:1000, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
-    assert!(v < 1e-8, "spurious velocity {v}");
-    assert!(p < 1e-6, "hydrostatic pressure error {p}");
+    assert_exact_rest("stratified 1:1000", 1000.0, false);
 }
 
 /// Worst relative error of 1/ρ̄_ij over the pairs that cross the flat interface y = 0.5 of the
@@ -189,10 +191,7 @@ fn nearest_distance_pair_density_is_exact_for_layers_painted_on_the_lattice() {
 fn incremental_projection_keeps_the_stratified_layers_at_rest() {
     // The incremental PPE solves for the change with Neumann walls that carry no hydrostatic
     // part (the old pressure holds gravity up): rest must stay exact.
-    let (v, p) = stratified_rest(1000.0, PairDensity::NearestDistance, true);
-    eprintln!("stratified 1:1000, incremental, 20²: max|v|/√(gH) {v:.3e}, max pressure error {p:.3e}");
-    assert!(v < 1e-8, "spurious velocity {v}");
-    assert!(p < 1e-6, "hydrostatic pressure error {p}");
+    assert_exact_rest("stratified 1:1000, incremental", 1000.0, true);
 }
 
 #[test]
