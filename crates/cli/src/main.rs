@@ -72,10 +72,14 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
     },
-    /// Continue an interrupted run from its last checkpoint.
+    /// Continue an interrupted run from its last checkpoint, or a finished one to a later end.
     Resume {
         /// The run's folder.
         dir: PathBuf,
+        /// Run on to this time instead of the scene's end (also after a finished run), e.g. for
+        /// a relaxation that has not settled; the folder's scene.ron records it.
+        #[arg(long)]
+        end_time: Option<f64>,
         /// Worker threads [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
@@ -115,7 +119,9 @@ impl From<RunError> for Failure {
         match e {
             RunError::Scene(s) => Self::from(*s),
             RunError::Interrupted { .. } => Self { code: 130, report: miette::miette!("{e}") },
-            RunError::Exists { .. } => Self { code: 2, report: miette::miette!("{e}") },
+            RunError::Exists { .. } | RunError::EndNotAfter { .. } => {
+                Self { code: 2, report: miette::miette!("{e}") }
+            }
             other => Self { code: 1, report: miette::miette!("{other}") },
         }
     }
@@ -134,8 +140,8 @@ fn main() -> ExitCode {
             with_threads(threads, || run(&scene, out, &set, force, flags)).and_then(|r| r)
         }
         Some(Command::Check { scene, set }) => check(&scene, &set, flags),
-        Some(Command::Resume { dir, threads }) => {
-            with_threads(threads, || resume(&dir, flags)).and_then(|r| r)
+        Some(Command::Resume { dir, end_time, threads }) => {
+            with_threads(threads, || resume(&dir, end_time, flags)).and_then(|r| r)
         }
         Some(Command::Render { dir, field }) => render(&dir, &field, flags),
     };
@@ -284,8 +290,11 @@ fn run(
     execute(runner, &dir, flags)
 }
 
-fn resume(dir: &Path, flags: OutputFlags) -> Result<(), Failure> {
-    let runner = Runner::resume(dir, build_info())?;
+fn resume(dir: &Path, end_time: Option<f64>, flags: OutputFlags) -> Result<(), Failure> {
+    let runner = match end_time {
+        Some(end) => Runner::resume_to(dir, build_info(), end)?,
+        None => Runner::resume(dir, build_info())?,
+    };
     if !flags.quiet && !flags.json {
         let s = runner.simulation().state();
         println!("resuming {} at t = {:.6} (step {})", dir.display(), s.time, s.step);

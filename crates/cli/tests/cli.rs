@@ -1,6 +1,6 @@
 //! The `tripsph` binary as a user meets it: `check` reports, a broken scene gets a located error
 //! with a hint and exit code 2, a run writes its folder and refuses to overwrite it, `render`
-//! draws a finished run, `--json` is machine-readable.
+//! draws a finished run, `resume --end-time` continues it, `--json` is machine-readable.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -98,4 +98,15 @@ fn run_writes_a_folder_refuses_to_overwrite_and_renders() {
     let bad = tripsph(&["render", "drop", "--field", "presure"], tmp.path());
     assert_ne!(bad.status.code(), Some(0));
     assert!(text(&bad.stderr).contains("pressure"));
+
+    // A finished run goes on to a later end; an end it has reached is refused with the fix.
+    let early = tripsph(&["resume", "drop", "--end-time", "0.01", "--quiet"], tmp.path());
+    assert_eq!(early.status.code(), Some(2));
+    assert!(text(&early.stderr).contains("--end-time"), "{}", text(&early.stderr));
+    let on = tripsph(&["resume", "drop", "--end-time", "0.03", "--json"], tmp.path());
+    assert!(on.status.success(), "{}", text(&on.stderr));
+    let state: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("drop/checkpoint.json")).unwrap()).unwrap();
+    let t = state["state"]["state"]["time"].as_f64().unwrap();
+    assert!((t - 0.03).abs() < 1e-12, "the run went on to t = 0.03, not {t}");
 }

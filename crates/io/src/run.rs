@@ -69,6 +69,16 @@ pub enum RunError {
         /// The folder.
         dir: PathBuf,
     },
+    /// A run was asked to continue to an end time it has already reached.
+    #[error("{} is at t = {time:.6}; the new end time {end} must be later (pass a larger --end-time)", dir.display())]
+    EndNotAfter {
+        /// The folder.
+        dir: PathBuf,
+        /// The requested end time.
+        end: f64,
+        /// The checkpoint's time.
+        time: f64,
+    },
     /// Nothing to resume.
     #[error("{} has no {} to resume from: {reason}", dir.display(), files::CHECKPOINT)]
     NoCheckpoint {
@@ -258,6 +268,32 @@ impl Runner {
     /// was never interrupted.
     pub fn resume(dir: &Path, build: BuildInfo) -> Result<Self, RunError> {
         let (setup, schedule, source) = load_checkpoint(dir)?;
+        Self::resumed(dir, build, setup, schedule, source)
+    }
+
+    /// Continues the run in `dir` from its checkpoint, finished or not, to the later end time
+    /// `end_time`: for a relaxation that has not settled by the scene's end. The folder's scene
+    /// file records the new end. When the old end lies on the diagnostics grid (as it does with
+    /// the default output times, which divide the end), every step is the one a run started with
+    /// the later end takes, so the result is bit-identical to it (tested).
+    pub fn resume_to(dir: &Path, build: BuildInfo, end_time: f64) -> Result<Self, RunError> {
+        let (mut setup, schedule, source) = load_checkpoint(dir)?;
+        let time = setup.simulation.state().time;
+        if !(end_time.is_finite() && end_time > time) {
+            return Err(RunError::EndNotAfter { dir: dir.to_path_buf(), end: end_time, time });
+        }
+        setup.scene.end_time = end_time;
+        crate::write_atomic(dir.join(files::SCENE), setup.scene.to_ron().as_bytes())?;
+        Self::resumed(dir, build, setup, schedule, source)
+    }
+
+    fn resumed(
+        dir: &Path,
+        build: BuildInfo,
+        setup: SceneSetup,
+        schedule: Schedule,
+        source: Source,
+    ) -> Result<Self, RunError> {
         let columns = columns(&setup);
         let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
         let (csv, rows) = CsvWriter::resume(dir.join(files::DIAGNOSTICS), &refs, schedule.diagnostics_rows)?;

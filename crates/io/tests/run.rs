@@ -129,3 +129,37 @@ fn an_interrupted_run_resumes_bit_identical() {
         std::fs::read_to_string(cut.join("particles.pvd")).unwrap()
     );
 }
+
+#[test]
+fn a_finished_run_continues_to_a_later_end_bit_identical() {
+    let tmp = tempfile::tempdir().unwrap();
+    let long = tmp.path().join("long");
+    let short = tmp.path().join("short");
+    let scene = Scene::parse("lens.ron", LENS).unwrap().set("end_time=0.08").unwrap();
+    let text = scene.to_ron();
+    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text })).unwrap();
+    // The same output grid as the short run (its default would follow the end time).
+    assert_eq!(setup.output_every, 0.02);
+    Runner::start(setup, "lens.ron", &long, false, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    start(&short, false).unwrap().run(&mut Quiet { stop_after: None, steps: 0 }).unwrap();
+
+    let err = Runner::resume_to(&short, BuildInfo::default(), 0.06).err().expect("not after t = 0.06");
+    assert!(matches!(err, RunError::EndNotAfter { .. }), "{err}");
+    assert!(err.to_string().contains("--end-time"), "{err}");
+    Runner::resume_to(&short, BuildInfo::default(), 0.08)
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    let a = std::fs::read(long.join("state.json")).unwrap();
+    let b = std::fs::read(short.join("state.json")).unwrap();
+    assert!(a == b, "final states differ");
+    assert_eq!(
+        std::fs::read_to_string(long.join("diagnostics.csv")).unwrap(),
+        std::fs::read_to_string(short.join("diagnostics.csv")).unwrap()
+    );
+    let scene = std::fs::read_to_string(short.join("scene.ron")).unwrap();
+    assert!(scene.contains("end_time: 0.08"), "the folder's scene records the new end:\n{scene}");
+}
