@@ -230,7 +230,10 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
         let comparisons: Vec<_> = summary
             .comparisons
             .iter()
-            .map(|(what, m, t)| serde_json::json!({"what": what, "measured": m, "analytic": t, "error": m / t - 1.0}))
+            .map(|c| {
+                serde_json::json!({"what": c.what, "measured": c.measured, "analytic": c.analytic,
+                    "error": c.error(), "recent_change": c.recent_change})
+            })
             .collect();
         println!(
             "{}",
@@ -244,8 +247,36 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
         summary.wall_seconds,
         dir.display()
     );
-    for (what, m, t) in &summary.comparisons {
-        println!("  {what}: measured {m:.5}, analytic {t:.5}, error {:+.2} %", (m / t - 1.0) * 100.0);
+    for c in &summary.comparisons {
+        if !c.measured.is_finite() {
+            println!(
+                "  {}: not measurable in the last state (analytic {:.5}): the interface is too coarse \
+                 or not yet formed for the fit (a lens needs about 40 particles across the box)",
+                c.what, c.analytic
+            );
+            continue;
+        }
+        println!(
+            "  {}: measured {:.5}, analytic {:.5}, error {:+.2} %",
+            c.what,
+            c.measured,
+            c.analytic,
+            c.error() * 100.0
+        );
+        // Still moving by more than a twentieth of its error over the last tenth of the run: the
+        // figure is a transient, not the equilibrium the analytic value describes (a settled
+        // 50² lens moves by under 1 % of its error, the same lens at t = 2 by 20 %).
+        if let Some(change) = c.recent_change
+            && change.abs() > 0.05 * c.error().abs()
+            && change.abs() > 1e-4
+        {
+            println!(
+                "    still changing ({:+.2} % over the last tenth of the run): not settled; \
+                 `tripsph resume {} --end-time T` runs on",
+                change * 100.0,
+                dir.display()
+            );
+        }
     }
     if !flags.quiet {
         println!(

@@ -176,8 +176,31 @@ pub struct Summary {
     pub steps: u64,
     /// Wall time of this invocation.
     pub wall_seconds: f64,
-    /// Analytic comparisons: (what, measured, reference).
-    pub comparisons: Vec<(String, f64, f64)>,
+    /// Analytic comparisons of the last row.
+    pub comparisons: Vec<Comparison>,
+}
+
+/// A measured figure of the last diagnostics row beside its analytic value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// What is compared.
+    pub what: String,
+    /// The measured value.
+    pub measured: f64,
+    /// The analytic value.
+    pub analytic: f64,
+    /// How far the measured value still moves: the relative change between the means over the
+    /// last tenth of the run and over the tenth before it (`None` with fewer than two rows in
+    /// each). A relaxation read off before it settles (the lens opens for t ≈ 4–6, not 2) shows
+    /// here as a drift comparable to the error.
+    pub recent_change: Option<f64>,
+}
+
+impl Comparison {
+    /// measured / analytic − 1.
+    pub fn error(&self) -> f64 {
+        self.measured / self.analytic - 1.0
+    }
 }
 
 /// A run in progress.
@@ -402,7 +425,13 @@ impl Runner {
             ("drop_pressure_jump", "drop_laplace", "drop pressure jump (Laplace γ/R)"),
         ] {
             if let (Some(m), Some(t)) = (get(measured), get(theory)) {
-                comparisons.push((what.to_string(), m, t));
+                let k = self.columns.iter().position(|c| c == measured).expect("found above");
+                comparisons.push(Comparison {
+                    what: what.to_string(),
+                    measured: m,
+                    analytic: t,
+                    recent_change: self.recent_change(k),
+                });
             }
         }
         Summary {
@@ -412,6 +441,25 @@ impl Runner {
             wall_seconds: wall,
             comparisons,
         }
+    }
+
+    /// Relative change of column `k` between the means over the last tenth of the run's time
+    /// and over the tenth before it.
+    fn recent_change(&self, k: usize) -> Option<f64> {
+        let end = self.setup.simulation.state().time;
+        let tenth = end / 10.0;
+        let mean = |from: f64, to: f64| {
+            let sel: Vec<f64> = self
+                .rows
+                .iter()
+                .filter(|r| r[0] > from && r[0] <= to)
+                .map(|r| r[k])
+                .filter(|v| v.is_finite())
+                .collect();
+            (sel.len() >= 2).then(|| sel.iter().sum::<f64>() / sel.len() as f64)
+        };
+        let (last, before) = (mean(end - tenth, end)?, mean(end - 2.0 * tenth, end - tenth)?);
+        Some(last / before - 1.0)
     }
 
     fn write_manifest(&self, status: &str) -> Result<(), RunError> {

@@ -163,3 +163,21 @@ fn a_finished_run_continues_to_a_later_end_bit_identical() {
     let scene = std::fs::read_to_string(short.join("scene.ron")).unwrap();
     assert!(scene.contains("end_time: 0.08"), "the folder's scene records the new end:\n{scene}");
 }
+
+#[test]
+fn the_summary_says_when_a_figure_is_still_moving() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Scene::parse("lens.ron", LENS).unwrap().set("output.diagnostics_every=0.001").unwrap();
+    let text = scene.to_ron();
+    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text })).unwrap();
+    let summary = Runner::start(setup, "lens.ron", &tmp.path().join("lens"), false, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    let lens = &summary.comparisons[0];
+    // The circle is opening into a lens at t = 0.06 (its diameter grows by a few per cent per
+    // hundredth): the change over the last tenth is of that order, not zero.
+    let change = lens.recent_change.expect("six rows a tenth");
+    assert!(change > 1e-3, "the opening lens moved by {change:e} over the last tenth");
+    assert!(lens.error() < 0.0, "the lens is still short of its equilibrium diameter");
+}

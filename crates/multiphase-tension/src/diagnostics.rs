@@ -241,7 +241,9 @@ pub struct LensMeasurement {
 
 /// Measures a lens of phase `lens` between `top` and `bottom`: `margin` is how far from the flat
 /// interface a cap point must lie to enter the circle fit (a few h keeps the bent region near the
-/// junctions out). `None` if any interface is missing or the caps do not intersect.
+/// junctions out). `None` if any interface is missing, the caps do not intersect, or they
+/// intersect farther than `margin` from the flat interface or from every lens interface point
+/// (caps fitted to too short an arc).
 #[allow(clippy::too_many_arguments)]
 pub fn measure_lens(
     disc: &Discretisation<'_>,
@@ -260,10 +262,19 @@ pub fn measure_lens(
     let select = |pts: Vec<Vec2>| -> Vec<Vec2> {
         pts.into_iter().filter(|&p| flat.signed_distance(p).abs() > margin).collect()
     };
-    let top_pts = select(interface_points(disc, positions, phase, &c_lens, lens, top, dx));
-    let bottom_pts = select(interface_points(disc, positions, phase, &c_lens, lens, bottom, dx));
+    let all_top = interface_points(disc, positions, phase, &c_lens, lens, top, dx);
+    let all_bottom = interface_points(disc, positions, phase, &c_lens, lens, bottom, dx);
+    let near_lens = |j: Vec2| all_top.iter().chain(&all_bottom).any(|p| (p - j).norm() <= margin);
+    let top_pts = select(all_top.clone());
+    let bottom_pts = select(all_bottom.clone());
     let caps = [fit_circle(&top_pts)?, fit_circle(&bottom_pts)?];
     let junctions = circle_intersections(&caps[0], &caps[1])?;
+    // Caps fitted to too short an arc (a coarse lens, or a circle that has not opened yet)
+    // intersect anywhere: a junction must lie on the flat interface and at the lens, within the
+    // margin of both.
+    if junctions.iter().any(|&j| flat.signed_distance(j).abs() > margin || !near_lens(j)) {
+        return None;
+    }
     let diameter = (junctions[1] - junctions[0]).norm();
     // The side of the chord on which the top cap lies: towards the top points' centroid.
     let chord = (junctions[1] - junctions[0]) / diameter;
