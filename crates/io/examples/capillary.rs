@@ -9,7 +9,9 @@
 //! - `lens`: the lens from the diamond's relaxed circle and from the crude circle (diameter and
 //!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
 //!   `target/validation/fig4_lens_diameter.png`, fig. 3 (|f| at t = 0.015 for both starts);
-//! - `asymmetric`: the lens with γ = (1, 0.8, 0.8);
+//!   each lens runs to t = 5 and is measured as the mean over the last half time unit, with a
+//!   check that this mean no longer moves (see [`LENS_END`]);
+//! - `asymmetric`: the lens with γ = (1, 0.8, 0.8), measured alike;
 //! - `oscillation`: the mode-2 drop at μ = 0.05 and 0.025, period and damping against the exact
 //!   viscous normal mode (Lamb's period in the inviscid limit);
 //! - `figures`: figs. 3 and 4 again from lens runs made earlier (e.g. with `tripsph run`).
@@ -173,16 +175,52 @@ fn diamond_study(r: &mut Report, fast: bool) -> PathBuf {
     dir
 }
 
+/// How long the lens scenes run. The last stage of the opening is a slow viscous creep: at 50²
+/// the equal-tension lens is 0.8 % short of its plateau at t = 2 and within 0.4 % from t = 4 on;
+/// at 100² the lens with γ = (1, 0.8, 0.8) opens by 0.15 % per 0.1 at t = 2.5 and settles by
+/// t = 4. So t = 2 measured the transient, not the equilibrium. At 100² with the default
+/// density invariance a void opens at the junctions of the equal-tension lens from t ≈ 3.7 on
+/// and its diameter swings by ±0.3 % (see the README): the settled check below reports that.
+const LENS_END: f64 = 5.0;
+
+/// The window over which a settled lens is averaged: after the creep, particle rearrangements
+/// near the junctions move the measured diameter by ±0.2 % from one output to the next.
+const SETTLE_WINDOW: f64 = 0.5;
+
+/// A settled run's diameter changes by less than this (per cent, between the means of the last
+/// two windows): a fifth of the tightest diameter goal. The settled lens with γ = (1, 0.8, 0.8)
+/// at 100² changes by 0.01 % between t ∈ [4, 4.5] and [4.5, 5].
+const SETTLED_DRIFT: f64 = 0.1;
+
+/// Mean of `y` over the rows with `t` in [from, to).
+fn window_mean(t: &[f64], y: &[f64], from: f64, to: f64) -> f64 {
+    let sel: Vec<f64> =
+        t.iter().zip(y).filter(|&(&ti, _)| ti >= from - 1e-9 && ti < to - 1e-9).map(|(_, &v)| v).collect();
+    sel.iter().sum::<f64>() / sel.len() as f64
+}
+
 fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3]) {
-    let (d, th) = (t.last("lens_diameter"), t.last("lens_theory"));
+    let time = t.col("time");
+    let end = *time.last().unwrap_or(&f64::NAN);
+    let last = |name: &str| window_mean(&time, &t.col(name), end - SETTLE_WINDOW, end + 1.0);
+    let before =
+        |name: &str| window_mean(&time, &t.col(name), end - 2.0 * SETTLE_WINDOW, end - SETTLE_WINDOW);
+    let (d, th) = (last("lens_diameter"), last("lens_theory"));
+    let drift = (d / before("lens_diameter") - 1.0) * 100.0;
+    r.check(
+        &format!("{label}: settled (change of the mean over the last {SETTLE_WINDOW})"),
+        format!("{drift:+.3} % at t = {end:.1}"),
+        &format!("≤ {SETTLED_DRIFT} %"),
+        Some(drift.abs() <= SETTLED_DRIFT),
+    );
     let err = (d / th - 1.0) * 100.0;
     r.check(
-        &format!("{label}: transverse diameter"),
+        &format!("{label}: transverse diameter (mean, last {SETTLE_WINDOW})"),
         format!("{d:.4} vs {th:.4} ({err:+.2} %)"),
         &format!("≤ {goal} %"),
         Some(err.abs() <= goal),
     );
-    let got = [t.last("phi_top"), t.last("phi_bottom"), t.last("phi_lens")];
+    let got = [last("phi_top"), last("phi_bottom"), last("phi_lens")];
     let worst = got.iter().zip(angles).map(|(g, a)| (g - a).abs()).fold(0.0, f64::max);
     r.check(
         &format!("{label}: angles top/bottom/lens"),
@@ -194,17 +232,17 @@ fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3
 
 fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
     let n = if fast { 50 } else { 100 };
-    let end = if fast { "end_time=1.0" } else { "end_time=2.0" };
+    let end = if fast { "end_time=2.0".to_string() } else { format!("end_time={LENS_END}") };
     let equal = NeumannAngles::new(1.0, 1.0, 1.0).expect("triangle").phase_angles().map(f64::to_degrees);
     println!("\nLiquid lens, equal tensions, {n}² (the paper: relaxed 0.3–0.5 %, crude 4.2 %)");
     let state = diamond.join("state.json");
     let (relaxed, _) = run(
         "lens-relaxed.ron",
         "lens-relaxed",
-        &[format!("resolution={n}"), end.into(), format!("initial.run.path=\"{}\"", state.display())],
+        &[format!("resolution={n}"), end.clone(), format!("initial.run.path=\"{}\"", state.display())],
     );
     lens_check(r, "relaxed start", &relaxed, 0.5, equal);
-    let (crude, _) = run("lens-crude.ron", "lens-crude", &[format!("resolution={n}"), end.into()]);
+    let (crude, _) = run("lens-crude.ron", "lens-crude", &[format!("resolution={n}"), end]);
     lens_check(r, "crude start", &crude, 2.0, equal);
     figures(&state, n);
 }
@@ -261,8 +299,13 @@ fn figures(diamond_state: &Path, n: usize) {
 
 fn asymmetric_study(r: &mut Report, fast: bool) {
     let n = if fast { 50 } else { 100 };
-    println!("\nLens with γ = (1, 0.8, 0.8), {n}², crude start, t = 2");
-    let (t, _) = run("lens-asymmetric.ron", "lens-asymmetric", &[format!("resolution={n}")]);
+    let end = if fast { 2.0 } else { LENS_END };
+    println!("\nLens with γ = (1, 0.8, 0.8), {n}², crude start, t = {end}");
+    let (t, _) = run(
+        "lens-asymmetric.ron",
+        "lens-asymmetric",
+        &[format!("resolution={n}"), format!("end_time={end}")],
+    );
     let angles = NeumannAngles::new(1.0, 0.8, 0.8).expect("triangle").phase_angles().map(f64::to_degrees);
     lens_check(r, "γ = (1, 0.8, 0.8)", &t, 2.0, angles);
 }
