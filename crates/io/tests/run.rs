@@ -117,17 +117,17 @@ fn an_interrupted_run_resumes_bit_identical() {
         .run(&mut Quiet { stop_after: None, steps: 0 })
         .unwrap();
 
-    let a = std::fs::read(whole.join("state.json")).unwrap();
-    let b = std::fs::read(cut.join("state.json")).unwrap();
-    assert!(a == b, "final states differ");
-    assert_eq!(
-        std::fs::read_to_string(whole.join("diagnostics.csv")).unwrap(),
-        std::fs::read_to_string(cut.join("diagnostics.csv")).unwrap()
-    );
-    assert_eq!(
-        std::fs::read_to_string(whole.join("particles.pvd")).unwrap(),
-        std::fs::read_to_string(cut.join("particles.pvd")).unwrap()
-    );
+    assert_same_results(&whole, &cut);
+}
+
+/// The final state byte for byte, the diagnostics and the snapshot series of two run folders.
+fn assert_same_results(a: &Path, b: &Path) {
+    let state = |d: &Path| std::fs::read(d.join("state.json")).unwrap();
+    assert!(state(a) == state(b), "final states differ");
+    for file in ["diagnostics.csv", "particles.pvd"] {
+        let text = |d: &Path| std::fs::read_to_string(d.join(file)).unwrap();
+        assert_eq!(text(a), text(b), "{file} differs");
+    }
 }
 
 #[test]
@@ -153,13 +153,7 @@ fn a_finished_run_continues_to_a_later_end_bit_identical() {
         .unwrap()
         .run(&mut Quiet { stop_after: None, steps: 0 })
         .unwrap();
-    let a = std::fs::read(long.join("state.json")).unwrap();
-    let b = std::fs::read(short.join("state.json")).unwrap();
-    assert!(a == b, "final states differ");
-    assert_eq!(
-        std::fs::read_to_string(long.join("diagnostics.csv")).unwrap(),
-        std::fs::read_to_string(short.join("diagnostics.csv")).unwrap()
-    );
+    assert_same_results(&long, &short);
     let scene = std::fs::read_to_string(short.join("scene.ron")).unwrap();
     assert!(scene.contains("end_time: 0.08"), "the folder's scene records the new end:\n{scene}");
 }
