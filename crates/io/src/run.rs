@@ -191,8 +191,8 @@ pub struct Comparison {
     pub analytic: f64,
     /// How far the measured value still moves: the relative change between the means over the
     /// last tenth of the run and over the tenth before it (`None` with fewer than two rows in
-    /// each). A relaxation read off before it settles (the lens opens for t ≈ 4–6, not 2) shows
-    /// here as a drift comparable to the error.
+    /// each). A relaxation read off before it settles (the paper's lens is still opening at
+    /// t = 2 and settles from t ≈ 4) shows here as a drift comparable to the error.
     pub recent_change: Option<f64>,
 }
 
@@ -306,8 +306,11 @@ impl Runner {
             return Err(RunError::EndNotAfter { dir: dir.to_path_buf(), end: end_time, time });
         }
         setup.scene.end_time = end_time;
-        crate::write_atomic(dir.join(files::SCENE), setup.scene.to_ron().as_bytes())?;
-        Self::resumed(dir, build, setup, schedule, source)
+        let scene = setup.scene.to_ron();
+        // Only a run that could be continued gets its scene changed.
+        let run = Self::resumed(dir, build, setup, schedule, source)?;
+        crate::write_atomic(dir.join(files::SCENE), scene.as_bytes())?;
+        Ok(run)
     }
 
     fn resumed(
