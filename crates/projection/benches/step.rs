@@ -3,6 +3,11 @@
 //! CG + ILU(0), BiCGSTAB + ILU(0), CG + Jacobi and the direct sparse LU. Besides criterion's medians, the
 //! split of the step time into its parts and the solver iteration counts are printed once per
 //! configuration (stderr), from the same run, so the table in a note comes from one place.
+//!
+//! The steps run inside a rayon pool, as `tripsph run` runs them: a parallel loop started from
+//! outside a pool is injected into the global one and its caller blocks on a latch, which cost
+//! about a fifth of the step at 10⁴ particles (hundreds of small parallel loops a step, each
+//! a futex wake-up).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use tripsph_projection::cases::taylor_green;
@@ -36,6 +41,7 @@ fn ms(d: std::time::Duration, steps: u32) -> f64 {
 }
 
 fn bench_step(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("a thread pool");
     let mut group = c.benchmark_group("step");
     group.sample_size(10);
     for n in [100, 200, 400] {
@@ -45,13 +51,13 @@ fn bench_step(c: &mut Criterion) {
             if method == Method::Direct && n > 200 {
                 continue; // the LU fill at 1.6e5 particles takes seconds per step; see the note
             }
-            let mut sim = simulation(n, method, pre);
+            let mut sim = pool.install(|| simulation(n, method, pre));
             // The split, averaged over a few steps outside criterion's timing loop.
             let steps = 5;
             let mut total = StepTimings::default();
             let (mut p_iters, mut v_iters) = (0, 0);
             for _ in 0..steps {
-                let info = sim.step().expect("stable");
+                let info = pool.install(|| sim.step().expect("stable"));
                 total += info.timings;
                 p_iters += info.pressure.iterations;
                 v_iters += info.viscosity.map_or(0, |v| v[0].iterations + v[1].iterations);
@@ -70,7 +76,7 @@ fn bench_step(c: &mut Criterion) {
                 v_iters as f64 / f64::from(steps),
             );
             group.bench_function(BenchmarkId::new(name, particles), |b| {
-                b.iter(|| sim.step().expect("stable"))
+                b.iter(|| pool.install(|| sim.step().expect("stable")))
             });
         }
     }

@@ -130,11 +130,12 @@ impl Default for ViscositySettings {
         Self {
             mode: ViscosityMode::Implicit,
             solver: SolverParams {
-                // ILU(0) takes a quarter of Jacobi's iterations on this matrix (ν Δt/h² ≈ 2 in
-                // the paper's lens) and is built once per step for both components and every
-                // wall pass (measured: the lens step 45 → 29 ms at 50²).
+                // The matrix's diagonal dominance is the step's viscous diffusion number:
+                // Jacobi while it is small, AMG once it is large (the measured crossover is in
+                // `AUTO_JACOBI_KAPPA`). ILU(0) takes a quarter of Jacobi's iterations but its
+                // setup and triangular solves are sequential, and it was never the fastest.
                 method: Method::ConjugateGradient,
-                preconditioner: Preconditioner::Ilu0,
+                preconditioner: Preconditioner::Auto,
                 rel_tol: 1e-10,
                 abs_tol: 1e-14,
                 max_iter: 1000,

@@ -212,6 +212,11 @@ struct Plan {
 }
 
 /// A running simulation: state, settings and every buffer reused between steps.
+///
+/// Step it from inside a rayon pool (`ThreadPool::install`, as `tripsph run` does). Called from
+/// outside one, each of the step's few hundred parallel loops is injected into the global pool
+/// while the caller waits on a latch, which cost about a fifth of the step at 10⁴ particles.
+/// The results are the same either way.
 pub struct Simulation {
     physics: Physics,
     numerics: Numerics,

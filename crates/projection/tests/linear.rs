@@ -189,8 +189,13 @@ fn cases() -> Vec<Case> {
     ]
 }
 
-const PRECONDITIONERS: [Preconditioner; 4] =
-    [Preconditioner::None, Preconditioner::Jacobi, Preconditioner::Ilu0, Preconditioner::Amg];
+const PRECONDITIONERS: [Preconditioner; 5] = [
+    Preconditioner::None,
+    Preconditioner::Jacobi,
+    Preconditioner::Ilu0,
+    Preconditioner::Amg,
+    Preconditioner::Auto,
+];
 
 // ---------------------------------------------------------------------------------------------
 // Accuracy
@@ -468,6 +473,33 @@ fn warm_start_reduces_iterations() {
             let again = solver.solve(&a, &b2, &mut x);
             assert!(again.is_ok_and(|info| info.iterations == 0 && info.converged));
         }
+    }
+}
+
+#[test]
+fn auto_takes_jacobi_for_a_dominant_matrix_and_amg_otherwise() {
+    // I − cL with the five-point L: r = 4c/(1 + 4c), so the Gershgorin bound on κ(D⁻¹A) is
+    // 1 + 8c: 17 for c = 2 (Jacobi), 161 for c = 20 and ∞ for the Poisson matrix (AMG).
+    use tripsph_projection::linear::AUTO_JACOBI_KAPPA;
+    const { assert!(1.0 + 8.0 * 2.0 <= AUTO_JACOBI_KAPPA && 1.0 + 8.0 * 20.0 > AUTO_JACOBI_KAPPA) };
+    let expected = [
+        (implicit_diffusion(60, 2.0), Preconditioner::Jacobi),
+        (implicit_diffusion(60, 20.0), Preconditioner::Amg),
+        (poisson(60), Preconditioner::Amg),
+    ];
+    for (a, chosen) in expected {
+        let b = matvec(&a, &manufactured(a.rows()));
+        let run = |preconditioner| {
+            let mut solver = LinearSolver::new(params(Method::ConjugateGradient, preconditioner, 1e-10));
+            let mut x = vec![0.0; b.len()];
+            let first = solver.solve(&a, &b, &mut x).expect("converges");
+            // The second right-hand side reuses what the first setup chose.
+            let b2: Vec<f64> = b.iter().map(|v| 2.0 * v + 1.0).collect();
+            let mut x2 = vec![0.0; b.len()];
+            let second = solver.resolve(&a, &b2, &mut x2).expect("converges");
+            (x, x2, first.iterations, second.iterations)
+        };
+        assert_eq!(run(Preconditioner::Auto), run(chosen), "Auto should have taken {chosen:?}");
     }
 }
 

@@ -93,7 +93,35 @@ pub enum Preconditioner {
     /// iteration count nearly independent of the resolution, parallel cycle, O(nnz) setup.
     /// Symmetric for a symmetric matrix, so valid with CG.
     Amg,
+    /// Jacobi for a strongly diagonally dominant matrix, AMG otherwise, decided from each
+    /// matrix as it is set up (see [`AUTO_JACOBI_KAPPA`]). Meant for the implicit viscous
+    /// matrix m/Δt + K_ν, whose dominance is the viscous diffusion number of the step: Jacobi's
+    /// cheap parallel iterations win while it is small, multigrid's resolution-independent
+    /// count once it is large. ILU(0) won in none of the measured cases (see the constant).
+    Auto,
 }
+
+/// [`Preconditioner::Auto`] takes Jacobi when the Gershgorin bound on the condition number
+/// of D⁻¹A, κ ≤ (1 + r)/(1 − r) with r = max_i Σ_{j≠i} |a_ij| / a_ii, is at most this, and
+/// AMG otherwise.
+///
+/// Why this value: CG + Jacobi needs about ½√κ ln(2/tol) iterations, AMG a nearly constant
+/// count at about five times the work each (setup included). Measured on the implicit viscous
+/// solve of the lens (3 wall passes, x and y, tol 1e-10, 2 threads; time of the forces and
+/// viscous part of one step, Jacobi / ILU(0) / AMG):
+///
+/// | case | κ bound | Jacobi | ILU(0) | AMG |
+/// |---|---|---|---|---|
+/// | 100², μ = 0.01 | 1.15 | 30 ms | 55 ms | 41 ms |
+/// | 50², μ = 1 | 11.8 | 16 ms | 18 ms | 24 ms |
+/// | 100², μ = 1 | 16.2 | 80 ms | 81 ms | 108 ms |
+/// | 200², μ = 1 | 22.5 | 365 ms | 523 ms | 498 ms |
+/// | 100², μ = 10 | 153 | 145 ms | 139 ms | 122 ms |
+/// | 200², μ = 10 | 215 | 746 ms | 976 ms | 563 ms |
+///
+/// The crossover lies between 22.5 and 153; the iteration counts (Jacobi 5.3√κ a solve,
+/// AMG 7 to 11) put it near 60.
+pub const AUTO_JACOBI_KAPPA: f64 = 60.0;
 
 /// What a [`LinearSolver`] is asked to do.
 ///

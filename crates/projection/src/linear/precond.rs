@@ -30,22 +30,43 @@ pub(crate) struct PreconditionerStorage {
     ilu: Ilu0,
     /// Multigrid hierarchy, for `Amg`.
     amg: super::amg::Amg,
+    /// What `Auto` chose at the last setup.
+    chosen: Option<Preconditioner>,
 }
 
 impl PreconditionerStorage {
     /// Builds the preconditioner `kind` for `a`, reusing storage from earlier solves.
     pub(crate) fn setup(&mut self, kind: Preconditioner, a: CsrView<'_>) -> Result<(), SetupError> {
+        self.chosen = None;
         match kind {
             Preconditioner::None => Ok(()),
             Preconditioner::Jacobi => jacobi_setup(a, 1.0, &mut self.inverse_diagonal),
             Preconditioner::Ilu0 => self.ilu.factor(a),
             Preconditioner::Amg => self.amg.setup(a),
+            Preconditioner::Auto => {
+                let choice = if jacobi_condition_bound(a) <= super::AUTO_JACOBI_KAPPA {
+                    Preconditioner::Jacobi
+                } else {
+                    Preconditioner::Amg
+                };
+                self.setup(choice, a)?;
+                self.chosen = Some(choice);
+                Ok(())
+            }
+        }
+    }
+
+    /// The preconditioner the last setup built: `kind` itself, or what `Auto` chose.
+    pub(crate) fn resolved(&self, kind: Preconditioner) -> Preconditioner {
+        match kind {
+            Preconditioner::Auto => self.chosen.unwrap_or(Preconditioner::Jacobi),
+            other => other,
         }
     }
 
     /// z = M⁻¹ r for the preconditioner last built by [`setup`](Self::setup) with the same `a`.
     pub(crate) fn apply(&mut self, kind: Preconditioner, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
-        match kind {
+        match self.resolved(kind) {
             Preconditioner::None => super::parallel::copy(r, z),
             Preconditioner::Jacobi => {
                 z.par_iter_mut()
@@ -56,8 +77,35 @@ impl PreconditionerStorage {
             }
             Preconditioner::Ilu0 => self.ilu.solve(a, r, z),
             Preconditioner::Amg => self.amg.apply(a, r, z),
+            Preconditioner::Auto => unreachable!("`resolved` never returns Auto"),
         }
     }
+}
+
+/// The Gershgorin bound (1 + r)/(1 − r), r = max_i Σ_{j≠i} |a_ij| / |a_ii|, on the condition
+/// number of D⁻¹A for a symmetric A with positive diagonal; infinite unless every row is
+/// strictly diagonally dominant. O(nnz), parallel over rows (a maximum does not depend on the
+/// order it is taken in).
+fn jacobi_condition_bound(a: CsrView<'_>) -> f64 {
+    let r_max = (0..a.n_rows)
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .map(|i| {
+            let range = a.row_range(i);
+            let (mut diagonal, mut off) = (0.0, 0.0);
+            for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
+                if j == i {
+                    diagonal = v;
+                } else {
+                    off += v.abs();
+                }
+            }
+            let ratio: f64 = off / f64::abs(diagonal);
+            // NaN (an empty row) counts as not dominant; the setup itself reports the pivot.
+            if ratio.is_nan() { f64::INFINITY } else { ratio }
+        })
+        .reduce(|| 0.0, f64::max);
+    if r_max < 1.0 { (1.0 + r_max) / (1.0 - r_max) } else { f64::INFINITY }
 }
 
 /// Position of the diagonal entry in each row, found by binary search in the sorted columns.
