@@ -676,16 +676,14 @@ impl Simulation {
                         let last = pass + 1 == passes;
                         self.viscosity_solver.params_mut().rel_tol =
                             if last { final_tolerance } else { final_tolerance.max(INNER_PASS_TOLERANCE) };
-                        let ix = if pass == 0 {
-                            self.viscosity_solver.solve(&k, &bx, &mut x)
+                        // Both components in one lockstep solve, which reads the matrix once
+                        // an iteration for the two (bit-identical to solving them in turn).
+                        let [ix, iy] = if pass == 0 {
+                            self.viscosity_solver.solve_pair(&k, [&bx, &by], [&mut x, &mut y])
                         } else {
-                            self.viscosity_solver.resolve(&k, &bx, &mut x)
+                            self.viscosity_solver.resolve_pair(&k, [&bx, &by], [&mut x, &mut y])
                         }
                         .map_err(|source| StepError::ViscositySolve { step, source })?;
-                        let iy = self
-                            .viscosity_solver
-                            .resolve(&k, &by, &mut y)
-                            .map_err(|source| StepError::ViscositySolve { step, source })?;
                         infos = Some(match infos {
                             None => [ix, iy],
                             Some([px, py]) => [

@@ -504,6 +504,50 @@ fn auto_takes_jacobi_for_a_dominant_matrix_and_amg_otherwise() {
 }
 
 #[test]
+fn a_pair_of_systems_solves_as_the_two_would_one_after_the_other() {
+    // The lockstep pair must reproduce solve + resolve bit for bit, also when the two systems
+    // converge after different numbers of iterations, when one right-hand side is zero, and
+    // through the sequential path of the other methods.
+    let a = implicit_diffusion(60, 5.0);
+    let n = a.rows();
+    let b0 = matvec(&a, &manufactured(n));
+    let b1: Vec<f64> = manufactured(n).iter().rev().map(|v| 1e3 * v).collect();
+    let zero = vec![0.0; n];
+    for preconditioner in [Preconditioner::Jacobi, Preconditioner::Amg, Preconditioner::Auto] {
+        for method in [Method::ConjugateGradient, Method::BiCgStab] {
+            for (b0, b1) in [(&b0, &b1), (&zero, &b1), (&b1, &zero)] {
+                let p = params(method, preconditioner, 1e-10);
+                let start0: Vec<f64> = (0..n).map(|i| (i % 5) as f64).collect();
+                let start1 = vec![0.5; n];
+                let (mut x0, mut x1) = (start0.clone(), start1.clone());
+                let mut one_by_one = LinearSolver::new(p);
+                let i0 = one_by_one.solve(&a, b0, &mut x0).expect("converges");
+                let i1 = one_by_one.resolve(&a, b1, &mut x1).expect("converges");
+                let (mut y0, mut y1) = (start0, start1);
+                let mut paired = LinearSolver::new(p);
+                let [j0, j1] = paired.solve_pair(&a, [b0, b1], [&mut y0, &mut y1]).expect("converges");
+                let label = format!("{method:?} / {preconditioner:?}");
+                assert_eq!((i0, i1), (j0, j1), "{label}");
+                assert!(x0 == y0 && x1 == y1, "{label}: the iterates differ");
+                // Again for the same matrix, reusing the preconditioner.
+                let [k0, k1] = paired.resolve_pair(&a, [b1, b0], [&mut y0, &mut y1]).expect("converges");
+                let k0_alone = one_by_one.resolve(&a, b1, &mut x0).expect("converges");
+                let k1_alone = one_by_one.resolve(&a, b0, &mut x1).expect("converges");
+                assert_eq!((k0, k1), (k0_alone, k1_alone), "{label}: resolve_pair");
+                assert!(x0 == y0 && x1 == y1, "{label}: the iterates of resolve_pair differ");
+            }
+        }
+    }
+    // Different iteration counts, so the lockstep really ran one system alone for a while.
+    let mut x = [vec![0.0; n], vec![0.0; n]];
+    let [x0, x1] = &mut x;
+    let [i0, i1] = LinearSolver::new(params(Method::ConjugateGradient, Preconditioner::Jacobi, 1e-10))
+        .solve_pair(&a, [&b0, &b1], [x0, x1])
+        .expect("converges");
+    assert_ne!(i0.iterations, i1.iterations, "the test should exercise a system iterating alone");
+}
+
+#[test]
 fn ilu0_needs_fewer_iterations_than_jacobi_on_poisson() {
     let a = poisson(100);
     let b = matvec(&a, &manufactured(a.rows()));

@@ -9,8 +9,8 @@
 //! always the recomputed true one.
 
 use super::parallel::{
-    CsrView, axpby_into, axpy, axpy_norm2, bicgstab_direction, copy, dot, residual_view, spmv_view,
-    waxpy_norm2, xpby,
+    CsrView, axpby_into, axpy, axpy_norm2, bicgstab_direction, copy, dot, residual_view, spmv_pair_view,
+    spmv_view, waxpy_norm2, xpby,
 };
 use super::precond::{PreconditionerStorage, SetupError};
 use super::{Method, SolveError, SolveInfo, SolverParams};
@@ -35,7 +35,26 @@ pub(crate) struct Problem<'a> {
     pub reuse_preconditioner: bool,
 }
 
-impl Problem<'_> {
+impl<'a> Problem<'a> {
+    /// The problem A x = b with ‖b‖ = `b_norm` (non-zero, finite) and the stopping threshold
+    /// the parameters give.
+    pub(crate) fn new(
+        a: CsrView<'a>,
+        b: &'a [f64],
+        b_norm: f64,
+        params: SolverParams,
+        reuse_preconditioner: bool,
+    ) -> Self {
+        Self {
+            a,
+            b,
+            b_norm,
+            target: (params.rel_tol * b_norm).max(params.abs_tol),
+            params,
+            reuse_preconditioner,
+        }
+    }
+
     /// The report for `iterations` iterations with absolute residual norm `r_norm`.
     pub(crate) fn info(&self, method: Method, iterations: usize, r_norm: f64, converged: bool) -> SolveInfo {
         SolveInfo {
@@ -123,76 +142,167 @@ pub(crate) fn conjugate_gradient(
     pc: &mut PreconditionerStorage,
     ws: &mut Workspace,
 ) -> Result<SolveInfo, SolveError> {
-    let method = Method::ConjugateGradient;
-    let kind = pb.params.preconditioner;
-    let a = pb.a;
-    ws.ensure(a.n_rows, 4);
-    let Workspace { r, p, v: q, p_hat: z, .. } = ws;
-
-    let mut r_norm = pb.true_residual(x, r);
-    if !r_norm.is_finite() {
-        return Err(SolveError::NonFinite { info: pb.info(method, 0, r_norm, false) });
+    let mut cg = Cg::new(pb, x, ws);
+    if let Some(done) = cg.start(pc)? {
+        return Ok(done);
     }
-    // Built before the early exit, so that a solver reused for the same matrix always finds it.
-    if !pb.reuse_preconditioner {
-        pc.setup(kind, a).map_err(|e| pb.setup_failed(method, r_norm, e))?;
-    }
-    if r_norm <= pb.target {
-        return Ok(pb.info(method, 0, r_norm, true));
-    }
-
-    pc.apply(kind, a, r, z);
-    let mut rz = dot(r, z);
-    copy(z, p);
-    let mut iterations = 0;
     loop {
-        if !rz.is_finite() {
-            return Err(pb.fail(method, iterations, x, r, |info| SolveError::NonFinite { info }));
+        cg.check()?;
+        spmv_view(pb.a, &cg.p[..], &mut cg.q[..]);
+        if let Some(done) = cg.advance(pc)? {
+            return Ok(done);
         }
-        if rz <= 0.0 {
-            return Err(pb.fail(method, iterations, x, r, |info| SolveError::Breakdown {
+    }
+}
+
+/// Conjugate gradients on two systems with the same matrix (the x and y components of an
+/// implicit viscous step), iterated in lockstep so that each iteration reads the matrix once
+/// for both: the SpMV is most of an iteration's cost, and it is bound by memory traffic.
+///
+/// Each system follows exactly the arithmetic of [`conjugate_gradient`], so the results equal
+/// two separate solves bit for bit; a system that has converged stops iterating while the
+/// other goes on. The preconditioner is set up once (by the first system, unless its problem
+/// reuses it) and serves both. The first error of either system ends both solves.
+pub(crate) fn conjugate_gradient_pair(
+    pbs: [&Problem<'_>; 2],
+    xs: [&mut [f64]; 2],
+    pc: &mut PreconditionerStorage,
+    ws: [&mut Workspace; 2],
+) -> Result<[SolveInfo; 2], SolveError> {
+    let a = pbs[0].a;
+    let [x0, x1] = xs;
+    let [w0, w1] = ws;
+    let mut cgs = [Cg::new(pbs[0], x0, w0), Cg::new(pbs[1], x1, w1)];
+    let mut done: [Option<SolveInfo>; 2] = [None, None];
+    for (cg, done) in cgs.iter_mut().zip(&mut done) {
+        *done = cg.start(pc)?;
+    }
+    loop {
+        match done {
+            [Some(i0), Some(i1)] => return Ok([i0, i1]),
+            [None, None] => {
+                cgs[0].check()?;
+                cgs[1].check()?;
+                let [c0, c1] = &mut cgs;
+                spmv_pair_view(a, [&c0.p[..], &c1.p[..]], [&mut c0.q[..], &mut c1.q[..]]);
+            }
+            _ => {
+                let k = usize::from(done[0].is_some());
+                cgs[k].check()?;
+                let cg = &mut cgs[k];
+                spmv_view(a, &cg.p[..], &mut cg.q[..]);
+            }
+        }
+        for (cg, done) in cgs.iter_mut().zip(&mut done) {
+            if done.is_none() {
+                *done = cg.advance(pc)?;
+            }
+        }
+    }
+}
+
+/// One system's conjugate-gradient state: the iterate, its vectors and r·z.
+struct Cg<'p, 'a, 'x> {
+    pb: &'p Problem<'a>,
+    x: &'x mut [f64],
+    r: &'x mut Vec<f64>,
+    p: &'x mut Vec<f64>,
+    q: &'x mut Vec<f64>,
+    z: &'x mut Vec<f64>,
+    rz: f64,
+    iterations: usize,
+}
+
+impl<'p, 'a, 'x> Cg<'p, 'a, 'x> {
+    const METHOD: Method = Method::ConjugateGradient;
+
+    fn new(pb: &'p Problem<'a>, x: &'x mut [f64], ws: &'x mut Workspace) -> Self {
+        ws.ensure(pb.a.n_rows, 4);
+        let Workspace { r, p, v: q, p_hat: z, .. } = ws;
+        Self { pb, x, r, p, q, z, rz: 0.0, iterations: 0 }
+    }
+
+    fn fail(&mut self, make: impl FnOnce(SolveInfo) -> SolveError) -> SolveError {
+        self.pb.fail(Self::METHOD, self.iterations, self.x, self.r, make)
+    }
+
+    /// r = b − A x, the preconditioner (unless reused), then z = M⁻¹ r and p = z; the report
+    /// at once if the initial guess already meets the tolerance.
+    fn start(&mut self, pc: &mut PreconditionerStorage) -> Result<Option<SolveInfo>, SolveError> {
+        let pb = self.pb;
+        let r_norm = pb.true_residual(self.x, self.r);
+        if !r_norm.is_finite() {
+            return Err(SolveError::NonFinite { info: pb.info(Self::METHOD, 0, r_norm, false) });
+        }
+        // Built before the early exit, so that a solver reused for the same matrix always finds it.
+        if !pb.reuse_preconditioner {
+            pc.setup(pb.params.preconditioner, pb.a).map_err(|e| pb.setup_failed(Self::METHOD, r_norm, e))?;
+        }
+        if r_norm <= pb.target {
+            return Ok(Some(pb.info(Self::METHOD, 0, r_norm, true)));
+        }
+        self.restart_directions(pc);
+        Ok(None)
+    }
+
+    /// z = M⁻¹ r, p = z.
+    fn restart_directions(&mut self, pc: &mut PreconditionerStorage) {
+        pc.apply(self.pb.params.preconditioner, self.pb.a, self.r, self.z);
+        self.rz = dot(self.r, self.z);
+        copy(self.z, self.p);
+    }
+
+    /// The checks before an iteration's SpMV: r·z finite and positive, iterations left.
+    fn check(&mut self) -> Result<(), SolveError> {
+        if !self.rz.is_finite() {
+            return Err(self.fail(|info| SolveError::NonFinite { info }));
+        }
+        if self.rz <= 0.0 {
+            return Err(self.fail(|info| SolveError::Breakdown {
                 info,
-                reason: "r·M⁻¹r ≤ 0: the preconditioner is not positive definite for this \
-                         matrix",
+                reason: "r·M⁻¹r ≤ 0: the preconditioner is not positive definite for this matrix",
             }));
         }
-        if iterations >= pb.params.max_iter {
-            return Err(pb.fail(method, iterations, x, r, SolveError::NotConverged));
+        if self.iterations >= self.pb.params.max_iter {
+            return Err(self.fail(SolveError::NotConverged));
         }
-        spmv_view(a, p, q);
-        let pq = dot(p, q);
+        Ok(())
+    }
+
+    /// The rest of an iteration once q = A p is known; the report when it has converged.
+    fn advance(&mut self, pc: &mut PreconditionerStorage) -> Result<Option<SolveInfo>, SolveError> {
+        let pq = dot(self.p, self.q);
         if !pq.is_finite() {
-            return Err(pb.fail(method, iterations, x, r, |info| SolveError::NonFinite { info }));
+            return Err(self.fail(|info| SolveError::NonFinite { info }));
         }
         if pq <= 0.0 {
-            return Err(pb.fail(method, iterations, x, r, |info| SolveError::Breakdown {
+            return Err(self.fail(|info| SolveError::Breakdown {
                 info,
                 reason: "pᵀAp ≤ 0: the matrix is not symmetric positive definite",
             }));
         }
-        let alpha = rz / pq;
-        axpy(alpha, p, x);
-        r_norm = axpy_norm2(-alpha, q, r).sqrt();
-        iterations += 1;
+        let alpha = self.rz / pq;
+        axpy(alpha, self.p, self.x);
+        let mut r_norm = axpy_norm2(-alpha, self.q, self.r).sqrt();
+        self.iterations += 1;
         if !r_norm.is_finite() {
-            return Err(pb.fail(method, iterations, x, r, |info| SolveError::NonFinite { info }));
+            return Err(self.fail(|info| SolveError::NonFinite { info }));
         }
-        if r_norm <= pb.target {
-            r_norm = pb.true_residual(x, r);
-            if r_norm <= pb.target {
-                return Ok(pb.info(method, iterations, r_norm, true));
+        if r_norm <= self.pb.target {
+            r_norm = self.pb.true_residual(self.x, self.r);
+            if r_norm <= self.pb.target {
+                return Ok(Some(self.pb.info(Self::METHOD, self.iterations, r_norm, true)));
             }
             // The recurrence drifted from the true residual: restart the directions from it.
-            pc.apply(kind, a, r, z);
-            rz = dot(r, z);
-            copy(z, p);
-            continue;
+            self.restart_directions(pc);
+            return Ok(None);
         }
-        pc.apply(kind, a, r, z);
-        let rz_next = dot(r, z);
-        let beta = rz_next / rz;
-        rz = rz_next;
-        xpby(z, beta, p);
+        pc.apply(self.pb.params.preconditioner, self.pb.a, self.r, self.z);
+        let rz_next = dot(self.r, self.z);
+        let beta = rz_next / self.rz;
+        self.rz = rz_next;
+        xpby(self.z, beta, self.p);
+        Ok(None)
     }
 }
 

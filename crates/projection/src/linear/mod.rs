@@ -271,6 +271,8 @@ pub struct LinearSolver {
     /// The preconditioner storage holds the one of the matrix of the last solve.
     preconditioner_ready: bool,
     krylov: krylov::Workspace,
+    /// The second system's vectors in [`solve_pair`](Self::solve_pair).
+    krylov_second: krylov::Workspace,
     preconditioner: precond::PreconditionerStorage,
     direct: direct::DirectSolver,
 }
@@ -318,6 +320,82 @@ impl LinearSolver {
         self.solve_with(a, b, x, true)
     }
 
+    /// Solves A x₀ = b₀ and A x₁ = b₁ for one matrix (the two velocity components of an
+    /// implicit viscous step); each `x` holds its initial guess on entry.
+    ///
+    /// With conjugate gradients the two systems iterate in lockstep and share each pass over
+    /// the matrix, which is most of an iteration's cost; the results are those of
+    /// [`solve`](Self::solve) for the first and [`resolve`](Self::resolve) for the second, bit
+    /// for bit. Other methods solve one after the other. The first error of either system is
+    /// returned, and both `x` then hold their last iterates.
+    pub fn solve_pair(
+        &mut self,
+        a: &CsMat<f64>,
+        b: [&[f64]; 2],
+        x: [&mut [f64]; 2],
+    ) -> Result<[SolveInfo; 2], SolveError> {
+        self.solve_pair_with(a, b, x, false)
+    }
+
+    /// [`solve_pair`](Self::solve_pair) for the matrix of the previous call, reusing its
+    /// preconditioner as [`resolve`](Self::resolve) does.
+    pub fn resolve_pair(
+        &mut self,
+        a: &CsMat<f64>,
+        b: [&[f64]; 2],
+        x: [&mut [f64]; 2],
+    ) -> Result<[SolveInfo; 2], SolveError> {
+        self.solve_pair_with(a, b, x, true)
+    }
+
+    fn solve_pair_with(
+        &mut self,
+        a: &CsMat<f64>,
+        b: [&[f64]; 2],
+        x: [&mut [f64]; 2],
+        reuse_preconditioner: bool,
+    ) -> Result<[SolveInfo; 2], SolveError> {
+        let [x0, x1] = x;
+        let needs = |b: &[f64]| {
+            let b_norm = norm2(b);
+            b_norm.is_finite() && b_norm > 0.0
+        };
+        // The lockstep iteration only pays when both systems iterate; everything else (other
+        // methods, a zero or non-finite right-hand side, a size mismatch) is the sequential
+        // path, whose checks and reports it then shares.
+        let rows = a.rows();
+        let shapes_fit =
+            a.cols() == rows && [b[0].len(), b[1].len(), x0.len(), x1.len()].iter().all(|&n| n == rows);
+        if self.params.method != Method::ConjugateGradient || !shapes_fit || !needs(b[0]) || !needs(b[1]) {
+            let first = self.solve_with(a, b[0], x0, reuse_preconditioner)?;
+            let second = self.solve_with(a, b[1], x1, true)?;
+            return Ok([first, second]);
+        }
+        let reuse_preconditioner = reuse_preconditioner && self.preconditioner_ready;
+        self.preconditioner_ready = false;
+        let converted;
+        let a = if a.is_csr() {
+            a
+        } else {
+            converted = a.to_csr();
+            &converted
+        };
+        let (indptr, indices, data) = csr_parts(a);
+        let view = CsrView { n_rows: rows, n_cols: rows, indptr: &indptr, indices, data };
+        let params = self.params;
+        let first = krylov::Problem::new(view, b[0], norm2(b[0]), params, reuse_preconditioner);
+        let second = krylov::Problem::new(view, b[1], norm2(b[1]), params, true);
+        let result = krylov::conjugate_gradient_pair(
+            [&first, &second],
+            [x0, x1],
+            &mut self.preconditioner,
+            [&mut self.krylov, &mut self.krylov_second],
+        );
+        self.preconditioner_ready =
+            !matches!(result, Err(SolveError::SingularMatrix { .. } | SolveError::NonFinite { .. }));
+        result
+    }
+
     fn solve_with(
         &mut self,
         a: &CsMat<f64>,
@@ -360,14 +438,7 @@ impl LinearSolver {
             x.fill(0.0);
             return Ok(trivial(0.0, true));
         }
-        let problem = krylov::Problem {
-            a: view,
-            b,
-            b_norm,
-            target: (params.rel_tol * b_norm).max(params.abs_tol),
-            params,
-            reuse_preconditioner,
-        };
+        let problem = krylov::Problem::new(view, b, b_norm, params, reuse_preconditioner);
         let result = match params.method {
             Method::ConjugateGradient => {
                 krylov::conjugate_gradient(&problem, x, &mut self.preconditioner, &mut self.krylov)

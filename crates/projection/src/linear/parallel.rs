@@ -86,21 +86,50 @@ pub(crate) fn residual_view(a: CsrView<'_>, b: &[f64], x: &[f64], r: &mut [f64])
 /// lanes, the remainder to a fifth sum, combined in a fixed order.
 #[inline]
 fn row_dot(a: CsrView<'_>, i: usize, x: &[f64]) -> f64 {
+    let [d] = row_dots(a, i, [x]);
+    d
+}
+
+/// [`row_dot`] for K vectors at once, reading the row's entries once; each vector's sum is
+/// formed exactly as `row_dot` forms it.
+#[inline]
+fn row_dots<const K: usize>(a: CsrView<'_>, i: usize, x: [&[f64]; K]) -> [f64; K] {
     let range = a.row_range(i);
     let (indices, data) = (&a.indices[range.clone()], &a.data[range]);
     // Four independent partial sums: one running sum would serialise every row on the
     // floating-point add latency (rows hold about 50 entries in the SPH pressure matrix).
-    let mut lanes = [0.0; 4];
+    let mut lanes = [[0.0; 4]; K];
     let mut index_chunks = indices.chunks_exact(4);
     let mut data_chunks = data.chunks_exact(4);
     for (js, vs) in index_chunks.by_ref().zip(data_chunks.by_ref()) {
-        for lane in 0..4 {
-            lanes[lane] += vs[lane] * x[js[lane]];
+        for (lanes, x) in lanes.iter_mut().zip(&x) {
+            for lane in 0..4 {
+                lanes[lane] += vs[lane] * x[js[lane]];
+            }
         }
     }
-    let tail: f64 =
-        index_chunks.remainder().iter().zip(data_chunks.remainder()).map(|(&j, &v)| v * x[j]).sum();
-    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
+    let (rest_j, rest_v) = (index_chunks.remainder(), data_chunks.remainder());
+    std::array::from_fn(|k| {
+        let tail: f64 = rest_j.iter().zip(rest_v).map(|(&j, &v)| v * x[k][j]).sum();
+        let l = &lanes[k];
+        (l[0] + l[1]) + (l[2] + l[3]) + tail
+    })
+}
+
+/// (y₀, y₁) = (A x₀, A x₁) in one pass over A, parallel over blocks of rows; equal bit for bit
+/// to two calls of [`spmv_view`].
+pub(crate) fn spmv_pair_view(a: CsrView<'_>, x: [&[f64]; 2], y: [&mut [f64]; 2]) {
+    let [y0, y1] = y;
+    debug_assert!(x.iter().all(|x| x.len() == a.n_cols));
+    debug_assert!(y0.len() == a.n_rows && y1.len() == a.n_rows);
+    y0.par_chunks_mut(SPMV_ROWS).zip(y1.par_chunks_mut(SPMV_ROWS)).enumerate().for_each(
+        |(block, (c0, c1))| {
+            let first = block * SPMV_ROWS;
+            for (k, (e0, e1)) in c0.iter_mut().zip(c1.iter_mut()).enumerate() {
+                [*e0, *e1] = row_dots(a, first + k, x);
+            }
+        },
+    );
 }
 
 /// y = A x for a CSR matrix, parallel over rows.
