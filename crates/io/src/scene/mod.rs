@@ -516,7 +516,10 @@ pub enum Diagnostic {
     /// Area of each phase (Σ reference volumes) and interface length per phase.
     PhaseAreas,
     /// A lens of `lens` between `top` and `bottom`: transverse diameter, junction angles, and
-    /// the theory for its area (the corrected eq. 13).
+    /// the theory for its area (the corrected eq. 13). The junctions are where circles fitted
+    /// to the two caps (away from the junctions) meet, and two circles meet at the same angles
+    /// at both of their intersections, so one set of angles (`phi_top`, `phi_bottom`,
+    /// `phi_lens`, degrees) serves both junctions.
     Lens {
         /// Upper layer.
         top: String,
