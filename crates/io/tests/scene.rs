@@ -133,6 +133,11 @@ fn impossible_scenes_name_the_field_and_the_rule() {
     assert_eq!(field, "tension");
     assert!(rule.contains("ill-posed") && rule.contains("γ(a,b) = 2"), "{rule}");
 
+    let loose = DROP.replace("end_time: 0.1,", "end_time: 0.1, solver: (viscous_tolerance: 2.0),");
+    let (field, rule, _) = invalid(&loose);
+    assert_eq!(field, "solver.viscous_tolerance");
+    assert!(rule.contains("(0, 1)") && rule.contains('2'), "{rule}");
+
     let open = DROP.replace("end_time: 0.1,", "end_time: 0.1, walls: (sides: only([\"left\", \"right\"])),");
     let (field, rule, _) = invalid(&open);
     assert_eq!(field, "walls.sides");
@@ -154,6 +159,20 @@ fn overrides_change_nested_fields_and_refuse_unknown_paths() {
     assert!(scene.set("resolution=abc").is_err());
     assert!(scene.set("no_equals_sign").is_err());
     assert!(scene.set("phases.7.density=1").is_err());
+}
+
+#[test]
+fn the_viscous_solver_settings_reach_the_simulation() {
+    use tripsph_projection::linear::Preconditioner;
+    let viscous = |text: &str| build(text).unwrap().simulation.numerics().viscosity.solver;
+    let default = viscous(DROP);
+    assert_eq!((default.preconditioner, default.rel_tol), (Preconditioner::Auto, 1e-10));
+    let set = DROP.replace(
+        "end_time: 0.1,",
+        "end_time: 0.1, solver: (viscous_preconditioner: ilu0, viscous_tolerance: 1e-7),",
+    );
+    let chosen = viscous(&set);
+    assert_eq!((chosen.preconditioner, chosen.rel_tol), (Preconditioner::Ilu0, 1e-7));
 }
 
 #[test]

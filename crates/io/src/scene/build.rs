@@ -791,6 +791,20 @@ impl Scene {
             Viscosity::Implicit => ViscosityMode::Implicit,
             Viscosity::Explicit => ViscosityMode::Explicit,
         };
+        n.viscosity.solver.preconditioner = match s.viscous_preconditioner {
+            ViscousPreconditioner::Auto => Preconditioner::Auto,
+            ViscousPreconditioner::Jacobi => Preconditioner::Jacobi,
+            ViscousPreconditioner::Ilu0 => Preconditioner::Ilu0,
+            ViscousPreconditioner::Amg => Preconditioner::Amg,
+        };
+        if !(finite_positive(s.viscous_tolerance) && s.viscous_tolerance < 1.0) {
+            return Err(ctx.invalid(
+                "solver.viscous_tolerance",
+                format!("must be in (0, 1), got {}", s.viscous_tolerance),
+                Some("the default is 1e-10".into()),
+            ));
+        }
+        n.viscosity.solver.rel_tol = s.viscous_tolerance;
         n.shifting = match s.shifting {
             Shifting::Off => None,
             Shifting::Xu { beta } => {

@@ -310,6 +310,21 @@ pub enum PressureSolver {
     Direct,
 }
 
+/// Preconditioner of the implicit viscous solves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscousPreconditioner {
+    /// Chosen every step from the matrix's diagonal dominance (Jacobi or AMG).
+    #[default]
+    Auto,
+    /// Jacobi: cheapest per iteration, best at small diffusion numbers.
+    Jacobi,
+    /// ILU(0): fewest iterations of the three but sequential.
+    Ilu0,
+    /// Aggregation AMG: iterations independent of the diffusion number.
+    Amg,
+}
+
 /// Viscous term.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -422,6 +437,13 @@ pub struct SolverSpec {
     pub incremental_pressure: bool,
     /// Viscous term. Default `implicit`.
     pub viscosity: Viscosity,
+    /// Preconditioner of the implicit viscous solves (CG): `auto` (default; Jacobi while the
+    /// step's viscous diffusion number is small, AMG once it is large), `jacobi`, `ilu0` or
+    /// `amg`. It changes the cost only, not the answer (beyond the tolerance).
+    pub viscous_preconditioner: ViscousPreconditioner,
+    /// Relative tolerance of the implicit viscous solves. Default 1e-10; each decade costs
+    /// about 1.2√κ more CG + Jacobi iterations (κ the diffusion number's condition bound).
+    pub viscous_tolerance: f64,
     /// Shifting. Default `xu(beta: 0.04)`.
     pub shifting: Shifting,
     /// Time step. Default adaptive with factors 0.25, 0.125, 1, 0.25.
@@ -439,6 +461,8 @@ impl Default for SolverSpec {
             pair_density: PairDensity::NearestDistance,
             incremental_pressure: false,
             viscosity: Viscosity::Implicit,
+            viscous_preconditioner: ViscousPreconditioner::Auto,
+            viscous_tolerance: 1e-10,
             shifting: Shifting::Xu { beta: 0.04 },
             time_step: TimeStep::default(),
         }
