@@ -176,6 +176,13 @@ fn the_viscous_solver_settings_reach_the_simulation() {
 }
 
 #[test]
+fn the_curvature_smoothing_reaches_the_force_model() {
+    let smoothing = |text: &str| build(text).unwrap().tension.expect("tension").csf().params().smooth_curvature;
+    assert!(!smoothing(DROP));
+    assert!(smoothing(&DROP.replace("end_time: 0.1,", "end_time: 0.1, csf: (smooth_curvature: true),")));
+}
+
+#[test]
 fn defaults_are_written_out_and_read_back() {
     let scene = Scene::parse("drop.ron", DROP).unwrap();
     let setup = scene.build(None).unwrap();

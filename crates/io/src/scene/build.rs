@@ -636,6 +636,7 @@ impl Scene {
                     CurvatureSpec::Corrected => CurvatureForm::Corrected,
                     CurvatureSpec::Morris => CurvatureForm::Morris,
                 },
+                smooth_curvature: self.csf.smooth_curvature,
                 ..CsfParams::default()
             };
             if !finite_positive(params.normal_threshold) {

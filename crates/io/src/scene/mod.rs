@@ -479,6 +479,12 @@ pub struct TensionSpec {
     /// (Shepard-renormalised plain sum). Default `corrected`; on the static drop at R/Δx = 10
     /// the two differ by 0.6 % of the Laplace jump (measured).
     pub curvature: CurvatureSpec,
+    /// Replace each particle's curvature by its |∇C̃|-weighted mean over the reliable
+    /// neighbours, which damps the particle-scale noise of κ along the interface. Default
+    /// false. Together with `solver.incremental_pressure` (which balances a constant-curvature
+    /// force exactly at rest) it lowers the static drop's spurious currents; alone it does not
+    /// (see the README's knob table).
+    pub smooth_curvature: bool,
 }
 
 /// The curvature forms a scene can choose.
@@ -494,7 +500,7 @@ pub enum CurvatureSpec {
 
 impl Default for TensionSpec {
     fn default() -> Self {
-        Self { normal_threshold: 0.01, curvature: CurvatureSpec::Corrected }
+        Self { normal_threshold: 0.01, curvature: CurvatureSpec::Corrected, smooth_curvature: false }
     }
 }
 
