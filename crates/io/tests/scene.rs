@@ -177,7 +177,8 @@ fn the_viscous_solver_settings_reach_the_simulation() {
 
 #[test]
 fn the_curvature_smoothing_reaches_the_force_model() {
-    let smoothing = |text: &str| build(text).unwrap().tension.expect("tension").csf().params().smooth_curvature;
+    let smoothing =
+        |text: &str| build(text).unwrap().tension.expect("tension").csf().params().smooth_curvature;
     assert!(!smoothing(DROP));
     assert!(smoothing(&DROP.replace("end_time: 0.1,", "end_time: 0.1, csf: (smooth_curvature: true),")));
 }

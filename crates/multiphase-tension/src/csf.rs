@@ -36,8 +36,10 @@ pub struct CsfParams {
     pub interface_curvature: bool,
     /// Replace κ_i by the |∇C̃|-weighted Shepard mean of κ over its reliable neighbours: the
     /// curvature of a disordered interface is noisy at the particle scale, and its tangential
-    /// variation drives spurious currents. Off by default: it did not lower the spurious currents of
-    /// the static drop (measured) and it spreads the band-edge error inwards.
+    /// variation drives spurious currents. Off by default: over the first half time unit it
+    /// did not lower the spurious currents of the static drop, and it spreads the band-edge
+    /// error inwards. Over long runs it does help (50², t = 10: max|v| 4.6e-4 against 6.1e-3
+    /// with the plain projection, 2.8e-4 with the incremental one; the README's table).
     pub smooth_curvature: bool,
     /// How ∇·n̂ is summed over the reliable neighbours.
     pub curvature: CurvatureForm,

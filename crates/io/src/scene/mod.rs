@@ -481,9 +481,9 @@ pub struct TensionSpec {
     pub curvature: CurvatureSpec,
     /// Replace each particle's curvature by its |∇C̃|-weighted mean over the reliable
     /// neighbours, which damps the particle-scale noise of κ along the interface. Default
-    /// false. Together with `solver.incremental_pressure` (which balances a constant-curvature
-    /// force exactly at rest) it lowers the static drop's spurious currents; alone it does not
-    /// (see the README's knob table).
+    /// false. On the 50² static drop it stops the slow growth of the spurious currents over
+    /// long runs, and with `solver.incremental_pressure` (which balances a constant-curvature
+    /// force exactly at rest) it halves them (see the README's table of long runs).
     pub smooth_curvature: bool,
 }
 
