@@ -52,8 +52,6 @@ use std::fmt;
 pub use parallel::{dot, norm2, spmv};
 pub use sprs::CsMat;
 
-use parallel::{CsrView, csr_parts};
-
 /// Which algorithm solves the system.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -356,41 +354,32 @@ impl LinearSolver {
         reuse_preconditioner: bool,
     ) -> Result<[SolveInfo; 2], SolveError> {
         let [x0, x1] = x;
-        let needs = |b: &[f64]| {
-            let b_norm = norm2(b);
-            b_norm.is_finite() && b_norm > 0.0
-        };
+        let norms = b.map(norm2);
         // The lockstep iteration only pays when both systems iterate; everything else (other
         // methods, a zero or non-finite right-hand side, a size mismatch) is the sequential
         // path, whose checks and reports it then shares.
         let rows = a.rows();
         let shapes_fit =
             a.cols() == rows && [b[0].len(), b[1].len(), x0.len(), x1.len()].iter().all(|&n| n == rows);
-        if self.params.method != Method::ConjugateGradient || !shapes_fit || !needs(b[0]) || !needs(b[1]) {
+        let both_iterate = norms.iter().all(|n| n.is_finite() && *n > 0.0);
+        if self.params.method != Method::ConjugateGradient || !shapes_fit || !both_iterate {
             let first = self.solve_with(a, b[0], x0, reuse_preconditioner)?;
             let second = self.solve_with(a, b[1], x1, true)?;
             return Ok([first, second]);
         }
         let reuse_preconditioner = reuse_preconditioner && self.preconditioner_ready;
         self.preconditioner_ready = false;
-        let converted;
-        let a = if a.is_csr() {
-            a
-        } else {
-            converted = a.to_csr();
-            &converted
-        };
-        let (indptr, indices, data) = csr_parts(a);
-        let view = CsrView { n_rows: rows, n_cols: rows, indptr: &indptr, indices, data };
         let params = self.params;
-        let first = krylov::Problem::new(view, b[0], norm2(b[0]), params, reuse_preconditioner);
-        let second = krylov::Problem::new(view, b[1], norm2(b[1]), params, true);
-        let result = krylov::conjugate_gradient_pair(
-            [&first, &second],
-            [x0, x1],
-            &mut self.preconditioner,
-            [&mut self.krylov, &mut self.krylov_second],
-        );
+        let result = parallel::with_csr_view(a, |view| {
+            let first = krylov::Problem::new(view, b[0], norms[0], params, reuse_preconditioner);
+            let second = krylov::Problem::new(view, b[1], norms[1], params, true);
+            krylov::conjugate_gradient_pair(
+                [&first, &second],
+                [x0, x1],
+                &mut self.preconditioner,
+                [&mut self.krylov, &mut self.krylov_second],
+            )
+        });
         self.preconditioner_ready =
             !matches!(result, Err(SolveError::SingularMatrix { .. } | SolveError::NonFinite { .. }));
         result
@@ -412,16 +401,6 @@ impl LinearSolver {
             let rhs = if b.len() == rows { x.len() } else { b.len() };
             return Err(SolveError::DimensionMismatch { rows, cols, rhs });
         }
-        let converted;
-        let a = if a.is_csr() {
-            a
-        } else {
-            converted = a.to_csr();
-            &converted
-        };
-        let (indptr, indices, data) = csr_parts(a);
-        let view = CsrView { n_rows: rows, n_cols: cols, indptr: &indptr, indices, data };
-
         let params = self.params;
         let b_norm = norm2(b);
         let trivial = |residual: f64, converged: bool| SolveInfo {
@@ -438,14 +417,16 @@ impl LinearSolver {
             x.fill(0.0);
             return Ok(trivial(0.0, true));
         }
-        let problem = krylov::Problem::new(view, b, b_norm, params, reuse_preconditioner);
-        let result = match params.method {
-            Method::ConjugateGradient => {
-                krylov::conjugate_gradient(&problem, x, &mut self.preconditioner, &mut self.krylov)
+        let result = parallel::with_csr_view(a, |view| {
+            let problem = krylov::Problem::new(view, b, b_norm, params, reuse_preconditioner);
+            match params.method {
+                Method::ConjugateGradient => {
+                    krylov::conjugate_gradient(&problem, x, &mut self.preconditioner, &mut self.krylov)
+                }
+                Method::BiCgStab => krylov::bicgstab(&problem, x, &mut self.preconditioner, &mut self.krylov),
+                Method::Direct => self.direct.solve(&problem, x),
             }
-            Method::BiCgStab => krylov::bicgstab(&problem, x, &mut self.preconditioner, &mut self.krylov),
-            Method::Direct => self.direct.solve(&problem, x),
-        };
+        });
         // A Krylov solve that got past its setup leaves the preconditioner of `a` behind.
         self.preconditioner_ready = params.method != Method::Direct
             && !matches!(result, Err(SolveError::SingularMatrix { .. } | SolveError::NonFinite { .. }));

@@ -59,6 +59,19 @@ pub(crate) fn csr_parts(a: &CsMat<f64>) -> (Cow<'_, [usize]>, &[usize], &[f64]) 
     (indptr, &a.indices()[start..end], &a.data()[start..end])
 }
 
+/// Runs `f` on a zero-based CSR view of `a`; a CSC matrix is converted first, which allocates.
+pub(crate) fn with_csr_view<R>(a: &CsMat<f64>, f: impl FnOnce(CsrView<'_>) -> R) -> R {
+    let converted;
+    let a = if a.is_csr() {
+        a
+    } else {
+        converted = a.to_csr();
+        &converted
+    };
+    let (indptr, indices, data) = csr_parts(a);
+    f(CsrView { n_rows: a.rows(), n_cols: a.cols(), indptr: &indptr, indices, data })
+}
+
 /// y = A x for a CSR view, parallel over blocks of rows.
 pub(crate) fn spmv_view(a: CsrView<'_>, x: &[f64], y: &mut [f64]) {
     debug_assert_eq!(x.len(), a.n_cols);
@@ -142,16 +155,7 @@ pub(crate) fn spmv_pair_view(a: CsrView<'_>, x: [&[f64]; 2], y: [&mut [f64]; 2])
 pub fn spmv(a: &CsMat<f64>, x: &[f64], y: &mut [f64]) {
     assert_eq!(x.len(), a.cols(), "spmv: x has the wrong length");
     assert_eq!(y.len(), a.rows(), "spmv: y has the wrong length");
-    let converted;
-    let a = if a.is_csr() {
-        a
-    } else {
-        converted = a.to_csr();
-        &converted
-    };
-    let (indptr, indices, data) = csr_parts(a);
-    let view = CsrView { n_rows: a.rows(), n_cols: a.cols(), indptr: &indptr, indices, data };
-    spmv_view(view, x, y);
+    with_csr_view(a, |view| spmv_view(view, x, y));
 }
 
 /// Deterministic parallel dot product Σ a_i b_i.
