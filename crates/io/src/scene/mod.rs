@@ -483,7 +483,8 @@ pub struct TensionSpec {
     /// neighbours, which damps the particle-scale noise of κ along the interface. Default
     /// false. On the 50² static drop it stops the slow growth of the spurious currents over
     /// long runs, and with `solver.incremental_pressure` (which balances a constant-curvature
-    /// force exactly at rest) it halves them (see the README's table of long runs).
+    /// force exactly at rest) it halves them (see the README's table of long runs). At 100²
+    /// (R/Δx = 20) the two together grew instead, from t ≈ 1: not yet for finer resolution.
     pub smooth_curvature: bool,
 }
 
