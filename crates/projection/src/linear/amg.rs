@@ -19,7 +19,8 @@
 //!   the coarsest level. With the same sweep before and after, the cycle is a symmetric
 //!   operator for a symmetric A, so it is a valid preconditioner for CG.
 //!
-//! Setup is sequential and deterministic; the cycle uses the row-parallel SpMV and
+//! Setup is deterministic: the matching runs in index order, the row-wise parts (strongest
+//! couplings, Galerkin rows) in parallel with one task per row; the cycle uses the row-parallel SpMV and
 //! element-wise updates only (no reductions), so it is bit-identical for any thread count.
 
 use rayon::prelude::*;
@@ -136,7 +137,11 @@ impl Amg {
                 break;
             }
             let mut transfer = old_transfer.next().unwrap_or_default();
-            jacobi_setup(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
+            if self.coarse.is_empty() {
+                jacobi_setup(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
+            } else {
+                inverse_diagonal(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
+            }
             // Two passes of pairwise matching: level → pairs → aggregates of about four.
             let first = self.coarse.is_empty();
             let pairs = match_pairs(matrix, first, &mut transfer.aggregate, &mut self.assigned);
@@ -162,7 +167,7 @@ impl Amg {
             // Coarsening stalled on a large level: a dense LU would cost too much, so that
             // level is smoothed instead (the cycle still converges, only more slowly).
             self.lu.clear();
-            jacobi_setup(coarsest, JACOBI_WEIGHT, &mut self.coarsest_smoother)?;
+            inverse_diagonal(coarsest, JACOBI_WEIGHT, &mut self.coarsest_smoother)?;
         } else {
             self.lu.factor(coarsest)?;
         }
@@ -200,8 +205,11 @@ fn match_pairs(
     assigned.clear();
     assigned.resize(n, false);
     // Strongest coupling of each row, max_j −a_ij; rows without off-diagonal coupling, or
-    // dominant enough for the smoother alone, get no aggregate.
-    let strongest: Vec<f64> = (0..n)
+    // dominant enough for the smoother alone, get no aggregate. Row by row and independent, so
+    // parallel; only the matching below has to run in index order.
+    let rows: Vec<(f64, bool)> = (0..n)
+        .into_par_iter()
+        .with_min_len(CHUNK / 8)
         .map(|i| {
             let range = a.row_range(i);
             let (mut diagonal, mut off_sum, mut strongest) = (0.0, 0.0, 0.0_f64);
@@ -213,12 +221,14 @@ fn match_pairs(
                     strongest = strongest.max(-v);
                 }
             }
-            if off_sum == 0.0 || (drop_dominant && diagonal >= DOMINANCE * off_sum) {
-                assigned[i] = true;
-            }
-            strongest
+            (strongest, off_sum == 0.0 || (drop_dominant && diagonal >= DOMINANCE * off_sum))
         })
         .collect();
+    let mut strongest = Vec::with_capacity(n);
+    for (i, &(s, skip)) in rows.iter().enumerate() {
+        assigned[i] = skip;
+        strongest.push(s);
+    }
     let mut count = 0;
     for i in 0..n {
         if assigned[i] {
@@ -268,38 +278,52 @@ fn group_members(aggregate: &[usize], n_coarse: usize, ptr: &mut Vec<usize>, mem
     }
 }
 
+/// Coarse rows summed by one task in [`galerkin`]: large enough that a task's marker array
+/// and buffers are amortised, small enough to balance two threads on a 10⁴-particle level.
+const GALERKIN_ROWS: usize = 256;
+
 /// A_c = Pᵀ A P for the piecewise-constant P of `transfer`: (A_c)_IJ = Σ_{i∈I, j∈J} a_ij.
-/// Coarse rows are summed in parallel, each by one task in ascending member and column order,
-/// so the result does not depend on the thread count.
+///
+/// Blocks of [`GALERKIN_ROWS`] coarse rows are summed in parallel, each row by one task in
+/// ascending member and column order, so the result does not depend on the thread count. A
+/// row's columns are kept in the order they are first met, not sorted: the setup runs every step,
+/// sorting every coarse row was a visible part of it, and nothing downstream needs the order
+/// (the diagonal is found by a scan, see [`inverse_diagonal`]; the dense LU and the matching do
+/// not care).
 fn galerkin(a: CsrView<'_>, transfer: &Transfer, n_coarse: usize, out: &mut Csr) {
-    let rows: Vec<Vec<(usize, f64)>> = (0..n_coarse)
+    let blocks: Vec<(Vec<usize>, Vec<usize>, Vec<f64>)> = (0..n_coarse.div_ceil(GALERKIN_ROWS))
         .into_par_iter()
-        .with_min_len(64)
         .map_init(
             || vec![NONE; n_coarse],
-            |marker, coarse_row| {
-                let mut row: Vec<(usize, f64)> = Vec::new();
-                let members =
-                    &transfer.members[transfer.member_ptr[coarse_row]..transfer.member_ptr[coarse_row + 1]];
-                for &i in members {
-                    let range = a.row_range(i);
-                    for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
-                        let col = transfer.aggregate[j];
-                        if col == NONE {
-                            continue;
+            |marker, block| {
+                let rows = block * GALERKIN_ROWS..((block + 1) * GALERKIN_ROWS).min(n_coarse);
+                let mut lengths = Vec::with_capacity(rows.len());
+                let (mut indices, mut data) = (Vec::new(), Vec::new());
+                for coarse_row in rows {
+                    let row_start = indices.len();
+                    let members = &transfer.members
+                        [transfer.member_ptr[coarse_row]..transfer.member_ptr[coarse_row + 1]];
+                    for &i in members {
+                        let range = a.row_range(i);
+                        for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
+                            let col = transfer.aggregate[j];
+                            if col == NONE {
+                                continue;
+                            }
+                            if marker[col] == NONE {
+                                marker[col] = indices.len();
+                                indices.push(col);
+                                data.push(0.0);
+                            }
+                            data[marker[col]] += v;
                         }
-                        if marker[col] == NONE {
-                            marker[col] = row.len();
-                            row.push((col, 0.0));
-                        }
-                        row[marker[col]].1 += v;
                     }
+                    for &col in &indices[row_start..] {
+                        marker[col] = NONE;
+                    }
+                    lengths.push(indices.len() - row_start);
                 }
-                for &(col, _) in &row {
-                    marker[col] = NONE;
-                }
-                row.sort_unstable_by_key(|&(col, _)| col);
-                row
+                (lengths, indices, data)
             },
         )
         .collect();
@@ -308,13 +332,35 @@ fn galerkin(a: CsrView<'_>, transfer: &Transfer, n_coarse: usize, out: &mut Csr)
     out.indices.clear();
     out.data.clear();
     out.indptr.push(0);
-    for row in rows {
-        for (col, v) in row {
-            out.indices.push(col);
-            out.data.push(v);
-        }
-        out.indptr.push(out.indices.len());
+    for (lengths, indices, data) in blocks {
+        let base = out.indices.len();
+        out.indptr.extend(lengths.iter().scan(base, |end, len| {
+            *end += len;
+            Some(*end)
+        }));
+        out.indices.extend_from_slice(&indices);
+        out.data.extend_from_slice(&data);
     }
+}
+
+/// ω / a_ii of each row of a coarse level, whose columns are not sorted; fails like
+/// [`jacobi_setup`] on a zero, missing or non-finite diagonal.
+fn inverse_diagonal(a: CsrView<'_>, weight: f64, out: &mut Vec<f64>) -> Result<(), SetupError> {
+    out.clear();
+    out.reserve(a.n_rows);
+    for i in 0..a.n_rows {
+        let range = a.row_range(i);
+        let aii =
+            a.indices[range.clone()].iter().position(|&j| j == i).map_or(0.0, |k| a.data[range.start + k]);
+        if !aii.is_finite() {
+            return Err(SetupError::NonFinite);
+        }
+        if aii == 0.0 {
+            return Err(SetupError::ZeroPivot);
+        }
+        out.push(weight / aii);
+    }
+    Ok(())
 }
 
 /// The coarsest level's solver: its LU, or a Jacobi smoother when it could not be factored.
@@ -525,6 +571,43 @@ mod tests {
 
     fn wiggle(n: usize, phase: f64) -> Vec<f64> {
         (0..n).map(|i| (i as f64 * 0.37 + phase).sin() + 0.1 * (i as f64 * 1.9).cos()).collect()
+    }
+
+    #[test]
+    fn galerkin_rows_equal_the_dense_triple_product_in_any_column_order() {
+        // 40² rows, so several blocks of GALERKIN_ROWS coarse rows, and a few identity rows left
+        // without an aggregate: every coarse entry must equal Σ_{i∈I, j∈J} a_ij, each column once.
+        let nx = 40;
+        let n = nx * nx;
+        let m = poisson(nx, 97);
+        let a = view(n, &m);
+        let mut transfer = Transfer::default();
+        let mut assigned = Vec::new();
+        let pairs = match_pairs(a, true, &mut transfer.aggregate, &mut assigned);
+        assert!(pairs > GALERKIN_ROWS, "{pairs} pairs fit one block");
+        group_members(&transfer.aggregate, pairs, &mut transfer.member_ptr, &mut transfer.members);
+        let mut coarse = Csr::default();
+        galerkin(a, &transfer, pairs, &mut coarse);
+        let mut dense = vec![0.0; pairs * pairs];
+        for i in 0..n {
+            for p in a.row_range(i) {
+                let (ci, cj) = (transfer.aggregate[i], transfer.aggregate[a.indices[p]]);
+                if ci != NONE && cj != NONE {
+                    dense[ci * pairs + cj] += a.data[p];
+                }
+            }
+        }
+        let mut seen = vec![false; pairs * pairs];
+        for row in 0..pairs {
+            for p in coarse.indptr[row]..coarse.indptr[row + 1] {
+                let k = row * pairs + coarse.indices[p];
+                assert!(!seen[k], "column {} twice in row {row}", coarse.indices[p]);
+                seen[k] = true;
+                assert!((coarse.data[p] - dense[k]).abs() <= 1e-14, "({row}, {})", coarse.indices[p]);
+            }
+        }
+        // Entries that were never stored are structurally zero in the product as well.
+        assert!(dense.iter().zip(&seen).all(|(v, s)| *s || *v == 0.0));
     }
 
     #[test]
