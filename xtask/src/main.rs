@@ -19,9 +19,12 @@ const USAGE: &str = "\
 usage: cargo xtask <command>
 
 commands:
-  validate [STUDY...]
+  validate [STUDY...] [-- ARG...]
              run the long validation studies (release build) and print measured vs expected;
-             name studies to run only those (kernels, operators, projection, capillary)
+             name studies to run only those (kernels, operators, projection, capillary);
+             arguments after -- go to each study's example, e.g.
+             `cargo xtask validate capillary -- drop lens` (the capillary parts: drop, diamond,
+             lens, asymmetric, oscillation, figures; --fast for the coarse versions)
   bench      run all criterion benchmarks and write target/bench-summary.md
              (extra arguments go to criterion, e.g. `cargo xtask bench -- neighbors`)
   tidy       check repository rules (every .rs file opens with a //! paragraph)
@@ -64,40 +67,50 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
     Ok(())
 }
 
-/// The validation studies, finest resolutions included. Each example prints its own table of
-/// measured against expected values and exits non-zero when a goal is missed.
-fn validate(root: &Path, only: &[String]) -> Result<()> {
-    let studies: [(&str, &str, &str, &str); 4] = [
-        ("kernels", "kernel normalisation by quadrature", "tripsph-sph-kernels", "quadrature"),
-        (
-            "operators",
-            "operator convergence on regular and perturbed lattices",
-            "tripsph-operators",
-            "convergence",
-        ),
-        (
-            "projection",
-            "projection step: Taylor–Green, Poiseuille, fluids at rest",
-            "tripsph-projection",
-            "validation",
-        ),
-        (
-            "capillary",
-            "surface tension: static drop, diamond, liquid lens",
-            "tripsph-projection",
-            "capillary",
-        ),
-    ];
-    if let Some(unknown) = only.iter().find(|o| !studies.iter().any(|s| s.0 == o.as_str())) {
-        bail!("unknown study `{unknown}`; the studies are kernels, operators, projection, capillary");
+/// The validation studies: (key, title, package, example), finest resolutions included.
+const STUDIES: [(&str, &str, &str, &str); 4] = [
+    ("kernels", "kernel normalisation by quadrature", "tripsph-sph-kernels", "quadrature"),
+    (
+        "operators",
+        "operator convergence on regular and perturbed lattices",
+        "tripsph-operators",
+        "convergence",
+    ),
+    (
+        "projection",
+        "projection step: Taylor–Green, Poiseuille, fluids at rest",
+        "tripsph-projection",
+        "validation",
+    ),
+    ("capillary", "surface tension: static drop, diamond, liquid lens", "tripsph-io", "capillary"),
+];
+
+/// The validation studies. Each example prints its own table of measured against expected
+/// values and exits non-zero when a goal is missed. `args` are study keys, then optionally `--`
+/// and arguments forwarded to every selected example.
+fn validate(root: &Path, args: &[String]) -> Result<()> {
+    let (only, forwarded) = match args.iter().position(|a| a == "--") {
+        Some(k) => (&args[..k], &args[k + 1..]),
+        None => (args, &[][..]),
+    };
+    if let Some(unknown) = only.iter().find(|o| !STUDIES.iter().any(|s| s.0 == o.as_str())) {
+        bail!(
+            "unknown study `{unknown}`; the studies are kernels, operators, projection, capillary \
+             (parts of a study go after --, e.g. `cargo xtask validate capillary -- drop`)"
+        );
     }
     let mut failed = Vec::new();
-    for (key, title, package, example) in studies {
+    for (key, title, package, example) in STUDIES {
         if !only.is_empty() && !only.iter().any(|o| o == key) {
             continue;
         }
         println!("\n=== {title} ({package}, example `{example}`) ===");
-        if cargo(root, &["run", "--release", "--quiet", "-p", package, "--example", example]).is_err() {
+        let mut command = vec!["run", "--release", "--quiet", "-p", package, "--example", example];
+        if !forwarded.is_empty() {
+            command.push("--");
+            command.extend(forwarded.iter().map(String::as_str));
+        }
+        if cargo(root, &command).is_err() {
             failed.push(title);
         }
     }
@@ -111,5 +124,30 @@ fn validate(root: &Path, only: &[String]) -> Result<()> {
             if failed.len() == 1 { "y" } else { "ies" },
             failed.join(", ")
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every study names a package of the workspace that has the example it runs: the capillary
+    /// harness moved to `tripsph-io` once while `validate` still asked `tripsph-projection` for
+    /// it, and nothing but a long validation run would have noticed.
+    #[test]
+    fn every_study_names_an_example_of_its_package() {
+        let root = workspace_root();
+        for (key, _, package, example) in STUDIES {
+            let folder = package.strip_prefix("tripsph-").expect("internal packages are tripsph-<folder>");
+            let crate_dir = root.join("crates").join(folder);
+            let manifest = std::fs::read_to_string(crate_dir.join("Cargo.toml"))
+                .unwrap_or_else(|e| panic!("study {key}: no crates/{folder}/Cargo.toml: {e}"));
+            assert!(
+                manifest.contains(&format!("name = \"{package}\"")),
+                "study {key}: crates/{folder} is not {package}"
+            );
+            let source = crate_dir.join("examples").join(format!("{example}.rs"));
+            assert!(source.is_file(), "study {key}: {} does not exist", source.display());
+        }
     }
 }

@@ -2,8 +2,8 @@
 //! run through the same runner as `tripsph run`, each into `target/validation/<study>/` (VTU,
 //! CSV, PNGs), and each figure printed beside its analytic value with pass or fail.
 //!
-//! Studies (name them as arguments to run only some; `--fast` halves the resolution and does
-//! not enforce the goals):
+//! Studies (name them as arguments to run only some, e.g. `cargo xtask validate capillary --
+//! drop lens`; `--fast` halves the resolution and does not enforce the goals):
 //! - `drop`: static drop, Laplace's law at R/Δx = 10, 20 and 40 and the observed order, and the
 //!   spurious currents at R/Δx = 20 once relaxed (see [`DROP_RELAXED_END`]);
 //! - `diamond`: the paper's diamond relaxing to a circle (area and circularity);
@@ -440,6 +440,11 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let fast = args.iter().any(|a| a == "--fast");
     let only: Vec<&str> = args.iter().filter(|a| !a.starts_with("--")).map(String::as_str).collect();
+    const STUDIES: [&str; 6] = ["drop", "diamond", "lens", "asymmetric", "oscillation", "figures"];
+    if let Some(unknown) = only.iter().find(|s| !STUDIES.contains(s)) {
+        eprintln!("unknown capillary study `{unknown}`; the studies are {}", STUDIES.join(", "));
+        std::process::exit(2);
+    }
     let wants = |s: &str| only.is_empty() || only.contains(&s);
     let mut r = Report { failed: Vec::new() };
     if wants("drop") {
