@@ -627,6 +627,9 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
     let dx = sim.numerics().dx;
     let h = sim.kernel().h();
     let n_phases = setup.phase_names.len();
+    // Interface points sit on the smoothed colour's ½ contour, inside a curved interface by this
+    // much per unit curvature; fitted circles are moved back (see the diagnostics module).
+    let contour_shift = 0.5 * tripsph_sph_kernels::quadrature::line_second_moment(sim.kernel());
     let _ = sim.with_discretisation(|disc| {
         for d in &setup.diagnostics {
             match *d {
@@ -652,7 +655,17 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                     let t = &setup.tensions;
                     let theory =
                         LensTheory::new(area, t.get(top, bottom), t.get(top, lens), t.get(bottom, lens));
-                    let m = idiag::measure_lens(disc, &s.position, &s.phase, top, bottom, lens, dx, 3.0 * h);
+                    let m = idiag::measure_lens(
+                        disc,
+                        &s.position,
+                        &s.phase,
+                        top,
+                        bottom,
+                        lens,
+                        dx,
+                        3.0 * h,
+                        contour_shift,
+                    );
                     let (d, ang) = m.map_or((f64::NAN, [f64::NAN; 3]), |m| {
                         (m.diameter, m.angles[0].map(f64::to_degrees))
                     });
@@ -677,7 +690,7 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                     let gamma = (0..n_phases)
                         .map(|b| if b == phase { 0.0 } else { setup.tensions.get(phase, b) })
                         .fold(0.0, f64::max);
-                    let shape = idiag::circularity(&pts, 6);
+                    let shape = idiag::circularity(&pts, 6).map(|(k, c)| (k, c.sharp(contour_shift)));
                     let centre = shape.map_or(Vec2::new(f64::NAN, f64::NAN), |(_, c)| c.centre);
                     let mode2 = mode_two(&pts, centre, radius);
                     let circle = idiag::Circle { centre, radius };

@@ -8,11 +8,19 @@
 //! points, so no measurement hinges on a single particle (at 100² one particle at a lens tip is
 //! 2 % of its diameter).
 //!
+//! The C̃ = ½ contour of a curved interface lies inside the sharp one, on the side of the phase
+//! the interface curves around, by s·κ with s = ½⟨x²⟩ the kernel's line moment
+//! ([`tripsph_operators`] users get it from `tripsph_sph_kernels::quadrature::
+//! line_second_moment`): 0.02Δx at R = 20Δx for the quintic spline with h = 1.3Δx, a radius
+//! 0.11 % short. Circles fitted to such points are moved back by s/R ([`Circle::sharp`]). Checked
+//! on discs painted on lattices: the fitted radius is 0.41 % short of √(A/π) at R/Δx = 10 and
+//! 0.08 % at 23; moved back, within 0.02 % of it (`tests/csf.rs`).
+//!
 //! The lens diameter: a line is fitted to the flat top|bottom interface points, circles to the
 //! lens|top and lens|bottom points that lie farther than a margin from that line (away from the
-//! junctions, where the discrete interfaces bend), and the junctions are the two intersections of
-//! the caps' circles. d is their distance; the angles at each junction come from the tangents of
-//! the two circles and the chord.
+//! junctions, where the discrete interfaces bend), each moved back to the sharp interface, and
+//! the junctions are the two intersections of the caps' circles. d is their distance; the angles
+//! at each junction come from the tangents of the two circles and the chord.
 
 use tripsph_operators::{Discretisation, Vec2};
 
@@ -125,6 +133,14 @@ pub struct Circle {
     pub radius: f64,
 }
 
+impl Circle {
+    /// The sharp interface of a circle fitted to C̃ = ½ points, the phase whose colour was
+    /// thresholded inside it: the radius grows by `contour_shift`/R (see the module doc).
+    pub fn sharp(self, contour_shift: f64) -> Circle {
+        Circle { centre: self.centre, radius: self.radius + contour_shift / self.radius }
+    }
+}
+
 /// Geometric least-squares circle: the algebraic (Kåsa) fit, then Gauss–Newton on the distances
 /// |p − c| − R, because the algebraic fit is biased on short arcs such as a flat lens cap.
 pub fn fit_circle(points: &[Vec2]) -> Option<Circle> {
@@ -229,7 +245,7 @@ pub struct LensMeasurement {
     pub diameter: f64,
     /// The junctions.
     pub junctions: [Vec2; 2],
-    /// The fitted caps: lens|top, lens|bottom.
+    /// The fitted caps, moved to the sharp interface: lens|top, lens|bottom.
     pub caps: [Circle; 2],
     /// The fitted flat top|bottom interface.
     pub flat: Line,
@@ -241,7 +257,8 @@ pub struct LensMeasurement {
 
 /// Measures a lens of phase `lens` between `top` and `bottom`: `margin` is how far from the flat
 /// interface a cap point must lie to enter the circle fit (a few h keeps the bent region near the
-/// junctions out). `None` if any interface is missing, the caps do not intersect, or they
+/// junctions out); `contour_shift` is the kernel's ½⟨x²⟩ (module doc), 0 to take the C̃ = ½
+/// contour as the interface. `None` if any interface is missing, the caps do not intersect, or they
 /// intersect farther than `margin` from the flat interface or from every lens interface point
 /// (caps fitted to too short an arc).
 #[allow(clippy::too_many_arguments)]
@@ -254,6 +271,7 @@ pub fn measure_lens(
     lens: usize,
     dx: f64,
     margin: f64,
+    contour_shift: f64,
 ) -> Option<LensMeasurement> {
     let c_top = smoothed_colour(disc, phase, top);
     let c_lens = smoothed_colour(disc, phase, lens);
@@ -267,7 +285,8 @@ pub fn measure_lens(
     let near_lens = |j: Vec2| all_top.iter().chain(&all_bottom).any(|p| (p - j).norm() <= margin);
     let top_pts = select(all_top.clone());
     let bottom_pts = select(all_bottom.clone());
-    let caps = [fit_circle(&top_pts)?, fit_circle(&bottom_pts)?];
+    // The lens is inside both caps' circles: its colour's ½ contour lies inside the interface.
+    let caps = [fit_circle(&top_pts)?.sharp(contour_shift), fit_circle(&bottom_pts)?.sharp(contour_shift)];
     let junctions = circle_intersections(&caps[0], &caps[1])?;
     // Caps fitted to too short an arc (a coarse lens, or a circle that has not opened yet)
     // intersect anywhere: a junction must lie on the flat interface and at the lens, within the

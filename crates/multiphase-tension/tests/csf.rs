@@ -1,12 +1,15 @@
 //! Behaviour of the CSF model on particle lattices: two-phase shortcut against the general
-//! phase-specific sum, three phases reducing to two, flat interfaces without force, and the
-//! curvature of a circle converging with resolution.
+//! phase-specific sum, three phases reducing to two, flat interfaces without force, the
+//! curvature of a circle converging with resolution, and where the interface diagnostics put a
+//! painted circle.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tripsph_multiphase_tension::diagnostics as idiag;
 use tripsph_multiphase_tension::{Csf, CsfParams, InterfaceFields, TensionTable};
 use tripsph_neighbor_search::{Domain, NeighborList, NeighborSearch};
 use tripsph_operators::{Discretisation, GradientCorrection, PairTable, Vec2, number_density, volumes};
+use tripsph_sph_kernels::quadrature::line_second_moment;
 use tripsph_sph_kernels::{Kernel, KernelKind};
 
 /// Lists, pairs and volumes of an n × n lattice on the periodic unit square, optionally
@@ -154,4 +157,48 @@ fn force_points_into_the_drop_with_laplace_magnitude() {
     // Measured −0.42 % at R/Δx = 20 (the curvature error and the band's spread in 1/r); 3 %
     // is the R/Δx = 10 curvature error with room, a sign or factor error fails it by far.
     assert!((jump / expected - 1.0).abs() < 0.03, "{jump} vs {expected}");
+}
+
+/// Mean over five centre offsets of (radius of the circle fitted to the C̃ = ½ points) / √(A/π)
+/// − 1 for a disc of R/Δx = `ratio` painted on the 100² lattice, raw and moved to the sharp
+/// interface. The offsets average out the staircase of the painted boundary.
+fn painted_disc_radius_error(l: &Lattice, ratio: f64) -> (f64, f64) {
+    let n = 100;
+    let dx = 1.0 / n as f64;
+    let kernel = Kernel::new(KernelKind::QuinticSpline, l.h).unwrap();
+    let shift = 0.5 * line_second_moment(&kernel);
+    let disc = Discretisation::new(&l.lists, &l.pairs, &l.volumes);
+    let (mut raw, mut sharp) = (0.0, 0.0);
+    for offset in 0..5 {
+        let centre = Vec2::new(0.5 + 0.137 * offset as f64 * dx, 0.5 + 0.291 * offset as f64 * dx);
+        let phase: Vec<u8> =
+            l.positions.iter().map(|&p| u8::from((p - centre).norm() < ratio * dx)).collect();
+        let count = phase.iter().filter(|&&p| p == 1).count() as f64;
+        let from_area = (count * dx * dx / std::f64::consts::PI).sqrt();
+        let colour = idiag::smoothed_colour(&disc, &phase, 1);
+        let points = idiag::interface_points(&disc, &l.positions, &phase, &colour, 1, 0, dx);
+        let circle = idiag::fit_circle(&points).unwrap();
+        raw += circle.radius / from_area - 1.0;
+        sharp += circle.sharp(shift).radius / from_area - 1.0;
+    }
+    (raw / 5.0, sharp / 5.0)
+}
+
+#[test]
+fn the_smoothed_colour_contour_lies_inside_a_circle_by_half_the_kernel_line_moment() {
+    // The ½ contour of the smoothed indicator of a disc lies ½⟨x²⟩/R inside it: with the
+    // quintic spline's ⟨x²⟩ = h²/2 and h = 1.3Δx, 0.42 % of R at R/Δx = 10 and 0.08 % at 23.
+    // Measured (regular lattice): raw −0.41 % / −0.18 % / −0.08 % at R/Δx = 10, 15, 23, moved
+    // back +0.012 % / +0.009 % / +0.003 %. The bounds: the raw error must be at least half the
+    // predicted shift (it is the bias being corrected), the corrected one a tenth of it.
+    let l = Lattice::new(100, 0.0);
+    for ratio in [10.0, 15.0, 23.0] {
+        let (raw, sharp) = painted_disc_radius_error(&l, ratio);
+        let predicted = 0.5 * 0.5 * 1.3f64.powi(2) / ratio.powi(2);
+        assert!(raw < -0.5 * predicted, "R/Δx = {ratio}: raw {raw:.2e}, predicted −{predicted:.2e}");
+        assert!(
+            sharp.abs() < 0.1 * predicted,
+            "R/Δx = {ratio}: moved back {sharp:.2e}, shift {predicted:.2e}"
+        );
+    }
 }

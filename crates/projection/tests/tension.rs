@@ -63,6 +63,7 @@ fn lens_opens_symmetrically_towards_its_neumann_shape() {
                 2,
                 sim.numerics().dx,
                 3.0 * sim.kernel().h(),
+                0.5 * tripsph_sph_kernels::quadrature::line_second_moment(sim.kernel()),
             )
         })
         .unwrap()

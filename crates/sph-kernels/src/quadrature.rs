@@ -57,6 +57,17 @@ pub fn radial_integral(k: &Kernel, g: impl Fn(f64) -> f64) -> f64 {
         .sum()
 }
 
+/// ⟨x²⟩ of the kernel along a line through its centre: ∫ x² W(|x|) dx / ∫ W(|x|) dx.
+///
+/// Why it matters: the level set C̃ = ½ of a kernel-smoothed indicator of a region whose
+/// boundary has curvature κ lies ½⟨x²⟩κ inside that boundary (to first order in κ; the curved
+/// boundary cuts the tangential line of the kernel by κx²/2), so interface positions read off
+/// smoothed colours are biased by that much. The quintic spline gives exactly h²/2, like the
+/// Gaussian exp(−r²/h²) it approximates.
+pub fn line_second_moment(k: &Kernel) -> f64 {
+    radial_integral(k, |r| r * r * k.w(r)) / radial_integral(k, |r| k.w(r))
+}
+
 /// ∫∫ g(x) dA over the support disc of `k` (x the separation from its centre), N components at once,
 /// in polar coordinates: Gauss–Legendre in r per piece, the trapezoid rule in θ
 /// (exact for trigonometric polynomials of degree below the number of angles).

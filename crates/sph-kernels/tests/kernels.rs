@@ -4,7 +4,7 @@
 
 use proptest::prelude::*;
 use std::f64::consts::PI;
-use tripsph_sph_kernels::quadrature::{area_integral, gauss_legendre, radial_integral};
+use tripsph_sph_kernels::quadrature::{area_integral, gauss_legendre, line_second_moment, radial_integral};
 use tripsph_sph_kernels::{ALL_KERNELS, Dimension, Kernel, KernelKind};
 
 #[test]
@@ -49,6 +49,34 @@ fn area_quadrature_of_w_and_grad_w() {
         assert!(gx.abs() * scale < 1e-8 && gy.abs() * scale < 1e-8, "{kind}: ∫∇W dA = ({gx}, {gy})");
         assert!((xx + 1.0).abs() < 1e-8 && (yy + 1.0).abs() < 1e-8, "{kind}: diag {xx} {yy}");
         assert!(xy.abs() < 1e-8 && yx.abs() < 1e-8, "{kind}: off-diagonal {xy} {yx}");
+    }
+}
+
+#[test]
+fn line_second_moment_of_the_b_spline_kernels_is_their_variance() {
+    // Along a line through the centre the cubic and quintic splines are the B-splines of order
+    // 4 and 6 on unit knots (in q), convolutions of 4 and 6 unit boxes, whose variances are 4/12
+    // and 6/12: ⟨x²⟩ = h²/3 and h²/2 whatever the dimension's normalisation.
+    for (kind, variance) in [(KernelKind::CubicSpline, 1.0 / 3.0), (KernelKind::QuinticSpline, 0.5)] {
+        for h in [0.013, 1.0, 2.5] {
+            let k = Kernel::new(kind, h).unwrap();
+            let m = line_second_moment(&k);
+            assert!((m / (variance * h * h) - 1.0).abs() < 1e-12, "{kind}: {m} vs {}", variance * h * h);
+        }
+    }
+    // The Wendland kernels against a plain midpoint sum on a fine grid.
+    for kind in [KernelKind::WendlandC2, KernelKind::WendlandC4] {
+        let k = Kernel::new(kind, 0.7).unwrap();
+        let (support, n) = (k.support_radius(), 200_000);
+        let dx = 2.0 * support / n as f64;
+        let (mut m0, mut m2) = (0.0, 0.0);
+        for i in 0..n {
+            let x = -support + (i as f64 + 0.5) * dx;
+            m0 += k.w(x.abs());
+            m2 += x * x * k.w(x.abs());
+        }
+        let m = line_second_moment(&k);
+        assert!((m / (m2 / m0) - 1.0).abs() < 1e-8, "{kind}: {m} vs {}", m2 / m0);
     }
 }
 
