@@ -20,7 +20,8 @@
 //! Measurement methods are those of the run diagnostics (tripsph_multiphase_tension::
 //! diagnostics): interface points where the smoothed colour crosses ½ along close pairs; the lens
 //! diameter is the distance between the intersections of circles fitted to the two caps away
-//! from the flat interface (margin 3h); circularity is max/min of a Fourier fit (modes 0, 2..6)
+//! from the flat interface (margin 3h), each moved back from the ½ contour to the sharp
+//! interface by ½⟨x²⟩/R (the kernel's line moment; 0.10 % of d at 100²); circularity is max/min of a Fourier fit (modes 0, 2..6)
 //! of the interface radius; Δp is the mean pressure deeper than 3h inside the drop minus the mean
 //! farther than 3h outside; areas are Σ 1/ψ over the phase's particles.
 
@@ -270,6 +271,21 @@ fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3
         format!("{:.1}° {:.1}° {:.1}°", got[0], got[1], got[2]),
         &format!("±2° of {:.1}/{:.1}/{:.1}", angles[0], angles[1], angles[2]),
         Some(worst <= 2.0),
+    );
+    // Laplace across each cap with its fitted radius, and no jump across the flat interface
+    // (no goal: the jumps of a lens are not among the paper's figures).
+    let (jt, lt) = (last("lens_jump_top"), last("lens_laplace_top"));
+    let (jb, lb) = (last("lens_jump_bottom"), last("lens_laplace_bottom"));
+    r.check(
+        &format!("{label}: pressure jumps lens|top, lens|bottom vs γ/R_cap; top|bottom"),
+        format!(
+            "{jt:.4} vs {lt:.4} ({:+.2} %), {jb:.4} vs {lb:.4} ({:+.2} %); {:+.1e}",
+            (jt / lt - 1.0) * 100.0,
+            (jb / lb - 1.0) * 100.0,
+            last("flat_jump")
+        ),
+        "",
+        None,
     );
 }
 

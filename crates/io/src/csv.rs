@@ -44,28 +44,52 @@ impl CsvWriter {
         Ok(Self { path, file, columns: columns.len(), line: String::new() })
     }
 
-    /// Continues the series at `path` after an interruption: keeps the header (which must match
-    /// `columns`) and the first `keep` rows, drops anything after them (rows the interrupted run
-    /// wrote past its last checkpoint, and a half-written last line), and reopens for appending.
-    /// Returns the writer and the kept rows.
+    /// Continues the series at `path` after an interruption: keeps the first `keep` rows, drops
+    /// anything after them (rows the interrupted run wrote past its last checkpoint, and a
+    /// half-written last line), and reopens for appending. Returns the writer and the kept rows,
+    /// laid out in `columns`.
+    ///
+    /// A header that names a subset of `columns` (a run written by an earlier version, before
+    /// some diagnostics existed) is upgraded: the file is rewritten with the new header and the
+    /// kept rows get NaN in the new columns, so a long run can be continued by a newer build. A
+    /// header with a column that `columns` lacks is refused (the series would lose data).
     pub fn resume(path: impl Into<PathBuf>, columns: &[&str], keep: usize) -> Result<(Self, Vec<Vec<f64>>)> {
         let path = path.into();
         let text =
             std::fs::read_to_string(&path).map_err(|source| Error::Read { path: path.clone(), source })?;
         let mut lines = text.lines();
         let header = columns.join(",");
-        if lines.next() != Some(header.as_str()) {
-            return Err(Error::Format(format!("{}: the header is not `{header}`", path.display())));
-        }
+        let old_header = lines.next().unwrap_or("");
+        // Where each of the file's columns goes in `columns`.
+        let placement: Option<Vec<usize>> =
+            old_header.split(',').map(|name| columns.iter().position(|c| *c == name)).collect();
+        let Some(placement) = placement.filter(|p| {
+            let distinct = p.iter().enumerate().all(|(k, c)| !p[..k].contains(c));
+            !old_header.is_empty() && distinct
+        }) else {
+            return Err(Error::Format(format!(
+                "{}: the header `{old_header}` has columns that this version does not write (`{header}`)",
+                path.display()
+            )));
+        };
         let mut rows = Vec::with_capacity(keep);
         let mut kept = header.clone() + "\n";
         for line in lines.take(keep) {
             let row: std::result::Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
             match row {
-                Ok(r) if r.len() == columns.len() => {
-                    kept.push_str(line);
-                    kept.push('\n');
-                    rows.push(r);
+                Ok(r) if r.len() == placement.len() => {
+                    let mut full = vec![f64::NAN; columns.len()];
+                    for (value, &c) in r.iter().zip(&placement) {
+                        full[c] = *value;
+                    }
+                    if old_header == header {
+                        // Unchanged columns: the line stays byte for byte.
+                        kept.push_str(line);
+                        kept.push('\n');
+                    } else {
+                        push_row(&mut kept, &full);
+                    }
+                    rows.push(full);
                 }
                 _ => {
                     return Err(Error::Format(format!(
@@ -98,14 +122,7 @@ impl CsvWriter {
             });
         }
         self.line.clear();
-        for (i, x) in row.iter().enumerate() {
-            if i > 0 {
-                self.line.push(',');
-            }
-            // Writing into a String cannot fail.
-            let _ = std::fmt::Write::write_fmt(&mut self.line, format_args!("{x:e}"));
-        }
-        self.line.push('\n');
+        push_row(&mut self.line, row);
         self.file.write_all(self.line.as_bytes()).map_err(|e| Error::io(&self.path, e))
     }
 
@@ -118,6 +135,18 @@ impl CsvWriter {
     pub fn path(&self) -> &Path {
         &self.path
     }
+}
+
+/// Appends one CSV line of `row` (shortest round-trip `{:e}` numbers) to `line`.
+fn push_row(line: &mut String, row: &[f64]) {
+    for (i, x) in row.iter().enumerate() {
+        if i > 0 {
+            line.push(',');
+        }
+        // Writing into a String cannot fail.
+        let _ = std::fmt::Write::write_fmt(line, format_args!("{x:e}"));
+    }
+    line.push('\n');
 }
 
 #[cfg(test)]

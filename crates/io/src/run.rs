@@ -549,9 +549,20 @@ impl Runner {
             Some(self.rows.iter().map(|r| r[k]).collect())
         };
         let time = col("time").unwrap_or_default();
-        let groups: [(&str, &str, &[&str]); 4] = [
-            ("energy", "kinetic energy and max |v|", &["kinetic_energy", "max_speed"]),
+        let groups: [(&str, &str, &[&str]); 5] = [
+            ("energy", "kinetic energy, max |v| and RMS |v|", &["kinetic_energy", "max_speed", "rms_speed"]),
             ("lens_diameter", "lens transverse diameter (fig. 4)", &["lens_diameter", "lens_theory"]),
+            (
+                "lens_pressure",
+                "pressure jumps across the lens caps and the flat interface",
+                &[
+                    "lens_jump_top",
+                    "lens_laplace_top",
+                    "lens_jump_bottom",
+                    "lens_laplace_bottom",
+                    "flat_jump",
+                ],
+            ),
             ("drop", "drop pressure jump", &["drop_pressure_jump", "drop_laplace"]),
             ("pressure_solver", "PPE iterations", &["pressure_iterations"]),
         ];
@@ -572,11 +583,19 @@ fn next_after(t: f64, every: f64, eps: f64) -> f64 {
 }
 
 fn columns(setup: &SceneSetup) -> Vec<String> {
-    let mut c: Vec<String> =
-        ["time", "step", "dt", "kinetic_energy", "max_speed", "pressure_iterations", "pressure_residual"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+    let mut c: Vec<String> = [
+        "time",
+        "step",
+        "dt",
+        "kinetic_energy",
+        "max_speed",
+        "rms_speed",
+        "pressure_iterations",
+        "pressure_residual",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     for d in &setup.diagnostics {
         match d {
             DiagnosticPlan::PhaseAreas => {
@@ -587,7 +606,19 @@ fn columns(setup: &SceneSetup) -> Vec<String> {
                 }
             }
             DiagnosticPlan::Lens { .. } => {
-                for n in ["lens_diameter", "lens_theory", "phi_top", "phi_bottom", "phi_lens", "lens_area"] {
+                for n in [
+                    "lens_diameter",
+                    "lens_theory",
+                    "phi_top",
+                    "phi_bottom",
+                    "phi_lens",
+                    "lens_area",
+                    "lens_jump_top",
+                    "lens_laplace_top",
+                    "lens_jump_bottom",
+                    "lens_laplace_bottom",
+                    "flat_jump",
+                ] {
                     c.push(n.into());
                 }
             }
@@ -621,6 +652,7 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
         if last_dt.is_finite() { last_dt } else { f64::NAN },
         integrals.kinetic_energy,
         integrals.max_speed,
+        integrals.rms_speed,
         pressure.0,
         pressure.1,
     ];
@@ -670,6 +702,24 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                         (m.diameter, m.angles[0].map(f64::to_degrees))
                     });
                     row.extend([d, theory.map_or(f64::NAN, |t| t.diameter), ang[0], ang[1], ang[2], area]);
+                    // Laplace across each cap, with the cap's fitted (sharp) radius.
+                    let jumps = m.as_ref().and_then(|m| {
+                        idiag::lens_pressure_jumps(
+                            &s.position[..nf],
+                            &s.pressure[..nf],
+                            &s.phase[..nf],
+                            top,
+                            bottom,
+                            lens,
+                            m,
+                            3.0 * h,
+                        )
+                    });
+                    let laplace = m.map_or([f64::NAN; 2], |m| {
+                        [t.get(top, lens) / m.caps[0].radius, t.get(bottom, lens) / m.caps[1].radius]
+                    });
+                    let j = jumps.unwrap_or([f64::NAN; 3]);
+                    row.extend([j[0], laplace[0], j[1], laplace[1], j[2]]);
                 }
                 DiagnosticPlan::Drop { phase } => {
                     let mut pts = Vec::new();

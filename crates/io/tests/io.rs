@@ -215,6 +215,41 @@ fn csv_round_trips_and_rejects_a_short_row() {
 }
 
 #[test]
+fn csv_resume_keeps_rows_and_upgrades_an_older_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("diagnostics.csv");
+    let mut csv = CsvWriter::create(&path, &["time", "max_speed", "lens_diameter"]).unwrap();
+    for k in 0..4 {
+        csv.write_row(&[0.1 * k as f64, 1.0 / (k + 1) as f64, 0.3 + 0.01 * k as f64]).unwrap();
+    }
+    drop(csv);
+    // Same columns: the first `keep` rows stay byte for byte, the rest (past the checkpoint) go.
+    let original = fs::read_to_string(&path).unwrap();
+    let (_, rows) = CsvWriter::resume(&path, &["time", "max_speed", "lens_diameter"], 3).unwrap();
+    assert_eq!(rows.len(), 3);
+    let kept: String = original.lines().take(4).map(|l| format!("{l}\n")).collect();
+    assert_eq!(fs::read_to_string(&path).unwrap(), kept);
+    // A newer version writes one more column in the middle: old rows get NaN there.
+    let newer = ["time", "max_speed", "rms_speed", "lens_diameter"];
+    let (mut csv, rows) = CsvWriter::resume(&path, &newer, 3).unwrap();
+    assert_eq!(rows[2][0], 0.2);
+    assert_eq!(rows[2][1], 1.0 / 3.0);
+    assert!(rows[2][2].is_nan());
+    assert_eq!(rows[2][3], 0.32);
+    csv.write_row(&[0.3, 0.25, 0.1, 0.33]).unwrap();
+    drop(csv);
+    let text = fs::read_to_string(&path).unwrap();
+    assert_eq!(text.lines().next(), Some("time,max_speed,rms_speed,lens_diameter"));
+    assert_eq!(text.lines().nth(3), Some("2e-1,3.333333333333333e-1,NaN,3.2e-1"));
+    assert_eq!(text.lines().count(), 5);
+    // A file with a column this version does not write is refused and left alone.
+    let before = fs::read_to_string(&path).unwrap();
+    let err = CsvWriter::resume(&path, &["time", "max_speed"], 3).unwrap_err();
+    assert!(err.to_string().contains("rms_speed"), "{err}");
+    assert_eq!(fs::read_to_string(&path).unwrap(), before);
+}
+
+#[test]
 fn csv_rejects_column_names_that_need_quoting() {
     let dir = tempfile::tempdir().unwrap();
     for bad in [&["a,b"][..], &["a", "a"], &[""], &["x\ny"]] {

@@ -328,6 +328,45 @@ pub fn measure_lens(
     })
 }
 
+/// Pressure jumps across the three interfaces of a measured lens: [lens − top, lens − bottom,
+/// top − bottom], each the difference of phase means. The lens mean is over lens particles
+/// deeper than `band` inside both caps; a layer's mean over its particles farther than `band`
+/// outside its cap. At rest Laplace gives γ_lt/R_top, γ_lb/R_bottom and 0 (the caps' radii are
+/// in `m.caps`). `None` if a set is empty (a lens too thin for the band).
+#[allow(clippy::too_many_arguments)]
+pub fn lens_pressure_jumps(
+    positions: &[Vec2],
+    pressure: &[f64],
+    phase: &[u8],
+    top: usize,
+    bottom: usize,
+    lens: usize,
+    m: &LensMeasurement,
+    band: f64,
+) -> Option<[f64; 3]> {
+    let depth = |c: &Circle, x: Vec2| c.radius - (x - c.centre).norm();
+    let mut sums = [(0.0, 0usize); 3];
+    for ((&x, &p), &ph) in positions.iter().zip(pressure).zip(phase) {
+        let ph = ph as usize;
+        let slot = if ph == lens && depth(&m.caps[0], x) > band && depth(&m.caps[1], x) > band {
+            0
+        } else if ph == top && depth(&m.caps[0], x) < -band {
+            1
+        } else if ph == bottom && depth(&m.caps[1], x) < -band {
+            2
+        } else {
+            continue;
+        };
+        sums[slot].0 += p;
+        sums[slot].1 += 1;
+    }
+    if sums.iter().any(|s| s.1 == 0) {
+        return None;
+    }
+    let [l, t, b] = sums.map(|(sum, n)| sum / n as f64);
+    Some([l - t, l - b, t - b])
+}
+
 /// Mean pressure inside a circle (points deeper than `band` inside) minus the mean outside it
 /// (farther than `band` outside), over the given particles; `None` if either set is empty.
 pub fn pressure_jump(positions: &[Vec2], pressure: &[f64], circle: &Circle, band: f64) -> Option<f64> {
@@ -452,6 +491,55 @@ mod tests {
         assert!((p.x - 0.5).abs() < 1e-12 && (p.y.abs() - 0.75f64.sqrt()).abs() < 1e-12);
         assert!((p.y + q.y).abs() < 1e-12);
         assert!(circle_intersections(&a, &Circle { centre: Vec2::new(3.0, 0.0), radius: 0.5 }).is_none());
+    }
+
+    #[test]
+    fn lens_pressure_jumps_average_each_phase_away_from_its_caps() {
+        // A symmetric 120° lens on y = 0: caps of radius 0.2 centred at (0, ∓0.1). Each phase
+        // holds its own pressure away from the caps and garbage within the band of them, which
+        // must not enter the means.
+        let caps = [
+            Circle { centre: Vec2::new(0.0, -0.1), radius: 0.2 },
+            Circle { centre: Vec2::new(0.0, 0.1), radius: 0.2 },
+        ];
+        let m = LensMeasurement {
+            diameter: 2.0 * 0.03f64.sqrt(),
+            junctions: [Vec2::new(-(0.03f64.sqrt()), 0.0), Vec2::new(0.03f64.sqrt(), 0.0)],
+            caps,
+            flat: Line { point: Vec2::zeros(), direction: Vec2::new(1.0, 0.0) },
+            angles: [[0.0; 3]; 2],
+            cap_points: [0, 0],
+        };
+        let band = 0.02;
+        let (mut positions, mut pressure, mut phase) = (Vec::new(), Vec::new(), Vec::new());
+        let depth = |c: &Circle, x: Vec2| c.radius - (x - c.centre).norm();
+        for i in 0..100 {
+            for j in 0..100 {
+                let x = Vec2::new(-0.5 + 0.01 * i as f64, -0.5 + 0.01 * j as f64);
+                let in_lens = depth(&caps[0], x) > 0.0 && depth(&caps[1], x) > 0.0;
+                let (ph, p) = if in_lens {
+                    (2, 10.0)
+                } else if x.y > 0.0 {
+                    (0, 1.0)
+                } else {
+                    (1, -2.0)
+                };
+                // Within the band of the particle's own interface with the lens (the flat
+                // interface between the layers carries no jump, so it needs no band).
+                let near = match ph {
+                    2 => depth(&caps[0], x).min(depth(&caps[1], x)) <= band,
+                    0 => depth(&caps[0], x) >= -band,
+                    _ => depth(&caps[1], x) >= -band,
+                };
+                positions.push(x);
+                pressure.push(if near { 1e6 } else { p });
+                phase.push(ph);
+            }
+        }
+        let [lt, lb, tb] = lens_pressure_jumps(&positions, &pressure, &phase, 0, 1, 2, &m, band).unwrap();
+        assert!((lt - 9.0).abs() < 1e-12 && (lb - 12.0).abs() < 1e-12 && (tb - 3.0).abs() < 1e-12);
+        // A band wider than the lens leaves no lens particle to average.
+        assert!(lens_pressure_jumps(&positions, &pressure, &phase, 0, 1, 2, &m, 0.2).is_none());
     }
 
     #[test]

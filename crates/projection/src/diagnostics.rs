@@ -13,6 +13,9 @@ pub struct Integrals {
     pub momentum: Vec2,
     /// max |v_i|.
     pub max_speed: f64,
+    /// √(Σ|v_i|²/N) over the N fluid particles: with `max_speed`, the size of the spurious
+    /// currents of a fluid at rest (the maximum picks out a single particle, the RMS the bulk).
+    pub rms_speed: f64,
     /// Σ V0_i per phase (particle count × Δx²): constant by construction, reported as a check
     /// that no particle was lost.
     pub phase_area: Vec<f64>,
@@ -27,6 +30,7 @@ pub fn integrals(state: &ParticleState, phases: &[PhaseProperties], volumes: &[f
         kinetic_energy: 0.0,
         momentum: Vec2::zeros(),
         max_speed: 0.0,
+        rms_speed: 0.0,
         phase_area: vec![0.0; phases.len()],
         phase_volume: vec![0.0; phases.len()],
     };
@@ -37,10 +41,14 @@ pub fn integrals(state: &ParticleState, phases: &[PhaseProperties], volumes: &[f
         out.kinetic_energy += 0.5 * m * v.norm_squared();
         out.momentum += v * m;
         out.max_speed = out.max_speed.max(v.norm());
+        out.rms_speed += v.norm_squared();
         out.phase_area[p] += state.reference_volume[i];
         if let Some(vol) = volumes.get(i) {
             out.phase_volume[p] += vol;
         }
+    }
+    if state.n_fluid > 0 {
+        out.rms_speed = (out.rms_speed / state.n_fluid as f64).sqrt();
     }
     out
 }
