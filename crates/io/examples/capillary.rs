@@ -272,6 +272,19 @@ fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3
         &format!("±2° of {:.1}/{:.1}/{:.1}", angles[0], angles[1], angles[2]),
         Some(worst <= 2.0),
     );
+    let side = |k: &str| {
+        [last(&format!("phi_{k}_top")), last(&format!("phi_{k}_bottom")), last(&format!("phi_{k}_lens"))]
+    };
+    let (left, right) = (side("left"), side("right"));
+    r.check(
+        &format!("{label}: angles at each junction on its own, left; right"),
+        format!(
+            "{:.1}° {:.1}° {:.1}°; {:.1}° {:.1}° {:.1}°",
+            left[0], left[1], left[2], right[0], right[1], right[2]
+        ),
+        "",
+        None,
+    );
     // Laplace across each cap with its fitted radius, and no jump across the flat interface
     // (no goal: the jumps of a lens are not among the paper's figures).
     let (jt, lt) = (last("lens_jump_top"), last("lens_laplace_top"));

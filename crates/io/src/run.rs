@@ -618,6 +618,12 @@ fn columns(setup: &SceneSetup) -> Vec<String> {
                     "lens_jump_bottom",
                     "lens_laplace_bottom",
                     "flat_jump",
+                    "phi_left_top",
+                    "phi_left_bottom",
+                    "phi_left_lens",
+                    "phi_right_top",
+                    "phi_right_bottom",
+                    "phi_right_lens",
                 ] {
                     c.push(n.into());
                 }
@@ -720,6 +726,12 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                     });
                     let j = jumps.unwrap_or([f64::NAN; 3]);
                     row.extend([j[0], laplace[0], j[1], laplace[1], j[2]]);
+                    // Each junction on its own, the left one (smaller x) first.
+                    let local = m.map_or([[f64::NAN; 3]; 2], |m| {
+                        let left = usize::from(m.junctions[1].x < m.junctions[0].x);
+                        [m.local_angles[left], m.local_angles[1 - left]]
+                    });
+                    row.extend(local.iter().flatten().map(|a| a.to_degrees()));
                 }
                 DiagnosticPlan::Drop { phase } => {
                     let mut pts = Vec::new();

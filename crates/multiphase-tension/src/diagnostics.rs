@@ -249,8 +249,16 @@ pub struct LensMeasurement {
     pub caps: [Circle; 2],
     /// The fitted flat top|bottom interface.
     pub flat: Line,
-    /// Angles inside (top, bottom, lens) at each junction, radians.
+    /// Angles inside (top, bottom, lens) at each junction, radians, from the two caps' circles
+    /// and the chord: equal at both junctions by construction (two circles are symmetric about
+    /// the line through their centres).
     pub angles: [[f64; 3]; 2],
+    /// The same angles measured at each junction on its own: circles fitted to the caps' points
+    /// on that junction's side of the lens axis, a line to the flat interface's points beyond
+    /// the junction (farther than the margin), tangents where the circles pass nearest the
+    /// junction. Noisier (half the points) but free to differ between junctions; NaN where a
+    /// fit fails. They sum to 360° while each is below 180°.
+    pub local_angles: [[f64; 3]; 2],
     /// Points used for the two cap fits.
     pub cap_points: [usize; 2],
 }
@@ -318,14 +326,55 @@ pub fn measure_lens(
         [std::f64::consts::PI - tt, std::f64::consts::PI - tb, tt + tb]
     };
     let angles = [angle_at(junctions[0], junctions[1]), angle_at(junctions[1], junctions[0])];
+    // Each junction on its own, so that the two can differ.
+    let mid = 0.5 * (junctions[0] + junctions[1]);
+    let local_at = |k: usize| {
+        junction_angles(junctions[k], mid, side, [&top_pts, &bottom_pts], &flat_pts, margin, contour_shift)
+    };
+    let nan = [f64::NAN; 3];
+    let local_angles = [local_at(0).unwrap_or(nan), local_at(1).unwrap_or(nan)];
     Some(LensMeasurement {
         diameter,
         junctions,
         caps,
         flat,
         angles,
+        local_angles,
         cap_points: [top_pts.len(), bottom_pts.len()],
     })
+}
+
+/// Angles inside (top, bottom, lens) at junction `j` of a lens centred at `mid` whose top cap
+/// lies towards `side`, from the points of that junction alone: circles fitted to the caps'
+/// points (`caps`: top, bottom) on the junction's side of the lens axis and moved to the sharp
+/// interface, a line fitted to the flat points farther than `margin` beyond the junction, and
+/// the caps' tangents where their circles pass nearest the junction. `None` if a fit fails.
+fn junction_angles(
+    j: Vec2,
+    mid: Vec2,
+    side: Vec2,
+    caps: [&[Vec2]; 2],
+    flat: &[Vec2],
+    margin: f64,
+    contour_shift: f64,
+) -> Option<[f64; 3]> {
+    let outward = (j - mid).normalize();
+    let half = |pts: &[Vec2]| -> Vec<Vec2> {
+        pts.iter().copied().filter(|p| (p - mid).dot(&outward) > 0.0).collect()
+    };
+    let top = fit_circle(&half(caps[0]))?.sharp(contour_shift);
+    let bottom = fit_circle(&half(caps[1]))?.sharp(contour_shift);
+    let beyond: Vec<Vec2> = flat.iter().copied().filter(|p| (p - j).dot(&outward) > margin).collect();
+    let line = fit_line(&beyond)?;
+    let f = if line.direction.dot(&outward) < 0.0 { -line.direction } else { line.direction };
+    let tangent = |c: &Circle, s: Vec2| {
+        let radial = (j - c.centre).normalize();
+        let t = Vec2::new(-radial.y, radial.x);
+        if t.dot(&s) < 0.0 { -t } else { t }
+    };
+    let (tt, tb) = (tangent(&top, side), tangent(&bottom, -side));
+    let between = |a: Vec2, b: Vec2| (a.x * b.y - a.y * b.x).abs().atan2(a.dot(&b));
+    Some([between(f, tt), between(f, tb), between(tt, tb)])
 }
 
 /// Pressure jumps across the three interfaces of a measured lens: [lens − top, lens − bottom,
@@ -494,6 +543,34 @@ mod tests {
     }
 
     #[test]
+    fn junction_angles_come_from_each_junctions_own_points() {
+        // Caps through (±a, 0) with different radii (θ_top = 50°, θ_bottom = 70° to the chord),
+        // the flat interface along y = 0 left of the lens and tilted by 5° right of it: each
+        // junction must read its own geometry exactly (exact points, no contour shift).
+        let a = 0.2;
+        let (tt, tb) = (50f64.to_radians(), 70f64.to_radians());
+        let (rt, rb) = (a / tt.sin(), a / tb.sin());
+        let (ct, cb) = (Vec2::new(0.0, -rt * tt.cos()), Vec2::new(0.0, rb * tb.cos()));
+        let top = arc(ct, rt, std::f64::consts::FRAC_PI_2 - tt, std::f64::consts::FRAC_PI_2 + tt, 60);
+        let bottom = arc(cb, rb, -std::f64::consts::FRAC_PI_2 - tb, -std::f64::consts::FRAC_PI_2 + tb, 60);
+        let tilt = 5f64.to_radians();
+        let mut flat: Vec<Vec2> = (1..40).map(|k| Vec2::new(-a - 0.01 * k as f64, 0.0)).collect();
+        flat.extend(
+            (1..40).map(|k| Vec2::new(a, 0.0) + Vec2::new(tilt.cos(), tilt.sin()) * (0.01 * k as f64)),
+        );
+        let (mid, side) = (Vec2::zeros(), Vec2::new(0.0, 1.0));
+        let deg = |x: [f64; 3]| x.map(f64::to_degrees);
+        let left =
+            deg(junction_angles(Vec2::new(-a, 0.0), mid, side, [&top, &bottom], &flat, 0.02, 0.0).unwrap());
+        let right =
+            deg(junction_angles(Vec2::new(a, 0.0), mid, side, [&top, &bottom], &flat, 0.02, 0.0).unwrap());
+        let close = |got: [f64; 3], want: [f64; 3]| got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6);
+        assert!(close(left, [130.0, 110.0, 120.0]), "left {left:?}");
+        // Tilted up by 5°: the top phase's angle shrinks and the bottom's grows by as much.
+        assert!(close(right, [125.0, 115.0, 120.0]), "right {right:?}");
+    }
+
+    #[test]
     fn lens_pressure_jumps_average_each_phase_away_from_its_caps() {
         // A symmetric 120° lens on y = 0: caps of radius 0.2 centred at (0, ∓0.1). Each phase
         // holds its own pressure away from the caps and garbage within the band of them, which
@@ -508,6 +585,7 @@ mod tests {
             caps,
             flat: Line { point: Vec2::zeros(), direction: Vec2::new(1.0, 0.0) },
             angles: [[0.0; 3]; 2],
+            local_angles: [[0.0; 3]; 2],
             cap_points: [0, 0],
         };
         let band = 0.02;

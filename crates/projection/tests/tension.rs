@@ -48,7 +48,9 @@ fn static_drop_obeys_laplace_at_coarse_resolution() {
 fn lens_opens_symmetrically_towards_its_neumann_shape() {
     // 40², equal tensions, from the crude circle (D = 0.3) to t = 0.4: the transverse diameter
     // grows from 0.3 towards the theory (0.41) and the two junctions mirror each other.
-    // Measured: d = 0.347, angles (106.1°, 106.1°, 147.9°) at both junctions.
+    // Measured: d = 0.347, angles (106.1°, 106.1°, 147.9°) from the two caps' circles, and
+    // (122.8°, 122.8°, 114.4°) at each junction on its own (the opening caps are not circles
+    // yet: near the junctions they are already close to Neumann's 120°).
     let case = cases::lens(40, [1.0; 3]);
     let sim = run(&case, 0.4);
     let s = sim.state();
@@ -69,9 +71,16 @@ fn lens_opens_symmetrically_towards_its_neumann_shape() {
         .unwrap()
         .expect("a lens with two junctions");
     assert!(m.diameter > 0.32 && m.diameter < 0.42, "diameter {}", m.diameter);
+    // Measured at each junction on its own (the global caps' angles are equal at both by
+    // construction): the mirror image of the set-up gives mirror angles.
     for k in 0..3 {
-        let (a, b) = (m.angles[0][k].to_degrees(), m.angles[1][k].to_degrees());
-        assert!((a - b).abs() < 1.0, "junction angles differ: {:?} {:?}", m.angles[0], m.angles[1]);
+        let (a, b) = (m.local_angles[0][k].to_degrees(), m.local_angles[1][k].to_degrees());
+        assert!(
+            (a - b).abs() < 1.0,
+            "junction angles differ: {:?} {:?}",
+            m.local_angles[0],
+            m.local_angles[1]
+        );
     }
     // The lens angle has closed from 180° (a circle) towards 120°.
     assert!(m.angles[0][2].to_degrees() < 170.0, "{:?}", m.angles[0]);
