@@ -12,7 +12,8 @@
 //!   `target/validation/fig4_lens_diameter.png`, fig. 3 (|f| at t = 0.015 for both starts);
 //!   each lens runs to t = 5 and is measured as the mean over the last half time unit, with a
 //!   check that this mean no longer moves (see [`LENS_END`]);
-//! - `asymmetric`: the lens with γ = (1, 0.8, 0.8), measured alike;
+//! - `asymmetric`: the lenses with γ = (1, 0.8, 0.8) and (1, 0.8, 0.6) (top|bottom, top|lens,
+//!   bottom|lens; the second is not symmetric about the flat interface), measured alike;
 //! - `oscillation`: the mode-2 drop at μ = 0.05 and 0.025, period and damping against the exact
 //!   viscous normal mode (Lamb's period in the inviscid limit);
 //! - `figures`: figs. 3 and 4 again from lens runs made earlier (e.g. with `tripsph run`).
@@ -97,8 +98,8 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
     let setup = scene.build(Some(&source)).unwrap_or_else(|e| panic!("{e:?}"));
     let dir = root().join("target/validation").join(name);
     let start = std::time::Instant::now();
-    let mut runner = Runner::start(setup, &source.file, &dir, true, BuildInfo::default())
-        .unwrap_or_else(|e| panic!("{e}"));
+    let build = BuildInfo { version: env!("CARGO_PKG_VERSION").into(), commit: None };
+    let mut runner = Runner::start(setup, &source.file, &dir, true, build).unwrap_or_else(|e| panic!("{e}"));
     let summary = runner.run(&mut Quiet).unwrap_or_else(|e| panic!("{name}: {e}"));
     println!(
         "  [{name}: {} steps, {:.0} s wall, outputs in {}]",
@@ -380,6 +381,16 @@ fn asymmetric_study(r: &mut Report, fast: bool) {
     );
     let angles = NeumannAngles::new(1.0, 0.8, 0.8).expect("triangle").phase_angles().map(f64::to_degrees);
     lens_check(r, "γ = (1, 0.8, 0.8)", &t, 2.0, angles);
+    // A triple that is not symmetric about the flat interface: γ_12 : γ_13 : γ_23 = 5 : 4 : 3,
+    // a right angle inside the lens and caps of different radii.
+    println!("\nLens with γ = (1, 0.8, 0.6), {n}², crude start, t = {end}");
+    let (t, _) = run(
+        "lens-asymmetric.ron",
+        "lens-asymmetric-1-08-06",
+        &[format!("resolution={n}"), format!("end_time={end}"), "tension.bottom.lens=0.6".into()],
+    );
+    let angles = NeumannAngles::new(1.0, 0.8, 0.6).expect("triangle").phase_angles().map(f64::to_degrees);
+    lens_check(r, "γ = (1, 0.8, 0.6)", &t, 2.0, angles);
 }
 
 fn oscillation_study(r: &mut Report, fast: bool) {
