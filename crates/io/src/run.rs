@@ -39,6 +39,8 @@ pub mod files {
     pub const SERIES: &str = "particles";
     /// Pictures.
     pub const PNG: &str = "png";
+    /// Held by the one process that writes the folder; holds its process id.
+    pub const LOCK: &str = "run.lock";
 }
 
 /// Why a run could not start, continue or finish.
@@ -78,6 +80,20 @@ pub enum RunError {
         end: f64,
         /// The checkpoint's time.
         time: f64,
+    },
+    /// Another process is writing the folder.
+    #[error("{} is in use by process {pid} (its {}); wait for that run to end or stop it first. If no such process runs on this machine, delete the lock file", dir.display(), files::LOCK)]
+    Locked {
+        /// The folder.
+        dir: PathBuf,
+        /// The process id in the lock file.
+        pid: u32,
+    },
+    /// A read-only view ([`Runner::inspect`]) was asked to run.
+    #[error("{} was opened read-only (Runner::inspect); resume it to continue the run", dir.display())]
+    ReadOnly {
+        /// The folder.
+        dir: PathBuf,
     },
     /// Nothing to resume.
     #[error("{} has no {} to resume from: {reason}", dir.display(), files::CHECKPOINT)]
@@ -216,6 +232,66 @@ pub struct Runner {
     series: Option<VtuSeries>,
     schedule: Schedule,
     timings: StepTimings,
+    /// `None` for a read-only view; released when the runner is dropped.
+    lock: Option<RunLock>,
+}
+
+/// Exclusive use of a run folder by one writing process.
+///
+/// Why: two processes writing one folder (a `tripsph resume` started while the run still
+/// goes on, or a script that opens the run to read its state) would truncate each other's
+/// `diagnostics.csv` and checkpoint: the atomic replacement of a file leaves the other process
+/// appending to a file no longer in the folder, and its rows are lost. The lock is a file created
+/// exclusively, holding the process id; it goes when the runner is dropped. A lock left by a
+/// process that no longer exists (killed, crashed) is taken over; whether it exists is read
+/// from /proc, so elsewhere a stale lock has to be deleted by hand (the error says so).
+#[derive(Debug)]
+struct RunLock {
+    path: PathBuf,
+}
+
+impl RunLock {
+    fn acquire(dir: &Path) -> Result<Self, RunError> {
+        let path = dir.join(files::LOCK);
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut file) => {
+                    use std::io::Write;
+                    file.write_all(std::process::id().to_string().as_bytes())
+                        .map_err(|e| Error::io(&path, e))?;
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder =
+                        std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse::<u32>().ok());
+                    match holder {
+                        Some(pid) if process_may_exist(pid) => {
+                            return Err(RunError::Locked { dir: dir.to_path_buf(), pid });
+                        }
+                        // A stale lock (its process is gone) or an unreadable one.
+                        _ => {
+                            let _ = std::fs::remove_file(&path);
+                        }
+                    }
+                }
+                Err(e) => return Err(Error::io(&path, e).into()),
+            }
+        }
+        Err(RunError::Locked { dir: dir.to_path_buf(), pid: 0 })
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether process `pid` may still run: this process, or one listed in /proc; without /proc it
+/// cannot be told, and the lock is respected.
+fn process_may_exist(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    pid == std::process::id() || !proc.join("self").exists() || proc.join(pid.to_string()).exists()
 }
 
 fn boxed(e: SceneError) -> RunError {
@@ -232,10 +308,13 @@ impl Runner {
         force: bool,
         build: BuildInfo,
     ) -> Result<Self, RunError> {
+        if dir.join(files::MANIFEST).exists() && !force {
+            return Err(RunError::Exists { dir: dir.to_path_buf() });
+        }
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        // Before anything is removed: a run still writing the folder keeps it.
+        let lock = RunLock::acquire(dir)?;
         if dir.join(files::MANIFEST).exists() {
-            if !force {
-                return Err(RunError::Exists { dir: dir.to_path_buf() });
-            }
             // The earlier run's files go, so that nothing in the folder belongs to it: its
             // snapshots (other step numbers than this run's) and pictures included.
             for f in [files::CHECKPOINT, files::STATE, files::DIAGNOSTICS] {
@@ -251,7 +330,6 @@ impl Runner {
                 }
             }
         }
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         crate::write_atomic(dir.join(files::SCENE), setup.scene.to_ron().as_bytes())?;
         let columns = columns(&setup);
         let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
@@ -282,13 +360,14 @@ impl Runner {
             series,
             schedule,
             timings: StepTimings::default(),
+            lock: Some(lock),
         };
         run.write_manifest("running")?;
         Ok(run)
     }
 
     /// Continues the run in `dir` from its checkpoint; the result is bit-identical to a run that
-    /// was never interrupted.
+    /// was never interrupted. Refused while another process writes the folder.
     pub fn resume(dir: &Path, build: BuildInfo) -> Result<Self, RunError> {
         let (setup, schedule, source) = load_checkpoint(dir)?;
         Self::resumed(dir, build, setup, schedule, source)
@@ -320,6 +399,7 @@ impl Runner {
         schedule: Schedule,
         source: Source,
     ) -> Result<Self, RunError> {
+        let lock = RunLock::acquire(dir)?;
         let columns = columns(&setup);
         let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
         let (csv, rows) = CsvWriter::resume(dir.join(files::DIAGNOSTICS), &refs, schedule.diagnostics_rows)?;
@@ -339,6 +419,7 @@ impl Runner {
             series,
             schedule,
             timings: StepTimings::default(),
+            lock: Some(lock),
         };
         run.write_manifest("running")?;
         Ok(run)
@@ -356,6 +437,9 @@ impl Runner {
 
     /// Runs to the end time (or until the observer asks to stop).
     pub fn run(&mut self, observer: &mut dyn Observer) -> Result<Summary, RunError> {
+        if self.lock.is_none() {
+            return Err(RunError::ReadOnly { dir: self.dir.clone() });
+        }
         let start = Instant::now();
         let start_step = self.setup.simulation.state().step;
         let wall_before = self.schedule.wall_seconds;
@@ -893,7 +977,7 @@ pub fn render(dir: &Path, field: &str) -> Result<Vec<PathBuf>, RunError> {
             fields.join(", ")
         ))));
     }
-    let mut runner = Runner::resume_quietly(dir)?;
+    let mut runner = Runner::inspect(dir)?;
     runner.setup.scene.output.png_field = field.to_string();
     let snap = snapshot(&runner.setup)?;
     let out = dir.join(files::PNG);
@@ -913,7 +997,11 @@ pub fn render(dir: &Path, field: &str) -> Result<Vec<PathBuf>, RunError> {
 
 impl Runner {
     /// The run in `dir` as of its checkpoint, without touching its files (for rendering).
-    fn resume_quietly(dir: &Path) -> Result<Self, RunError> {
+    /// A read-only view of the run in `dir` at its last checkpoint: the simulation (to measure
+    /// its state), the setup and the diagnostics rows so far. Writes nothing and takes no lock,
+    /// so it may look at a run that another process is still writing; [`Runner::run`] refuses
+    /// it.
+    pub fn inspect(dir: &Path) -> Result<Self, RunError> {
         let (setup, schedule, source) = load_checkpoint(dir)?;
         let columns = columns(&setup);
         let text = std::fs::read_to_string(dir.join(files::DIAGNOSTICS)).unwrap_or_default();
@@ -934,6 +1022,7 @@ impl Runner {
             series: None,
             schedule,
             timings: StepTimings::default(),
+            lock: None,
         })
     }
 }

@@ -1,6 +1,7 @@
 //! Runs end to end through the library: a folder of valid results (VTU read back with vtkio, the
 //! PVD listing every snapshot, the CSV, PNGs, manifest), a run stopped mid-way and resumed ending
-//! bit-identical to an uninterrupted one, and an existing run not overwritten without `force`.
+//! bit-identical to an uninterrupted one, an existing run not overwritten without `force`, and
+//! one writer per folder (a lock) beside read-only views.
 
 use std::path::Path;
 use tripsph_io::run::{BuildInfo, Observer, Progress, RunError, Runner};
@@ -174,4 +175,55 @@ fn the_summary_says_when_a_figure_is_still_moving() {
     let change = lens.recent_change.expect("six rows a tenth");
     assert!(change > 1e-3, "the opening lens moved by {change:e} over the last tenth");
     assert!(lens.error() < 0.0, "the lens is still short of its equilibrium diameter");
+}
+
+#[test]
+fn one_writer_per_folder_and_a_read_only_view_that_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("lens");
+    let err = start(&dir, false).unwrap().run(&mut Quiet { stop_after: Some(13), steps: 0 }).unwrap_err();
+    assert!(matches!(err, RunError::Interrupted { .. }), "{err}");
+    assert!(!dir.join("run.lock").exists(), "the lock goes with the runner");
+    let listing = |d: &Path| {
+        let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(d)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.path().is_file())
+            .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap()))
+            .collect();
+        files.sort();
+        files
+    };
+    let before = listing(&dir);
+
+    // While one runner holds the folder, a second writer is refused before it touches a file.
+    let writer = Runner::resume(&dir, BuildInfo::default()).unwrap();
+    let err = Runner::resume(&dir, BuildInfo::default()).err().expect("the folder is in use");
+    assert!(matches!(err, RunError::Locked { pid, .. } if pid == std::process::id()), "{err}");
+    assert!(err.to_string().contains("run.lock"), "{err}");
+    assert!(matches!(start(&dir, true).err(), Some(RunError::Locked { .. })), "--force does not break in");
+    // A read-only view works alongside and cannot run.
+    let mut view = Runner::inspect(&dir).unwrap();
+    assert!(view.simulation().state().step > 0);
+    assert!(matches!(view.run(&mut Quiet { stop_after: None, steps: 0 }), Err(RunError::ReadOnly { .. })));
+    drop(writer);
+
+    // Apart from the manifest, which the writer's resume marked running, the folder is as the
+    // interrupted run left it: neither the refused writers nor the view changed a byte.
+    let after: Vec<(String, Vec<u8>)> =
+        listing(&dir).into_iter().filter(|(n, _)| n != "manifest.json").collect();
+    let before: Vec<(String, Vec<u8>)> = before.into_iter().filter(|(n, _)| n != "manifest.json").collect();
+    assert_eq!(
+        after.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        before.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    assert!(after == before, "files changed under a read-only view");
+
+    // A lock left by a process that no longer exists is taken over.
+    std::fs::write(dir.join("run.lock"), "4294967294").unwrap();
+    Runner::resume(&dir, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    assert!(!dir.join("run.lock").exists());
 }
