@@ -24,7 +24,8 @@ commands:
              name studies to run only those (kernels, operators, projection, capillary);
              arguments after -- go to each study's example, e.g.
              `cargo xtask validate capillary -- drop lens` (the capillary parts: drop, diamond,
-             lens, asymmetric, oscillation, figures; --fast for the coarse versions)
+             lens, asymmetric, oscillation, figures, --fast for the coarse versions; the
+             projection parts: taylor-green, poiseuille, rest, trade-offs)
   bench      run all criterion benchmarks and write target/bench-summary.md
              (extra arguments go to criterion, e.g. `cargo xtask bench -- neighbors`)
   tidy       check repository rules (every .rs file opens with a //! paragraph)

@@ -161,6 +161,16 @@ fn overrides_change_nested_fields_and_refuse_unknown_paths() {
         Err(SceneError::Override { help, .. }) => assert!(help.unwrap().contains("resolution")),
         other => panic!("{other:?}"),
     }
+    // Named structures (enum variants with fields) keep their name.
+    use tripsph_io::scene::{Shape, Shifting};
+    assert_eq!(
+        scene.set("solver.shifting=fickian(coefficient: 2.5)").unwrap().solver.shifting,
+        Shifting::Fickian { coefficient: 2.5 }
+    );
+    assert_eq!(scene.set("solver.shifting=xu()").unwrap().solver.shifting, Shifting::Xu { beta: 0.04 });
+    let moved = scene.set("regions.0.shape=circle(centre: (0.4, 0.5), radius: 0.1)").unwrap();
+    assert_eq!(moved.regions[0].shape, Shape::Circle { centre: (0.4, 0.5), radius: 0.1 });
+    assert!(scene.set("solver.shifting=fickian(coefficent: 2.5)").is_err(), "a misspelt field");
     assert!(scene.set("resolution=abc").is_err());
     assert!(scene.set("no_equals_sign").is_err());
     assert!(scene.set("phases.7.density=1").is_err());

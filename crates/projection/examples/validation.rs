@@ -2,7 +2,9 @@
 //! against its analytic value and goal, with pass or fail; exits non-zero if a goal is missed.
 //! Cases (../shared/reference/NOTES.md §3): Taylor–Green decay at Re = 100 (25², 50², 100², and
 //! the time-step factor table), Poiseuille flow at 40 across (steady profile and transient),
-//! fluids at rest under gravity (one fluid, and densities 1 and 1000).
+//! fluids at rest under gravity (one fluid, and densities 1 and 1000), and the speed–accuracy
+//! table of the numerical knobs. Name parts to run only those: taylor-green, poiseuille, rest,
+//! trade-offs.
 
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -138,8 +140,35 @@ fn verdict(ok: bool) -> &'static str {
 }
 
 fn main() {
+    // Parts to run (all without arguments), e.g. `cargo xtask validate projection -- trade-offs`.
+    const PARTS: [&str; 4] = ["taylor-green", "poiseuille", "rest", "trade-offs"];
+    let only: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(unknown) = only.iter().find(|a| !PARTS.contains(&a.as_str())) {
+        eprintln!("unknown projection study `{unknown}`; the parts are {}", PARTS.join(", "));
+        std::process::exit(2);
+    }
+    let wants = |part: &str| only.is_empty() || only.iter().any(|o| o == part);
     let mut all_ok = true;
+    if wants("taylor-green") {
+        all_ok &= taylor_green_study();
+    }
+    if wants("poiseuille") {
+        all_ok &= poiseuille_study();
+    }
+    if wants("rest") {
+        all_ok &= rest_study();
+    }
+    if wants("trade-offs") {
+        trade_offs();
+    }
+    if !all_ok {
+        std::process::exit(1);
+    }
+}
 
+/// Taylor–Green decay over three resolutions and three time-step factors; the goal at 100².
+fn taylor_green_study() -> bool {
+    let mut all_ok = true;
     println!("Taylor–Green vortex, Re = 100, periodic unit box: kinetic-energy decay rate against 16π²ν");
     println!(
         "  (quintic, h = 1.3Δx, implicit viscosity, Xu shifting; signed relative error of the fitted rate)"
@@ -164,7 +193,12 @@ fn main() {
         verdict(ok),
         orders.join(", ")
     );
+    all_ok
+}
 
+/// Poiseuille flow: the transient against the series solution and the steady profile.
+fn poiseuille_study() -> bool {
+    let mut all_ok = true;
     println!("\nPoiseuille flow, 40 particles across, u_max = 1, Re = 1, Δt = 0.0025 (implicit viscosity)");
     let (physics, mut numerics, state) = poiseuille(40, 0.5);
     numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
@@ -188,7 +222,12 @@ fn main() {
     let ok = steady <= 0.01;
     all_ok &= ok;
     println!("  steady (t = 1.5): L2 error {steady:.3e}; goal ≤ 1 %: {}", verdict(ok));
+    all_ok
+}
 
+/// Fluids at rest under gravity: one fluid, and densities 1 and 1000.
+fn rest_study() -> bool {
+    let mut all_ok = true;
     println!("\nFluids at rest in a closed box under gravity (0, −1), Neumann walls, 40², to t = 1");
     for heavy in [1.0, 1000.0] {
         let (physics, mut numerics, state) = stratified(40, heavy, 0.05);
@@ -211,10 +250,5 @@ fn main() {
             verdict(okp)
         );
     }
-
-    trade_offs();
-
-    if !all_ok {
-        std::process::exit(1);
-    }
+    all_ok
 }

@@ -199,7 +199,8 @@ impl Scene {
     }
 
     /// Applies `path.to.field=value` (the CLI's `--set`). The value is RON (`200`, `0.8`,
-    /// `wendland_c2`, `(0.0, -1.0)`, `"lens"`); a bare word is taken as a name. Map keys are
+    /// `wendland_c2`, `(0.0, -1.0)`, `"lens"`, `fickian(coefficient: 2.0)`); a bare word is
+    /// taken as a name. Map keys are
     /// created as needed, so `tension.top.lens=0.8` adds a pair.
     pub fn set(&self, argument: &str) -> Result<Self, SceneError> {
         let err = |message: String, help: Option<String>| SceneError::Override {
@@ -278,10 +279,31 @@ fn parse_value(text: &str) -> Result<serde_json::Value, String> {
     if word && !matches!(text, "true" | "false") {
         return Ok(serde_json::Value::String(text.to_string()));
     }
+    // A named structure, `fickian(coefficient: 2.0)` or `circle(centre: (0.5, 0.5), radius: 0.2)`:
+    // RON read into a plain value would drop the name, which is the enum variant, so it is
+    // kept as the externally tagged form {name: fields} that the scene's enums deserialise.
+    if let Some(open) = text.find('(')
+        && open > 0
+        && text.ends_with(')')
+        && text[..open].chars().next().is_some_and(char::is_alphabetic)
+        && text[..open].chars().all(|c| c.is_alphanumeric() || c == '_')
+    {
+        let fields = &text[open..];
+        let inner = if fields == "()" {
+            Ok(serde_json::Value::Object(Default::default()))
+        } else {
+            options().from_str::<serde_json::Value>(fields)
+        };
+        if let Ok(inner) = inner {
+            let mut tagged = serde_json::Map::new();
+            tagged.insert(text[..open].to_string(), inner);
+            return Ok(serde_json::Value::Object(tagged));
+        }
+    }
     if let Ok(v) = options().from_str::<serde_json::Value>(text) {
         return Ok(v);
     }
-    Err(format!("`{text}` is not a value (numbers, names, \"strings\" and (tuples) are)"))
+    Err(format!("`{text}` is not a value (numbers, names, \"strings\", (tuples) and name(field: value) are)"))
 }
 
 #[cfg(test)]
