@@ -859,7 +859,7 @@ impl Simulation {
         let max_speed = s.velocity[..nf].iter().map(|v| v.norm()).fold(0.0, f64::max);
         if max_speed * dt > h {
             return Err(diverged(format!(
-                "particles moved {:.2} smoothing lengths in one step (max|v| = {max_speed:.3e}, Δt = {dt:.3e}); the time step is above the stability limit: lower the advection factor or the fixed Δt",
+                "particles moved {:.2} smoothing lengths in one step (max|v| = {max_speed:.3e}, Δt = {dt:.3e}); the time step is above the stability limit: lower the advection factor or the fixed Δt. If Δt was well inside its limits, the discretisation is unstable instead: a kernel with too few neighbours for its h (e.g. Wendland C4 at h = 1.3Δx) needs a larger h_over_dx",
                 max_speed * dt / h
             )));
         }
