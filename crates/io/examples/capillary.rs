@@ -10,7 +10,7 @@
 //! - `lens`: the lens from the diamond's relaxed circle and from the crude circle (diameter and
 //!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
 //!   `target/validation/fig4_lens_diameter.png`, fig. 3 (|f| at t = 0.015 for both starts);
-//!   each lens runs to t = 5 and is measured as the mean over the last half time unit, with a
+//!   each lens runs to t = 7 and is measured as the mean over the last half time unit, with a
 //!   check that this mean no longer moves (see [`LENS_END`]);
 //! - `asymmetric`: the lenses with γ = (1, 0.8, 0.8) and (1, 0.8, 0.6) (top|bottom, top|lens,
 //!   bottom|lens; the second is not symmetric about the flat interface), measured alike;
@@ -226,7 +226,10 @@ fn diamond_study(r: &mut Report, fast: bool) -> PathBuf {
 /// t = 4. So t = 2 measured the transient, not the equilibrium. At 100² with the default
 /// density invariance a void opens at the junctions of the equal-tension lens from t ≈ 3.7 on
 /// and its diameter swings by ±0.3 % (see the README): the settled check below reports that.
-const LENS_END: f64 = 5.0;
+/// The relaxed start creeps longer than t = 5: at 100² its half-unit means are −0.62, −0.54,
+/// −0.52, −0.48, −0.42 and −0.43 % over [4, 4.5] … [6.5, 7], so it runs to t = 7 (the creep of
+/// 0.08 % per half unit at t = 5 passed the settled check and still moved the figure by 0.1 %).
+const LENS_END: f64 = 7.0;
 
 /// The window over which a settled lens is averaged: after the creep, particle rearrangements
 /// near the junctions move the measured diameter by ±0.2 % from one output to the next.
