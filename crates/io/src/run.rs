@@ -349,7 +349,7 @@ impl Runner {
             diagnostics_rows: 0,
             wall_seconds: 0.0,
         };
-        let run = Self {
+        Ok(Self {
             setup,
             scene_file: scene_file.to_string(),
             dir: dir.to_path_buf(),
@@ -361,9 +361,7 @@ impl Runner {
             schedule,
             timings: StepTimings::default(),
             lock: Some(lock),
-        };
-        run.write_manifest("running")?;
-        Ok(run)
+        })
     }
 
     /// Continues the run in `dir` from its checkpoint; the result is bit-identical to a run that
@@ -408,7 +406,7 @@ impl Runner {
         } else {
             None
         };
-        let run = Self {
+        Ok(Self {
             setup,
             scene_file: source.file,
             dir: dir.to_path_buf(),
@@ -420,9 +418,7 @@ impl Runner {
             schedule,
             timings: StepTimings::default(),
             lock: Some(lock),
-        };
-        run.write_manifest("running")?;
-        Ok(run)
+        })
     }
 
     /// The simulation.
@@ -440,6 +436,9 @@ impl Runner {
         if self.lock.is_none() {
             return Err(RunError::ReadOnly { dir: self.dir.clone() });
         }
+        // Marked running only now: a runner built and dropped without running (a script that
+        // changed its mind) leaves a finished run's manifest as it was.
+        self.write_manifest("running")?;
         let start = Instant::now();
         let start_step = self.setup.simulation.state().step;
         let wall_before = self.schedule.wall_seconds;

@@ -208,16 +208,14 @@ fn one_writer_per_folder_and_a_read_only_view_that_writes_nothing() {
     assert!(matches!(view.run(&mut Quiet { stop_after: None, steps: 0 }), Err(RunError::ReadOnly { .. })));
     drop(writer);
 
-    // Apart from the manifest, which the writer's resume marked running, the folder is as the
-    // interrupted run left it: neither the refused writers nor the view changed a byte.
-    let after: Vec<(String, Vec<u8>)> =
-        listing(&dir).into_iter().filter(|(n, _)| n != "manifest.json").collect();
-    let before: Vec<(String, Vec<u8>)> = before.into_iter().filter(|(n, _)| n != "manifest.json").collect();
+    // The folder is as the interrupted run left it, manifest included: neither the refused
+    // writers, nor the view, nor the writer dropped without running changed a byte.
+    let after = listing(&dir);
     assert_eq!(
         after.iter().map(|f| &f.0).collect::<Vec<_>>(),
         before.iter().map(|f| &f.0).collect::<Vec<_>>()
     );
-    assert!(after == before, "files changed under a read-only view");
+    assert!(after == before, "files changed without a run");
 
     // A lock left by a process that no longer exists is taken over.
     std::fs::write(dir.join("run.lock"), "4294967294").unwrap();
