@@ -26,7 +26,7 @@
 use rayon::prelude::*;
 
 use super::parallel::{CHUNK, CsrView, residual_view};
-use super::precond::{SetupError, jacobi_setup};
+use super::precond::{SetupError, jacobi_setup, jacobi_setup_unsorted};
 
 /// A coupling −a_ij counts as strong when it is at least this fraction of the row's strongest.
 const STRENGTH: f64 = 0.25;
@@ -140,7 +140,7 @@ impl Amg {
             if self.coarse.is_empty() {
                 jacobi_setup(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
             } else {
-                inverse_diagonal(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
+                jacobi_setup_unsorted(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
             }
             // Two passes of pairwise matching: level → pairs → aggregates of about four.
             let first = self.coarse.is_empty();
@@ -167,7 +167,7 @@ impl Amg {
             // Coarsening stalled on a large level: a dense LU would cost too much, so that
             // level is smoothed instead (the cycle still converges, only more slowly).
             self.lu.clear();
-            inverse_diagonal(coarsest, JACOBI_WEIGHT, &mut self.coarsest_smoother)?;
+            jacobi_setup_unsorted(coarsest, JACOBI_WEIGHT, &mut self.coarsest_smoother)?;
         } else {
             self.lu.factor(coarsest)?;
         }
@@ -288,7 +288,7 @@ const GALERKIN_ROWS: usize = 256;
 /// ascending member and column order, so the result does not depend on the thread count. A
 /// row's columns are kept in the order they are first met, not sorted: the setup runs every step,
 /// sorting every coarse row was a visible part of it, and nothing downstream needs the order
-/// (the diagonal is found by a scan, see [`inverse_diagonal`]; the dense LU and the matching do
+/// (the diagonal is found by a scan, see `jacobi_setup_unsorted`; the dense LU and the matching do
 /// not care).
 fn galerkin(a: CsrView<'_>, transfer: &Transfer, n_coarse: usize, out: &mut Csr) {
     let blocks: Vec<(Vec<usize>, Vec<usize>, Vec<f64>)> = (0..n_coarse.div_ceil(GALERKIN_ROWS))
@@ -341,26 +341,6 @@ fn galerkin(a: CsrView<'_>, transfer: &Transfer, n_coarse: usize, out: &mut Csr)
         out.indices.extend_from_slice(&indices);
         out.data.extend_from_slice(&data);
     }
-}
-
-/// ω / a_ii of each row of a coarse level, whose columns are not sorted; fails like
-/// [`jacobi_setup`] on a zero, missing or non-finite diagonal.
-fn inverse_diagonal(a: CsrView<'_>, weight: f64, out: &mut Vec<f64>) -> Result<(), SetupError> {
-    out.clear();
-    out.reserve(a.n_rows);
-    for i in 0..a.n_rows {
-        let range = a.row_range(i);
-        let aii =
-            a.indices[range.clone()].iter().position(|&j| j == i).map_or(0.0, |k| a.data[range.start + k]);
-        if !aii.is_finite() {
-            return Err(SetupError::NonFinite);
-        }
-        if aii == 0.0 {
-            return Err(SetupError::ZeroPivot);
-        }
-        out.push(weight / aii);
-    }
-    Ok(())
 }
 
 /// The coarsest level's solver: its LU, or a Jacobi smoother when it could not be factored.

@@ -123,27 +123,43 @@ fn find_diagonals(a: CsrView<'_>, diag: &mut Vec<usize>) -> Result<(), SetupErro
 }
 
 /// Jacobi: stores weight / a_ii (weight 1 for the preconditioner, the damping ω for the AMG
-/// smoother), failing on a zero, missing or non-finite diagonal.
+/// smoother), failing on a zero, missing or non-finite diagonal. Rows must have sorted columns.
 pub(crate) fn jacobi_setup(
     a: CsrView<'_>,
     weight: f64,
     inverse_diagonal: &mut Vec<f64>,
 ) -> Result<(), SetupError> {
-    inverse_diagonal.clear();
-    inverse_diagonal.reserve(a.n_rows);
+    weighted_inverse_diagonal(a, weight, inverse_diagonal, |columns, i| columns.binary_search(&i).ok())
+}
+
+/// [`jacobi_setup`] for rows whose columns are in no particular order (the AMG's coarse levels).
+pub(crate) fn jacobi_setup_unsorted(
+    a: CsrView<'_>,
+    weight: f64,
+    inverse_diagonal: &mut Vec<f64>,
+) -> Result<(), SetupError> {
+    weighted_inverse_diagonal(a, weight, inverse_diagonal, |columns, i| columns.iter().position(|&j| j == i))
+}
+
+/// weight / a_ii with the diagonal's place in row i found by `find(columns of row i, i)`.
+fn weighted_inverse_diagonal(
+    a: CsrView<'_>,
+    weight: f64,
+    out: &mut Vec<f64>,
+    find: impl Fn(&[usize], usize) -> Option<usize>,
+) -> Result<(), SetupError> {
+    out.clear();
+    out.reserve(a.n_rows);
     for i in 0..a.n_rows {
         let range = a.row_range(i);
-        let aii = match a.indices[range.clone()].binary_search(&i) {
-            Ok(k) => a.data[range.start + k],
-            Err(_) => 0.0,
-        };
+        let aii = find(&a.indices[range.clone()], i).map_or(0.0, |k| a.data[range.start + k]);
         if !aii.is_finite() {
             return Err(SetupError::NonFinite);
         }
         if aii == 0.0 {
             return Err(SetupError::ZeroPivot);
         }
-        inverse_diagonal.push(weight / aii);
+        out.push(weight / aii);
     }
     Ok(())
 }
