@@ -247,6 +247,12 @@ fn window_mean(t: &[f64], y: &[f64], from: f64, to: f64) -> f64 {
     sel.iter().sum::<f64>() / sel.len() as f64
 }
 
+/// How far a measured angle is from theory; an angle that could not be measured (NaN) misses by
+/// infinitely much, since `f64::max` would otherwise drop it and let the check pass.
+fn angle_miss(got: f64, theory: f64) -> f64 {
+    if got.is_finite() { (got - theory).abs() } else { f64::INFINITY }
+}
+
 fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3]) {
     let time = t.col("time");
     let end = *time.last().unwrap_or(&f64::NAN);
@@ -269,7 +275,7 @@ fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3
         Some(err.abs() <= goal),
     );
     let got = [last("phi_top"), last("phi_bottom"), last("phi_lens")];
-    let worst = got.iter().zip(angles).map(|(g, a)| (g - a).abs()).fold(0.0, f64::max);
+    let worst = got.iter().zip(angles).map(|(g, a)| angle_miss(*g, a)).fold(0.0, f64::max);
     r.check(
         &format!("{label}: angles top/bottom/lens"),
         format!("{:.1}° {:.1}° {:.1}°", got[0], got[1], got[2]),
@@ -280,14 +286,22 @@ fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3
         [last(&format!("phi_{k}_top")), last(&format!("phi_{k}_bottom")), last(&format!("phi_{k}_lens"))]
     };
     let (left, right) = (side("left"), side("right"));
+    // The caps' circles give the same angles at both junctions by construction; each junction's
+    // own tangents can show a lens that is lopsided or not yet circular, so they face the goal too.
+    let worst_local = left
+        .iter()
+        .chain(&right)
+        .zip(angles.iter().chain(&angles))
+        .map(|(g, a)| angle_miss(*g, *a))
+        .fold(0.0, f64::max);
     r.check(
         &format!("{label}: angles at each junction on its own, left; right"),
         format!(
             "{:.1}° {:.1}° {:.1}°; {:.1}° {:.1}° {:.1}°",
             left[0], left[1], left[2], right[0], right[1], right[2]
         ),
-        "",
-        None,
+        "±2° at both",
+        Some(worst_local <= 2.0),
     );
     // Laplace across each cap with its fitted radius, and no jump across the flat interface
     // (no goal: the jumps of a lens are not among the paper's figures).
