@@ -206,11 +206,15 @@ fn the_incremental_projection_settings_reach_the_simulation() {
 }
 
 #[test]
-fn the_curvature_smoothing_reaches_the_force_model() {
+fn the_curvature_smoothing_and_extension_reach_the_force_model() {
     let smoothing =
         |text: &str| build(text).unwrap().tension.expect("tension").csf().params().smooth_curvature;
     assert!(!smoothing(DROP));
     assert!(smoothing(&DROP.replace("end_time: 0.1,", "end_time: 0.1, csf: (smooth_curvature: true),")));
+    let extension =
+        |text: &str| build(text).unwrap().tension.expect("tension").csf().params().extend_curvature;
+    assert!(!extension(DROP));
+    assert!(extension(&DROP.replace("end_time: 0.1,", "end_time: 0.1, csf: (extend_curvature: true),")));
 }
 
 #[test]

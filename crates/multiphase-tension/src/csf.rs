@@ -41,6 +41,17 @@ pub struct CsfParams {
     /// error inwards. Over long runs it does help (50², t = 10: max|v| 4.6e-4 against 6.1e-3
     /// with the plain projection, 2.8e-4 with the incremental one; the README's table).
     pub smooth_curvature: bool,
+    /// Give each particle whose normal is not reliable the |∇C̃|-weighted mean curvature of its
+    /// reliable neighbours, so that the force γκ∇C̃ covers the whole support of ∇C̃ instead of
+    /// stopping at the filter's edge. Why: with κ cut to zero there, the force is no longer the
+    /// discrete gradient of γκC̃ even for an exactly constant κ, and the projection cannot
+    /// balance it; on the static drop with κ held at 1/R the spurious currents fell from
+    /// 2.3e-4 (cut, fastest particles at the band's edges, r − R = ±3.4Δx) to 9.5e-6
+    /// (κ everywhere), 50², t = 1. Particles with no reliable neighbour keep κ = 0; |∇C̃| there
+    /// is below 1e-4 of its peak. Off by default: with the computed curvature the currents are
+    /// set by κ's own error along the interface and did not fall (README), while the Laplace
+    /// jump of the 100² drop moved from −0.21 % to +0.46 %.
+    pub extend_curvature: bool,
     /// How ∇·n̂ is summed over the reliable neighbours.
     pub curvature: CurvatureForm,
 }
@@ -62,6 +73,7 @@ impl Default for CsfParams {
             normal_threshold: 0.01,
             interface_curvature: false,
             smooth_curvature: false,
+            extend_curvature: false,
             curvature: CurvatureForm::Corrected,
         }
     }
@@ -187,7 +199,18 @@ impl Csf {
                 kappa = disc.map_rows(|i| to_interface(kappa[i], smooth[i], grad[i].norm()));
             }
             if self.params.smooth_curvature {
-                kappa = disc.map_rows(|i| band_average(disc, &normal, &grad, &kappa, i));
+                kappa = disc.map_rows(|i| {
+                    if normal[i].is_some() { reliable_mean(disc, &normal, &grad, &kappa, i) } else { 0.0 }
+                });
+            }
+            if self.params.extend_curvature {
+                kappa = disc.map_rows(|i| {
+                    if normal[i].is_some() {
+                        kappa[i]
+                    } else {
+                        reliable_mean(disc, &normal, &grad, &kappa, i)
+                    }
+                });
             }
             for i in 0..nf {
                 out.force[i] += grad[i] * (weight * kappa[i]);
@@ -252,19 +275,17 @@ fn to_interface(kappa: f64, c: f64, g: f64) -> f64 {
     kappa / (1.0 - ks)
 }
 
-/// Σ_j κ_j |∇C̃_j| W_ij V_j / Σ_j |∇C̃_j| W_ij V_j over i and its reliable fluid neighbours.
-fn band_average(
+/// Σ_j κ_j |∇C̃_j| W_ij V_j / Σ_j |∇C̃_j| W_ij V_j over the reliable particles among i and its
+/// fluid neighbours; zero if there are none.
+fn reliable_mean(
     disc: &Discretisation<'_>,
     normal: &[Option<Vec2>],
     grad: &[Vec2],
     kappa: &[f64],
     i: usize,
 ) -> f64 {
-    if normal[i].is_none() {
-        return 0.0;
-    }
     let nf = disc.n_updated;
-    let w0 = grad[i].norm() * disc.volumes[i] * disc.pairs.w_self;
+    let w0 = if normal[i].is_some() { grad[i].norm() * disc.volumes[i] * disc.pairs.w_self } else { 0.0 };
     let (mut acc, mut norm) = (kappa[i] * w0, w0);
     for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
         let j = j as usize;
@@ -274,7 +295,7 @@ fn band_average(
             norm += w;
         }
     }
-    acc / norm
+    if norm > 0.0 { acc / norm } else { 0.0 }
 }
 
 /// The determinant below which the correction tensor over the reliable neighbours counts as

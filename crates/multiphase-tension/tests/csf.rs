@@ -202,3 +202,59 @@ fn the_smoothed_colour_contour_lies_inside_a_circle_by_half_the_kernel_line_mome
         );
     }
 }
+
+#[test]
+fn the_extended_curvature_carries_the_force_over_the_whole_colour_gradient() {
+    // The reliable-normal filter (|∇C̃| > ε/h) cuts the band where the colour gradient is still
+    // a few per cent of its peak; with κ = 0 beyond, γκ∇C̃ is not the gradient of γκC̃ there and
+    // the projection cannot balance it (see `CsfParams::extend_curvature`). Extended, every
+    // particle within one support of the band carries a curvature taken from the band itself.
+    let l = Lattice::new(80, 0.0);
+    let phase = drop_phases(&l, 0.25, 1, |_| 0);
+    let cut = l.force(&unit_two_phase(), &phase);
+    let params = CsfParams { extend_curvature: true, ..CsfParams::default() };
+    let table = TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap();
+    let ext = l.force(&Csf::new(table, params).unwrap(), &phase);
+    let g = &cut.gradient[0];
+    let peak = max_norm(g);
+    let (kc, ke) = (&cut.curvature[0], &ext.curvature[0]);
+    let band: Vec<f64> = kc.iter().copied().filter(|&k| k != 0.0).collect();
+    let (lo, hi) = band.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &k| (lo.min(k), hi.max(k)));
+    let mut uncovered = [0usize; 2];
+    let mut outside_band = 0;
+    for i in 0..kc.len() {
+        if g[i].norm() > 1e-3 * peak {
+            uncovered[0] += usize::from(kc[i] == 0.0);
+            uncovered[1] += usize::from(ke[i] == 0.0);
+        }
+        if kc[i] != 0.0 {
+            assert_eq!(kc[i], ke[i], "the band keeps its own curvature");
+        } else if ke[i] != 0.0 {
+            outside_band += 1;
+            assert!(
+                (lo..=hi).contains(&ke[i]),
+                "an extended κ is a mean of the band's: {} ∉ [{lo}, {hi}]",
+                ke[i]
+            );
+        }
+    }
+    // Measured on this lattice: 268 particles uncovered by the cut, 868 given a curvature.
+    assert!(uncovered[0] > 100 && outside_band > uncovered[0], "the filter cuts the band: {uncovered:?}");
+    assert_eq!(uncovered[1], 0, "{uncovered:?}");
+    // The force integrated across the band is the pressure jump; the cut loses the tails.
+    let dx2 = 1.0 / (80.0 * 80.0);
+    let jump = |f: &InterfaceFields| {
+        let mut s = 0.0;
+        for (p, fi) in l.positions.iter().zip(&f.force) {
+            let d = p - Vec2::new(0.5, 0.5);
+            s -= fi.dot(&(d / d.norm())) * dx2 / (2.0 * std::f64::consts::PI * d.norm());
+        }
+        s
+    };
+    let area = phase.iter().filter(|&&p| p == 1).count() as f64 * dx2;
+    let expected = 1.0 / (area / std::f64::consts::PI).sqrt();
+    // Measured −0.42 % cut and +0.24 % extended at R/Δx = 20 (the rest is the band's spread in
+    // 1/r and the curvature error, as in `force_points_into_the_drop_with_laplace_magnitude`).
+    let (e_cut, e_ext) = (jump(&cut) / expected - 1.0, jump(&ext) / expected - 1.0);
+    assert!(e_ext.abs() < 0.01 && e_ext > e_cut, "cut {e_cut:+.4}, extended {e_ext:+.4}");
+}

@@ -646,6 +646,7 @@ impl Scene {
                     CurvatureSpec::Morris => CurvatureForm::Morris,
                 },
                 smooth_curvature: self.csf.smooth_curvature,
+                extend_curvature: self.csf.extend_curvature,
                 ..CsfParams::default()
             };
             if !finite_positive(params.normal_threshold) {

@@ -492,6 +492,10 @@ pub struct TensionSpec {
     /// (R/Δx = 20) the two together grew with the pure incremental form (β = 1); with the
     /// default `solver.incremental_weight` of 0.95 they decay (the README's 100² table).
     pub smooth_curvature: bool,
+    /// Carry the curvature from the reliable-normal band to its neighbours, so the force covers
+    /// the whole support of the smoothed colour's gradient (see `CsfParams::extend_curvature`).
+    /// Default false.
+    pub extend_curvature: bool,
 }
 
 /// The curvature forms a scene can choose.
@@ -507,7 +511,12 @@ pub enum CurvatureSpec {
 
 impl Default for TensionSpec {
     fn default() -> Self {
-        Self { normal_threshold: 0.01, curvature: CurvatureSpec::Corrected, smooth_curvature: false }
+        Self {
+            normal_threshold: 0.01,
+            curvature: CurvatureSpec::Corrected,
+            smooth_curvature: false,
+            extend_curvature: false,
+        }
     }
 }
 
