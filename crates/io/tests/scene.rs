@@ -275,3 +275,22 @@ proptest! {
         exercise(&text, false);
     }
 }
+
+#[test]
+fn a_hexagonal_scene_measures_its_fluid_against_the_hexagonal_lattice() {
+    use tripsph_projection::ReferenceLattice;
+    let square = build(DROP).unwrap();
+    assert_eq!(square.simulation.numerics().lattice, ReferenceLattice::Square);
+    let hex = build(&DROP.replace("resolution: 20,", "resolution: 20, lattice: hexagonal,")).unwrap();
+    let ReferenceLattice::Staggered { dx, dy } = hex.simulation.numerics().lattice else {
+        panic!("a hexagonal scene needs the staggered reference")
+    };
+    // The generator's rows: spacing and row distance as laid, one particle per dx·dy.
+    let s = hex.simulation.state();
+    let mut bottom: Vec<f64> =
+        (0..s.n_fluid).map(|i| s.position[i]).filter(|p| p.y < dy).map(|p| p.x).collect();
+    bottom.sort_by(f64::total_cmp);
+    assert!((bottom[1] - bottom[0] - dx).abs() < 1e-12, "{bottom:?} vs {dx}");
+    assert!((s.n_fluid as f64 * dx * dy - 1.0).abs() < 1e-9);
+    assert!((dy / dx - 3f64.sqrt() / 2.0).abs() < 0.02, "nearly regular: {dx} {dy}");
+}

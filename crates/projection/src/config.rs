@@ -11,7 +11,7 @@ use crate::walls::{PressureCondition, SlipCondition, WallSides};
 use serde::{Deserialize, Serialize};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::{PressureLaplacianForm, Vec2};
-use tripsph_sph_kernels::KernelKind;
+use tripsph_sph_kernels::{Kernel, KernelKind};
 
 /// What is being simulated.
 #[derive(Clone, Debug, PartialEq)]
@@ -263,6 +263,66 @@ pub struct Numerics {
     /// Reorder fluid particles by cell every this many steps, and once at set-up (cache locality
     /// as particles mix); `None` never reorders.
     pub reorder_every: Option<u64>,
+    /// The lattice the fluid was laid on: its number density ψ₀ is what the density invariance
+    /// (`pressure.density_invariance`) pulls ψ back to.
+    pub lattice: ReferenceLattice,
+}
+
+/// The particle lattice whose number density is the fluid's reference ψ₀.
+///
+/// Why it matters: the kernel summed over a lattice is 1/(cell area) only to a few parts in
+/// 10⁴, and differently for each lattice (quintic spline, h = 1.3Δx: −4.5e-5 on the square
+/// lattice, +1.3e-4 on the hexagonal one). Measured against the wrong lattice, a fluid at rest
+/// looks compressed everywhere, and the density invariance turns that into a uniform source
+/// α·1.8e-4/Δt that grows as Δt shrinks.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum ReferenceLattice {
+    /// Square, spacing `Numerics::dx`.
+    #[default]
+    Square,
+    /// Rows `dy` apart, particles `dx` apart along a row, each row shifted by `dx`/2 against the
+    /// one below: the hexagonal lattice when dy = dx·√3/2.
+    Staggered {
+        /// Spacing along a row.
+        dx: f64,
+        /// Distance between rows.
+        dy: f64,
+    },
+}
+
+impl ReferenceLattice {
+    /// 1/(A ψ₀): the volume 1/ψ₀ that a particle whose support the lattice fills gets from the
+    /// kernel sum, relative to the lattice's cell area A (`dx` is the square lattice's spacing).
+    /// The sum runs in a fixed order, so every run gets the same bits.
+    pub fn volume_factor(&self, kernel: &Kernel, dx: f64) -> f64 {
+        let reach = kernel.support_radius();
+        match *self {
+            Self::Square => {
+                let m = (reach / dx).ceil() as i64;
+                let mut psi = 0.0;
+                for a in -m..=m {
+                    for b in -m..=m {
+                        psi += kernel.w(dx * ((a * a + b * b) as f64).sqrt());
+                    }
+                }
+                1.0 / (psi * dx * dx)
+            }
+            Self::Staggered { dx, dy } => {
+                let rows = (reach / dy).ceil() as i64;
+                let cols = (reach / dx).ceil() as i64 + 1;
+                let mut psi = 0.0;
+                for n in -rows..=rows {
+                    let y = n as f64 * dy;
+                    let shift = if n.rem_euclid(2) == 1 { 0.5 } else { 0.0 };
+                    for m in -cols..=cols {
+                        let x = (m as f64 + shift) * dx;
+                        psi += kernel.w((x * x + y * y).sqrt());
+                    }
+                }
+                1.0 / (psi * dx * dy)
+            }
+        }
+    }
 }
 
 impl Numerics {
@@ -278,6 +338,7 @@ impl Numerics {
             shifting: Some(ShiftingSettings::default()),
             time_step: TimeStepMode::default(),
             reorder_every: Some(25),
+            lattice: ReferenceLattice::Square,
         }
     }
 

@@ -33,8 +33,8 @@ mod viscosity;
 pub mod walls;
 
 pub use config::{
-    DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, PressureGradient, PressureSettings, ShiftingKind,
-    ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
+    DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, PressureGradient, PressureSettings, ReferenceLattice,
+    ShiftingKind, ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
 };
 pub use diagnostics::Integrals;
 pub use pair_density::PairDensity;

@@ -16,7 +16,7 @@
 //! viscous pass for inviscid phases, no interface force unless a model is handed in, no
 //! shifting unless asked for.
 
-use crate::config::{DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ViscosityMode};
+use crate::config::{DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ReferenceLattice, ViscosityMode};
 use crate::diagnostics::{Integrals, integrals};
 use crate::linear::{LinearSolver, Method, SolveError, SolveInfo};
 use crate::pair_density::{PairDensity, inverse_pair_density};
@@ -233,8 +233,11 @@ pub struct Simulation {
     /// Δt of the first step, to detect a collapsing adaptive step (a run blowing up slowly).
     first_dt: Option<f64>,
     /// 1/(Δx² ψ₀), ψ₀ the kernel summed over the infinite square lattice of spacing Δx: what
-    /// 1/ψ is, relative to Δx², for any particle whose support the lattice fills.
+    /// 1/ψ is, relative to Δx², for any particle whose support the lattice fills. The walls'
+    /// layers are square lattices.
     lattice_volume_factor: f64,
+    /// The same for the fluid's own lattice ([`Numerics::lattice`]), relative to its cell area.
+    fluid_volume_factor: f64,
 }
 
 impl Simulation {
@@ -307,7 +310,16 @@ impl Simulation {
             )));
         }
         let kernel = Kernel::new(numerics.kernel, numerics.h())?;
-        let lattice_volume_factor = lattice_volume_factor(&kernel, numerics.dx);
+        // The walls' layers are square lattices of spacing Δx, whatever the fluid's.
+        let lattice_volume_factor = ReferenceLattice::Square.volume_factor(&kernel, numerics.dx);
+        if let ReferenceLattice::Staggered { dx, dy } = numerics.lattice
+            && !(dx > 0.0 && dy > 0.0 && dx.is_finite() && dy.is_finite())
+        {
+            return Err(SetupError::InvalidNumerics(format!(
+                "the staggered reference lattice needs positive spacings, got dx = {dx}, dy = {dy}"
+            )));
+        }
+        let fluid_volume_factor = numerics.lattice.volume_factor(&kernel, numerics.dx);
         if state.n_wall() == 0 && physics.walls.any() {
             let layers = layers_for_support(kernel.support_radius(), numerics.dx);
             let walls = box_walls(physics.domain.min, physics.domain.max, numerics.dx, layers, physics.walls)
@@ -361,6 +373,7 @@ impl Simulation {
             volumes: Vec::new(),
             warnings,
             lattice_volume_factor,
+            fluid_volume_factor,
             first_dt: None,
         })
     }
@@ -739,7 +752,7 @@ impl Simulation {
             for (i, d) in div.iter_mut().enumerate() {
                 // ψ₀ is the lattice's number density (V₀ · lattice factor), which the fluid has
                 // at rest on the lattice; 1/Δx² would be a uniform source of 4.5e-5 α/Δt.
-                let v0 = self.state.reference_volume[i] * self.lattice_volume_factor;
+                let v0 = self.state.reference_volume[i] * self.fluid_volume_factor;
                 *d += alpha * (1.0 - v0 / self.volumes[i]) / dt;
             }
         }
@@ -899,19 +912,6 @@ fn set_wall_pressures(state: &mut ParticleState, physics: &Physics, walls: &Wall
         };
         state.pressure[nf + w] = p;
     }
-}
-
-/// 1/(Δx² Σ_{a,b∈ℤ} W(Δx √(a² + b²))): the number density of a full square lattice, relative to
-/// 1/Δx². Summed in a fixed order, so every run gets the same bits.
-fn lattice_volume_factor(kernel: &Kernel, dx: f64) -> f64 {
-    let m = (kernel.support_radius() / dx).ceil() as i64;
-    let mut psi = 0.0;
-    for a in -m..=m {
-        for b in -m..=m {
-            psi += kernel.w(dx * ((a * a + b * b) as f64).sqrt());
-        }
-    }
-    1.0 / (psi * dx * dx)
 }
 
 /// The part of the body force that walls hold up: its components along the non-periodic axes.

@@ -380,3 +380,35 @@ fn free_slip_walls_exert_no_shear() {
     let (lo, _, exact) = run(SlipCondition::NoSlip);
     assert!(lo < 0.5 * exact, "no-slip walls must slow the fluid next to them: {lo} vs {exact}");
 }
+
+#[test]
+fn the_reference_volume_factor_is_the_kernel_sum_of_its_own_lattice() {
+    // A periodic hexagonal lattice as the scenes lay it (40 × 46 in the unit box): every
+    // particle's 1/ψ is the staggered lattice's factor times its cell area, to round-off. The
+    // square lattice's factor is off by 1.8e-4 there (quintic, h = 1.3Δx: the kernel sums to
+    // 1/A within −4.5e-5 on the square lattice, +1.3e-4 on this one), which the density
+    // invariance would read as a uniform compression.
+    use tripsph_neighbor_search::{Domain, NeighborSearch};
+    use tripsph_operators::{PairTable, number_density};
+    use tripsph_sph_kernels::{Kernel, KernelKind};
+    let (nx, ny) = (40usize, 46usize);
+    let (ax, ay) = (1.0 / nx as f64, 1.0 / ny as f64);
+    let pos: Vec<Vec2> = (0..ny)
+        .flat_map(|j| {
+            let shift = if j % 2 == 0 { 0.25 } else { 0.75 };
+            (0..nx).map(move |i| Vec2::new((i as f64 + shift) * ax, (j as f64 + 0.5) * ay))
+        })
+        .collect();
+    let dx = 1.0 / 40.0;
+    let kernel = Kernel::new(KernelKind::QuinticSpline, 1.3 * dx).unwrap();
+    let domain = Domain::new([0.0, 0.0], [1.0, 1.0]).with_periodic([true, true]);
+    let lists = NeighborSearch::new(domain, kernel.support_radius()).unwrap().build(&pos).unwrap();
+    let pairs = PairTable::new(&pos, &domain, &lists, &kernel);
+    let psi = number_density(&lists, &pairs);
+    let own = ReferenceLattice::Staggered { dx: ax, dy: ay }.volume_factor(&kernel, dx) * ax * ay;
+    let square = ReferenceLattice::Square.volume_factor(&kernel, dx) * ax * ay;
+    let worst = psi.iter().map(|&p| (own * p - 1.0).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-12, "{worst:e}");
+    let off = square * psi[0] - 1.0;
+    assert!((1e-4..3e-4).contains(&off.abs()), "{off:e}");
+}

@@ -14,8 +14,8 @@ use tripsph_operators::Vec2;
 use tripsph_projection::linear::{Method, Preconditioner};
 use tripsph_projection::multiphase_tension::{CsfParams, CurvatureForm, TensionError, TensionTable};
 use tripsph_projection::{
-    Numerics, ParticleState, PhaseProperties, Physics, ShiftingKind, ShiftingSettings, Simulation,
-    SurfaceTension, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
+    Numerics, ParticleState, PhaseProperties, Physics, ReferenceLattice, ShiftingKind, ShiftingSettings,
+    Simulation, SurfaceTension, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
 };
 
 /// A diagnostic with its phases resolved to indices.
@@ -625,7 +625,17 @@ impl Scene {
             slip: self.walls.slip,
             wall_pressure: self.walls.pressure,
         };
-        let numerics = self.numerics(dx, &ctx)?;
+        let mut numerics = self.numerics(dx, &ctx)?;
+        // The reference lattice is the scene's, also on a restore, so a resumed run keeps the
+        // ψ₀ it started with. A state taken from an earlier run (`initial: run`) is measured
+        // against this scene's lattice.
+        numerics.lattice = match self.lattice {
+            Lattice::Square => ReferenceLattice::Square,
+            Lattice::Hexagonal => {
+                let (_, _, ax, ay) = hexagonal_spacing(&domain, dx);
+                ReferenceLattice::Staggered { dx: ax, dy: ay }
+            }
+        };
         let restored_first_dt = restored.as_ref().and_then(|r| r.1);
         let state = match restored {
             Some((state, _)) => state,
@@ -907,12 +917,19 @@ fn square_lattice(domain: &Domain, dx: f64) -> Vec<Vec2> {
 
 /// Rows a√3/2 apart, a chosen so that each particle holds Δx² of area, rounded to fill the box
 /// (an even row count, so a periodic y axis closes).
-fn hexagonal_lattice(domain: &Domain, dx: f64) -> (Vec<Vec2>, f64) {
+/// Particles per row and rows of the hexagonal lattice that fills the domain, and their
+/// spacings along a row and between rows (rounded to whole counts, an even number of rows so
+/// the stagger is periodic).
+fn hexagonal_spacing(domain: &Domain, dx: f64) -> (usize, usize, f64, f64) {
     let (lx, ly) = (domain.max[0] - domain.min[0], domain.max[1] - domain.min[1]);
     let a = dx * (2.0 / 3f64.sqrt()).sqrt();
     let nx = (lx / a).round().max(1.0) as usize;
     let ny = ((ly / (a * 3f64.sqrt() / 2.0) / 2.0).round().max(1.0) as usize) * 2;
-    let (ax, ay) = (lx / nx as f64, ly / ny as f64);
+    (nx, ny, lx / nx as f64, ly / ny as f64)
+}
+
+fn hexagonal_lattice(domain: &Domain, dx: f64) -> (Vec<Vec2>, f64) {
+    let (nx, ny, ax, ay) = hexagonal_spacing(domain, dx);
     let mut pts = Vec::with_capacity(nx * ny);
     for j in 0..ny {
         let shift = if j % 2 == 0 { 0.25 } else { 0.75 };

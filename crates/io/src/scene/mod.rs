@@ -188,7 +188,9 @@ pub enum Lattice {
     #[default]
     Square,
     /// Hexagonal (triangular) lattice with the same area per particle Δx², rows offset by half
-    /// a spacing; the row count is rounded so that the rows fill the height.
+    /// a spacing; the row count is rounded so that the rows fill the height. The density
+    /// invariance measures the fluid against this lattice's own number density; the walls stay
+    /// square layers, so the fluid next to them is less regular than on the square lattice.
     Hexagonal,
 }
 
