@@ -264,7 +264,7 @@ pub struct Numerics {
     /// as particles mix); `None` never reorders.
     pub reorder_every: Option<u64>,
     /// The lattice the fluid was laid on: its number density ψ₀ is what the density invariance
-    /// (`pressure.density_invariance`) pulls ψ back to.
+    /// (`pressure.density_invariance`) pulls ψ back to, and walls laid at set-up continue it.
     pub lattice: ReferenceLattice,
 }
 

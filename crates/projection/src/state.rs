@@ -112,6 +112,6 @@ impl ParticleState {
         self.velocity.extend(std::iter::repeat_n(Vec2::zeros(), walls.position.len()));
         self.pressure.extend(std::iter::repeat_n(0.0, walls.position.len()));
         self.wall_normal.extend_from_slice(&walls.normal);
-        self.reference_volume.extend(std::iter::repeat_n(walls.dx * walls.dx, walls.position.len()));
+        self.reference_volume.extend(std::iter::repeat_n(walls.cell_area, walls.position.len()));
     }
 }

@@ -25,7 +25,7 @@ use crate::shifting;
 use crate::state::ParticleState;
 use crate::timestep::{self, Limit, TimeStepLimits};
 use crate::viscosity;
-use crate::walls::{PressureCondition, WallStencils, box_walls, layers_for_support};
+use crate::walls::{PressureCondition, WallStencils, box_walls, layers_for_support, staggered_box_walls};
 use std::time::{Duration, Instant};
 use tripsph_neighbor_search::{NeighborList, NeighborSearch, SearchError};
 use tripsph_operators::{
@@ -232,12 +232,10 @@ pub struct Simulation {
     warnings: Vec<String>,
     /// Δt of the first step, to detect a collapsing adaptive step (a run blowing up slowly).
     first_dt: Option<f64>,
-    /// 1/(Δx² ψ₀), ψ₀ the kernel summed over the infinite square lattice of spacing Δx: what
-    /// 1/ψ is, relative to Δx², for any particle whose support the lattice fills. The walls'
-    /// layers are square lattices.
+    /// 1/(A ψ₀), ψ₀ the kernel summed over the fluid's infinite lattice ([`Numerics::lattice`])
+    /// and A its cell area: what 1/ψ is, relative to A, for any particle whose support the
+    /// lattice fills. The walls continue the same lattice.
     lattice_volume_factor: f64,
-    /// The same for the fluid's own lattice ([`Numerics::lattice`]), relative to its cell area.
-    fluid_volume_factor: f64,
 }
 
 impl Simulation {
@@ -310,8 +308,6 @@ impl Simulation {
             )));
         }
         let kernel = Kernel::new(numerics.kernel, numerics.h())?;
-        // The walls' layers are square lattices of spacing Δx, whatever the fluid's.
-        let lattice_volume_factor = ReferenceLattice::Square.volume_factor(&kernel, numerics.dx);
         if let ReferenceLattice::Staggered { dx, dy } = numerics.lattice
             && !(dx > 0.0 && dy > 0.0 && dx.is_finite() && dy.is_finite())
         {
@@ -319,11 +315,19 @@ impl Simulation {
                 "the staggered reference lattice needs positive spacings, got dx = {dx}, dy = {dy}"
             )));
         }
-        let fluid_volume_factor = numerics.lattice.volume_factor(&kernel, numerics.dx);
+        let lattice_volume_factor = numerics.lattice.volume_factor(&kernel, numerics.dx);
         if state.n_wall() == 0 && physics.walls.any() {
-            let layers = layers_for_support(kernel.support_radius(), numerics.dx);
-            let walls = box_walls(physics.domain.min, physics.domain.max, numerics.dx, layers, physics.walls)
-                .ok_or(SetupError::WallLattice { lengths: physics.domain.lengths(), dx: numerics.dx })?;
+            let (min, max) = (physics.domain.min, physics.domain.max);
+            let walls = match numerics.lattice {
+                ReferenceLattice::Square => {
+                    let layers = layers_for_support(kernel.support_radius(), numerics.dx);
+                    box_walls(min, max, numerics.dx, layers, physics.walls)
+                }
+                ReferenceLattice::Staggered { dx, dy } => {
+                    staggered_box_walls(min, max, dx, dy, kernel.support_radius(), physics.walls)
+                }
+            }
+            .ok_or(SetupError::WallLattice { lengths: physics.domain.lengths(), dx: numerics.dx })?;
             state.push_walls(&walls);
         }
         let search = NeighborSearch::new(physics.domain, kernel.support_radius())?;
@@ -373,7 +377,6 @@ impl Simulation {
             volumes: Vec::new(),
             warnings,
             lattice_volume_factor,
-            fluid_volume_factor,
             first_dt: None,
         })
     }
@@ -752,7 +755,7 @@ impl Simulation {
             for (i, d) in div.iter_mut().enumerate() {
                 // ψ₀ is the lattice's number density (V₀ · lattice factor), which the fluid has
                 // at rest on the lattice; 1/Δx² would be a uniform source of 4.5e-5 α/Δt.
-                let v0 = self.state.reference_volume[i] * self.fluid_volume_factor;
+                let v0 = self.state.reference_volume[i] * self.lattice_volume_factor;
                 *d += alpha * (1.0 - v0 / self.volumes[i]) / dt;
             }
         }

@@ -67,8 +67,10 @@ pub struct WallParticles {
     pub position: Vec<Vec2>,
     /// Inward unit normal (corners: the diagonal).
     pub normal: Vec<Vec2>,
-    /// Lattice spacing they were laid at.
+    /// Lattice spacing they were laid at (along a row, for a staggered lattice).
     pub dx: f64,
+    /// Area per particle of that lattice: each wall particle's reference volume.
+    pub cell_area: f64,
 }
 
 /// Number of wall layers needed for a kernel support radius at spacing `dx`.
@@ -95,7 +97,7 @@ pub fn box_walls(
     let nx = count(max[0] - min[0])?;
     let ny = count(max[1] - min[1])?;
     let l = layers as i64;
-    let mut walls = WallParticles { dx, ..Default::default() };
+    let mut walls = WallParticles { dx, cell_area: dx * dx, ..Default::default() };
     for j in -l..ny + l {
         for i in -l..nx + l {
             let (left, right, bottom, top) = (i < 0, i >= nx, j < 0, j >= ny);
@@ -114,6 +116,60 @@ pub fn box_walls(
                 f64::from(u8::from(bottom)) - f64::from(u8::from(top)),
             );
             walls.position.push(Vec2::new(min[0] + (i as f64 + 0.5) * dx, min[1] + (j as f64 + 0.5) * dx));
+            walls.normal.push(n.normalize());
+        }
+    }
+    Some(walls)
+}
+
+/// Lays wall particles outside the box `[min, max]` on the given sides, continuing the staggered
+/// fluid lattice of the scenes' hexagonal lattice: rows `dy` apart at min + (j + ½)dy, particles
+/// `dx` apart at min + (i + ¼)dx on even rows and (i + ¾)dx on odd ones. Walls that continue the
+/// fluid's own lattice give the fluid next to them the same kernel sum as in the bulk; square
+/// layers would not, and the density invariance would push a fluid at rest there (max|v|
+/// 1.5e-3 in a 50² box by t = 0.5). Deep enough for `support_radius` from the fluid particles
+/// nearest the walls. Returns `None` when the box is not a whole number of spacings across or
+/// the row count is odd (the stagger would not be periodic).
+pub fn staggered_box_walls(
+    min: [f64; 2],
+    max: [f64; 2],
+    dx: f64,
+    dy: f64,
+    support_radius: f64,
+    sides: WallSides,
+) -> Option<WallParticles> {
+    let count = |len: f64, d: f64| {
+        let n = (len / d).round();
+        ((len / d - n).abs() < 1e-6 && n >= 1.0).then_some(n as i64)
+    };
+    let nx = count(max[0] - min[0], dx)?;
+    let ny = count(max[1] - min[1], dy)?;
+    if ny % 2 != 0 {
+        return None;
+    }
+    // The fluid particles nearest the walls sit ¼dx and ½dy inside.
+    let lx = ((support_radius - 0.25 * dx) / dx).ceil().max(1.0) as i64;
+    let ly = ((support_radius - 0.5 * dy) / dy).ceil().max(1.0) as i64;
+    let mut walls = WallParticles { dx, cell_area: dx * dy, ..Default::default() };
+    for j in -ly..ny + ly {
+        let shift = if j.rem_euclid(2) == 0 { 0.25 } else { 0.75 };
+        for i in -lx..nx + lx {
+            let (left, right, bottom, top) = (i < 0, i >= nx, j < 0, j >= ny);
+            if (left && !sides.left)
+                || (right && !sides.right)
+                || (bottom && !sides.bottom)
+                || (top && !sides.top)
+            {
+                continue;
+            }
+            if !(left || right || bottom || top) {
+                continue;
+            }
+            let n = Vec2::new(
+                f64::from(u8::from(left)) - f64::from(u8::from(right)),
+                f64::from(u8::from(bottom)) - f64::from(u8::from(top)),
+            );
+            walls.position.push(Vec2::new(min[0] + (i as f64 + shift) * dx, min[1] + (j as f64 + 0.5) * dy));
             walls.normal.push(n.normalize());
         }
     }

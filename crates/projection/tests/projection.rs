@@ -412,3 +412,39 @@ fn the_reference_volume_factor_is_the_kernel_sum_of_its_own_lattice() {
     let off = square * psi[0] - 1.0;
     assert!((1e-4..3e-4).contains(&off.abs()), "{off:e}");
 }
+
+#[test]
+fn a_fluid_at_rest_on_the_hexagonal_lattice_stays_at_rest_between_walls() {
+    // Walls that continue the fluid's staggered lattice give the fluid next to them the bulk's
+    // kernel sum, so the density invariance has nothing to correct. Square wall layers, as laid
+    // before, pushed this box to max|v| = 1.5e-3 by t = 0.5 (50², α = 0.05). Round-off here.
+    let (nx, ny) = (40usize, 46usize);
+    let (ax, ay) = (1.0 / nx as f64, 1.0 / ny as f64);
+    let pos: Vec<Vec2> = (0..ny)
+        .flat_map(|j| {
+            let shift = if j % 2 == 0 { 0.25 } else { 0.75 };
+            (0..nx).map(move |i| Vec2::new((i as f64 + shift) * ax, (j as f64 + 0.5) * ay))
+        })
+        .collect();
+    let n = pos.len();
+    let mut state = ParticleState::fluid(pos, vec![Vec2::zeros(); n], vec![0; n], 1.0 / 40.0);
+    state.reference_volume.iter_mut().for_each(|v| *v = ax * ay);
+    let physics = Physics {
+        domain: tripsph_neighbor_search::Domain::new([0.0, 0.0], [1.0, 1.0]),
+        phases: vec![PhaseProperties { density: 1.0, viscosity: 0.01 }],
+        gravity: None,
+        walls: WallSides::ALL,
+        slip: SlipCondition::NoSlip,
+        wall_pressure: PressureCondition::Dirichlet,
+    };
+    let mut numerics = Numerics::with_spacing(1.0 / 40.0);
+    numerics.pressure.density_invariance = 0.05;
+    numerics.time_step = TimeStepMode::Fixed { dt: 2e-3 };
+    numerics.lattice = ReferenceLattice::Staggered { dx: ax, dy: ay };
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    let mut worst: f64 = 0.0;
+    for _ in 0..25 {
+        worst = worst.max(sim.step().unwrap().max_speed);
+    }
+    assert!(worst < 1e-10, "{worst:e}");
+}

@@ -189,8 +189,9 @@ pub enum Lattice {
     Square,
     /// Hexagonal (triangular) lattice with the same area per particle Δx², rows offset by half
     /// a spacing; the row count is rounded so that the rows fill the height. The density
-    /// invariance measures the fluid against this lattice's own number density; the walls stay
-    /// square layers, so the fluid next to them is less regular than on the square lattice.
+    /// invariance measures the fluid against this lattice's own number density, and the walls
+    /// continue the same lattice, so a fluid at rest stays at rest (to round-off) as on the
+    /// square one.
     Hexagonal,
 }
 
