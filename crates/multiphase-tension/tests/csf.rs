@@ -140,20 +140,31 @@ fn curvature_of_a_circle_converges() {
     assert!(e[1] < e[0] && e[2] < e[1], "not converging: {e:?}");
 }
 
+/// ∫ f·(−r̂) dA / (2πr) about the box's centre on an n² lattice of the unit box: the pressure
+/// jump the force holds up across a circle there.
+fn laplace_integral(l: &Lattice, f: &InterfaceFields) -> f64 {
+    let dx2 = 1.0 / l.positions.len() as f64;
+    let mut jump = 0.0;
+    for (p, fi) in l.positions.iter().zip(&f.force) {
+        let d = p - Vec2::new(0.5, 0.5);
+        jump -= fi.dot(&(d / d.norm())) * dx2 / (2.0 * std::f64::consts::PI * d.norm());
+    }
+    jump
+}
+
+/// γ/R for γ = 1 and the radius √(A/π) of the phase-1 particles painted on the n² lattice.
+fn painted_laplace(phase: &[u8], n: usize) -> f64 {
+    let area = phase.iter().filter(|&&p| p == 1).count() as f64 / (n * n) as f64;
+    1.0 / (area / std::f64::consts::PI).sqrt()
+}
+
 #[test]
 fn force_points_into_the_drop_with_laplace_magnitude() {
     // ∫ f·(−r̂) dA / (2πR) ≈ γ/R: the force integrated across the band is the pressure jump.
     let l = Lattice::new(80, 0.0);
     let phase = drop_phases(&l, 0.25, 1, |_| 0);
     let f = l.force(&unit_two_phase(), &phase);
-    let dx2 = 1.0 / (80.0 * 80.0);
-    let mut jump = 0.0;
-    for (p, fi) in l.positions.iter().zip(&f.force) {
-        let d = p - Vec2::new(0.5, 0.5);
-        jump -= fi.dot(&(d / d.norm())) * dx2 / (2.0 * std::f64::consts::PI * d.norm());
-    }
-    let area = phase.iter().filter(|&&p| p == 1).count() as f64 * dx2;
-    let expected = 1.0 / (area / std::f64::consts::PI).sqrt();
+    let (jump, expected) = (laplace_integral(&l, &f), painted_laplace(&phase, 80));
     // Measured −0.42 % at R/Δx = 20 (the curvature error and the band's spread in 1/r); 3 %
     // is the R/Δx = 10 curvature error with room, a sign or factor error fails it by far.
     assert!((jump / expected - 1.0).abs() < 0.03, "{jump} vs {expected}");
@@ -242,17 +253,8 @@ fn the_extended_curvature_carries_the_force_over_the_whole_colour_gradient() {
     assert!(uncovered[0] > 100 && outside_band > uncovered[0], "the filter cuts the band: {uncovered:?}");
     assert_eq!(uncovered[1], 0, "{uncovered:?}");
     // The force integrated across the band is the pressure jump; the cut loses the tails.
-    let dx2 = 1.0 / (80.0 * 80.0);
-    let jump = |f: &InterfaceFields| {
-        let mut s = 0.0;
-        for (p, fi) in l.positions.iter().zip(&f.force) {
-            let d = p - Vec2::new(0.5, 0.5);
-            s -= fi.dot(&(d / d.norm())) * dx2 / (2.0 * std::f64::consts::PI * d.norm());
-        }
-        s
-    };
-    let area = phase.iter().filter(|&&p| p == 1).count() as f64 * dx2;
-    let expected = 1.0 / (area / std::f64::consts::PI).sqrt();
+    let jump = |f: &InterfaceFields| laplace_integral(&l, f);
+    let expected = painted_laplace(&phase, 80);
     // Measured −0.42 % cut and +0.24 % extended at R/Δx = 20 (the rest is the band's spread in
     // 1/r and the curvature error, as in `force_points_into_the_drop_with_laplace_magnitude`).
     let (e_cut, e_ext) = (jump(&cut) / expected - 1.0, jump(&ext) / expected - 1.0);

@@ -100,26 +100,31 @@ pub fn box_walls(
     let mut walls = WallParticles { dx, cell_area: dx * dx, ..Default::default() };
     for j in -l..ny + l {
         for i in -l..nx + l {
-            let (left, right, bottom, top) = (i < 0, i >= nx, j < 0, j >= ny);
-            if (left && !sides.left)
-                || (right && !sides.right)
-                || (bottom && !sides.bottom)
-                || (top && !sides.top)
-            {
-                continue;
+            if let Some(n) = wall_normal(i, j, nx, ny, sides) {
+                walls
+                    .position
+                    .push(Vec2::new(min[0] + (i as f64 + 0.5) * dx, min[1] + (j as f64 + 0.5) * dx));
+                walls.normal.push(n);
             }
-            if !(left || right || bottom || top) {
-                continue;
-            }
-            let n = Vec2::new(
-                f64::from(u8::from(left)) - f64::from(u8::from(right)),
-                f64::from(u8::from(bottom)) - f64::from(u8::from(top)),
-            );
-            walls.position.push(Vec2::new(min[0] + (i as f64 + 0.5) * dx, min[1] + (j as f64 + 0.5) * dx));
-            walls.normal.push(n.normalize());
         }
     }
     Some(walls)
+}
+
+/// The inward unit normal of lattice site (i, j) of a box `nx` × `ny` sites wide if the site lies
+/// outside the box on a walled side (corners: the diagonal), else `None`.
+fn wall_normal(i: i64, j: i64, nx: i64, ny: i64, sides: WallSides) -> Option<Vec2> {
+    let (left, right, bottom, top) = (i < 0, i >= nx, j < 0, j >= ny);
+    let unwalled =
+        (left && !sides.left) || (right && !sides.right) || (bottom && !sides.bottom) || (top && !sides.top);
+    if unwalled || !(left || right || bottom || top) {
+        return None;
+    }
+    let n = Vec2::new(
+        f64::from(u8::from(left)) - f64::from(u8::from(right)),
+        f64::from(u8::from(bottom)) - f64::from(u8::from(top)),
+    );
+    Some(n.normalize())
 }
 
 /// Lays wall particles outside the box `[min, max]` on the given sides, continuing the staggered
@@ -154,23 +159,12 @@ pub fn staggered_box_walls(
     for j in -ly..ny + ly {
         let shift = if j.rem_euclid(2) == 0 { 0.25 } else { 0.75 };
         for i in -lx..nx + lx {
-            let (left, right, bottom, top) = (i < 0, i >= nx, j < 0, j >= ny);
-            if (left && !sides.left)
-                || (right && !sides.right)
-                || (bottom && !sides.bottom)
-                || (top && !sides.top)
-            {
-                continue;
+            if let Some(n) = wall_normal(i, j, nx, ny, sides) {
+                walls
+                    .position
+                    .push(Vec2::new(min[0] + (i as f64 + shift) * dx, min[1] + (j as f64 + 0.5) * dy));
+                walls.normal.push(n);
             }
-            if !(left || right || bottom || top) {
-                continue;
-            }
-            let n = Vec2::new(
-                f64::from(u8::from(left)) - f64::from(u8::from(right)),
-                f64::from(u8::from(bottom)) - f64::from(u8::from(top)),
-            );
-            walls.position.push(Vec2::new(min[0] + (i as f64 + shift) * dx, min[1] + (j as f64 + 0.5) * dy));
-            walls.normal.push(n.normalize());
         }
     }
     Some(walls)

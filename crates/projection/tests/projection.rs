@@ -381,6 +381,20 @@ fn free_slip_walls_exert_no_shear() {
     assert!(lo < 0.5 * exact, "no-slip walls must slow the fluid next to them: {lo} vs {exact}");
 }
 
+/// The unit box's hexagonal lattice as the scenes lay it at 40 particles across: 40 × 46
+/// particles, rows 1/46 apart, staggered by half of the 1/40 spacing; with both spacings.
+fn hexagonal_unit_box() -> (Vec<Vec2>, f64, f64) {
+    let (nx, ny) = (40usize, 46usize);
+    let (ax, ay) = (1.0 / nx as f64, 1.0 / ny as f64);
+    let pos = (0..ny)
+        .flat_map(|j| {
+            let shift = if j % 2 == 0 { 0.25 } else { 0.75 };
+            (0..nx).map(move |i| Vec2::new((i as f64 + shift) * ax, (j as f64 + 0.5) * ay))
+        })
+        .collect();
+    (pos, ax, ay)
+}
+
 #[test]
 fn the_reference_volume_factor_is_the_kernel_sum_of_its_own_lattice() {
     // A periodic hexagonal lattice as the scenes lay it (40 × 46 in the unit box): every
@@ -391,14 +405,7 @@ fn the_reference_volume_factor_is_the_kernel_sum_of_its_own_lattice() {
     use tripsph_neighbor_search::{Domain, NeighborSearch};
     use tripsph_operators::{PairTable, number_density};
     use tripsph_sph_kernels::{Kernel, KernelKind};
-    let (nx, ny) = (40usize, 46usize);
-    let (ax, ay) = (1.0 / nx as f64, 1.0 / ny as f64);
-    let pos: Vec<Vec2> = (0..ny)
-        .flat_map(|j| {
-            let shift = if j % 2 == 0 { 0.25 } else { 0.75 };
-            (0..nx).map(move |i| Vec2::new((i as f64 + shift) * ax, (j as f64 + 0.5) * ay))
-        })
-        .collect();
+    let (pos, ax, ay) = hexagonal_unit_box();
     let dx = 1.0 / 40.0;
     let kernel = Kernel::new(KernelKind::QuinticSpline, 1.3 * dx).unwrap();
     let domain = Domain::new([0.0, 0.0], [1.0, 1.0]).with_periodic([true, true]);
@@ -418,14 +425,7 @@ fn a_fluid_at_rest_on_the_hexagonal_lattice_stays_at_rest_between_walls() {
     // Walls that continue the fluid's staggered lattice give the fluid next to them the bulk's
     // kernel sum, so the density invariance has nothing to correct. Square wall layers, as laid
     // before, pushed this box to max|v| = 1.5e-3 by t = 0.5 (50², α = 0.05). Round-off here.
-    let (nx, ny) = (40usize, 46usize);
-    let (ax, ay) = (1.0 / nx as f64, 1.0 / ny as f64);
-    let pos: Vec<Vec2> = (0..ny)
-        .flat_map(|j| {
-            let shift = if j % 2 == 0 { 0.25 } else { 0.75 };
-            (0..nx).map(move |i| Vec2::new((i as f64 + shift) * ax, (j as f64 + 0.5) * ay))
-        })
-        .collect();
+    let (pos, ax, ay) = hexagonal_unit_box();
     let n = pos.len();
     let mut state = ParticleState::fluid(pos, vec![Vec2::zeros(); n], vec![0; n], 1.0 / 40.0);
     state.reference_volume.iter_mut().for_each(|v| *v = ax * ay);
