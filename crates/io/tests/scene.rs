@@ -174,6 +174,11 @@ fn overrides_change_nested_fields_and_refuse_unknown_paths() {
     assert!(scene.set("resolution=abc").is_err());
     assert!(scene.set("no_equals_sign").is_err());
     assert!(scene.set("phases.7.density=1").is_err());
+    // RON's option syntax, as the manifests print it, sets or clears an optional field.
+    let plain = scene.set("perturbation=(amplitude: 0.1, seed: 3)").unwrap();
+    assert!(plain.perturbation.is_some());
+    assert_eq!(scene.set("perturbation=Some((amplitude: 0.1, seed: 3))").unwrap(), plain);
+    assert_eq!(plain.set("perturbation=None").unwrap().perturbation, None);
 }
 
 #[test]

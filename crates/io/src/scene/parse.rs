@@ -273,6 +273,14 @@ fn prefix(keys: &[&str]) -> String {
 
 /// An override value: RON first (numbers, tuples, strings), a bare word as a name.
 fn parse_value(text: &str) -> Result<serde_json::Value, String> {
+    // RON's option syntax, as `tripsph check` and the manifests print it: `Some(x)` is x and
+    // `None` unsets the field (no scene enum has variants spelt that way).
+    if text == "None" {
+        return Ok(serde_json::Value::Null);
+    }
+    if let Some(inner) = text.strip_prefix("Some(").and_then(|t| t.strip_suffix(')')) {
+        return parse_value(inner.trim());
+    }
     // A bare word is a name (`wendland_c2`); RON would read it as a unit value.
     let word = text.chars().next().is_some_and(char::is_alphabetic)
         && text.chars().all(|c| c.is_alphanumeric() || c == '_');
