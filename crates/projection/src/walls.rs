@@ -90,12 +90,8 @@ pub fn box_walls(
     layers: usize,
     sides: WallSides,
 ) -> Option<WallParticles> {
-    let count = |len: f64| {
-        let n = (len / dx).round();
-        ((len / dx - n).abs() < 1e-6 && n >= 1.0).then_some(n as i64)
-    };
-    let nx = count(max[0] - min[0])?;
-    let ny = count(max[1] - min[1])?;
+    let nx = spacings_across(max[0] - min[0], dx)?;
+    let ny = spacings_across(max[1] - min[1], dx)?;
     let l = layers as i64;
     let mut walls = WallParticles { dx, cell_area: dx * dx, ..Default::default() };
     for j in -l..ny + l {
@@ -109,6 +105,12 @@ pub fn box_walls(
         }
     }
     Some(walls)
+}
+
+/// How many spacings `d` make up `len`, if a whole number of at least one (to 1e-6 of a spacing).
+fn spacings_across(len: f64, d: f64) -> Option<i64> {
+    let n = (len / d).round();
+    ((len / d - n).abs() < 1e-6 && n >= 1.0).then_some(n as i64)
 }
 
 /// The inward unit normal of lattice site (i, j) of a box `nx` × `ny` sites wide if the site lies
@@ -143,12 +145,8 @@ pub fn staggered_box_walls(
     support_radius: f64,
     sides: WallSides,
 ) -> Option<WallParticles> {
-    let count = |len: f64, d: f64| {
-        let n = (len / d).round();
-        ((len / d - n).abs() < 1e-6 && n >= 1.0).then_some(n as i64)
-    };
-    let nx = count(max[0] - min[0], dx)?;
-    let ny = count(max[1] - min[1], dy)?;
+    let nx = spacings_across(max[0] - min[0], dx)?;
+    let ny = spacings_across(max[1] - min[1], dy)?;
     if ny % 2 != 0 {
         return None;
     }
