@@ -24,7 +24,8 @@ commands:
              name studies to run only those (kernels, operators, projection, capillary);
              arguments after -- go to each study's example, e.g.
              `cargo xtask validate capillary -- drop lens` (the capillary parts: drop, diamond,
-             lens, asymmetric, oscillation, figures, --fast for the coarse versions; the
+             lens, asymmetric, oscillation, resolution, figures, --fast for the coarse
+             versions, --resume to reuse finished runs and continue interrupted ones; the
              projection parts: taylor-green, poiseuille, rest, trade-offs)
   bench      run all criterion benchmarks and write target/bench-summary.md
              (extra arguments go to criterion, e.g. `cargo xtask bench -- neighbors`)

@@ -16,7 +16,15 @@
 //!   bottom|lens; the second is not symmetric about the flat interface), measured alike;
 //! - `oscillation`: the mode-2 drop at μ = 0.05 and 0.025, period and damping against the exact
 //!   viscous normal mode (Lamb's period in the inviscid limit);
+//! - `resolution`: the crude lens at 50², 100² and 200² to t = 7 (the 200² run takes several
+//!   hours on two cores), each measured as in `lens`, and the observed order of the diameter
+//!   error; `--fast` runs 50² and 100² to t = 2;
 //! - `figures`: figs. 3 and 4 again from lens runs made earlier (e.g. with `tripsph run`).
+//!
+//! `--resume` reuses a finished run whose folder holds the same scene (and, for a scene started
+//! from another run's state, one made after that state) and continues an interrupted one from its
+//! checkpoint: an interrupted validation picks up where it stopped. Without it every run is made
+//! afresh, so that a run by an older build is never reported as this one's.
 //!
 //! Measurement methods are those of the run diagnostics (tripsph_multiphase_tension::
 //! diagnostics): interface points where the smoothed colour crosses ½ along close pairs; the lens
@@ -30,7 +38,7 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use tripsph_io::picture;
 use tripsph_io::run::{BuildInfo, Observer, Progress, Runner};
-use tripsph_io::scene::{Scene, Source};
+use tripsph_io::scene::{Initial, Scene, Source};
 use tripsph_projection::multiphase_tension::diagnostics;
 use tripsph_projection::multiphase_tension::theory::{
     DropMode, DropModeProblem, Fluid, NeumannAngles, lamb_period,
@@ -88,19 +96,87 @@ impl Table {
 }
 
 /// Runs `case` (a file in cases/) with overrides into target/validation/`name`.
+/// Whether `--resume` was given: finished runs of the same scene are reused and interrupted ones
+/// continued from their checkpoints, so that an interrupted validation (the 200² lens runs for
+/// hours) loses nothing. Off by default, because a run made by an older build with the same
+/// scene would then be reported as this build's.
+static RESUME: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The runs made by this process: a study that needs a run another study made already (the
+/// crude lens at 100² is both the lens study's and the resolution study's) reuses it.
+static RAN: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+/// What `run` finds in a run folder from an earlier harness.
+enum Earlier {
+    /// Nothing usable: start afresh.
+    None,
+    /// The same scene, finished.
+    Finished,
+    /// The same scene, with a checkpoint to continue from.
+    Interrupted,
+}
+
+/// What the folder `dir` holds for `scene` (the text `Scene::to_ron` gives). A scene that starts
+/// from another run's state counts as the same only if that state is older than the folder's
+/// scene file, so a diamond run again makes the relaxed lens run again.
+fn earlier(dir: &Path, scene: &str, start_state: Option<&Path>) -> Earlier {
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let recorded = dir.join("scene.ron");
+    if std::fs::read_to_string(&recorded).ok().as_deref() != Some(scene) {
+        return Earlier::None;
+    }
+    if let Some(state) = start_state {
+        match (modified(state), modified(&recorded)) {
+            (Some(input), Some(run)) if input <= run => {}
+            _ => return Earlier::None,
+        }
+    }
+    if dir.join("state.json").exists() {
+        Earlier::Finished
+    } else if dir.join("checkpoint.json").exists() {
+        Earlier::Interrupted
+    } else {
+        Earlier::None
+    }
+}
+
 fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
     let path = root().join("cases").join(case);
     let (mut scene, text) = Scene::read(&path).unwrap_or_else(|e| panic!("{e}"));
     for s in set {
         scene = scene.set(s).unwrap_or_else(|e| panic!("{e}"));
     }
-    let source = Source { file: path.display().to_string(), text };
-    let setup = scene.build(Some(&source)).unwrap_or_else(|e| panic!("{e:?}"));
     let dir = root().join("target/validation").join(name);
+    let start_state = match &scene.initial {
+        Initial::Run { path: state, .. } => Some(path.parent().unwrap_or(Path::new("")).join(state)),
+        Initial::Lattice => None,
+    };
     let start = std::time::Instant::now();
     let build = BuildInfo { version: env!("CARGO_PKG_VERSION").into(), commit: None };
-    let mut runner = Runner::start(setup, &source.file, &dir, true, build).unwrap_or_else(|e| panic!("{e}"));
+    let source = Source { file: path.display().to_string(), text };
+    let setup = scene.build(Some(&source)).unwrap_or_else(|e| panic!("{e:?}"));
+    let ran_here = RAN.lock().expect("not poisoned").iter().any(|n| n == name);
+    // The folder records the scene with its defaults resolved, as the setup holds it.
+    let found = if ran_here || RESUME.load(std::sync::atomic::Ordering::Relaxed) {
+        earlier(&dir, &setup.scene.to_ron(), start_state.as_deref())
+    } else {
+        Earlier::None
+    };
+    let mut runner = match found {
+        Earlier::Finished => {
+            println!("  [{name}: reused the finished run in {}]", dir.display());
+            return (Table::read(&dir), dir);
+        }
+        Earlier::Interrupted => {
+            println!("  [{name}: continuing from the checkpoint in {}]", dir.display());
+            Runner::resume(&dir, build).unwrap_or_else(|e| panic!("{e}"))
+        }
+        Earlier::None => {
+            Runner::start(setup, &source.file, &dir, true, build).unwrap_or_else(|e| panic!("{e}"))
+        }
+    };
     let summary = runner.run(&mut Quiet).unwrap_or_else(|e| panic!("{name}: {e}"));
+    RAN.lock().expect("not poisoned").push(name.to_string());
     println!(
         "  [{name}: {} steps, {:.0} s wall, outputs in {}]",
         summary.steps,
@@ -253,7 +329,8 @@ fn angle_miss(got: f64, theory: f64) -> f64 {
     if got.is_finite() { (got - theory).abs() } else { f64::INFINITY }
 }
 
-fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3]) {
+/// Checks a settled lens against theory and returns its diameter error in per cent.
+fn lens_check(r: &mut Report, label: &str, t: &Table, goal: Option<f64>, angles: [f64; 3]) -> f64 {
     let time = t.col("time");
     let end = *time.last().unwrap_or(&f64::NAN);
     let last = |name: &str| window_mean(&time, &t.col(name), end - SETTLE_WINDOW, end + 1.0);
@@ -271,8 +348,8 @@ fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3
     r.check(
         &format!("{label}: transverse diameter (mean, last {SETTLE_WINDOW})"),
         format!("{d:.4} vs {th:.4} ({err:+.2} %)"),
-        &format!("≤ {goal} %"),
-        Some(err.abs() <= goal),
+        &goal.map_or(String::new(), |g| format!("≤ {g} %")),
+        goal.map(|g| err.abs() <= g),
     );
     let got = [last("phi_top"), last("phi_bottom"), last("phi_lens")];
     let worst = got.iter().zip(angles).map(|(g, a)| angle_miss(*g, a)).fold(0.0, f64::max);
@@ -318,6 +395,7 @@ fn lens_check(r: &mut Report, label: &str, t: &Table, goal: f64, angles: [f64; 3
         "",
         None,
     );
+    err
 }
 
 fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
@@ -331,9 +409,10 @@ fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
         "lens-relaxed",
         &[format!("resolution={n}"), end.clone(), format!("initial.run.path=\"{}\"", state.display())],
     );
-    lens_check(r, "relaxed start", &relaxed, 0.5, equal);
-    let (crude, _) = run("lens-crude.ron", "lens-crude", &[format!("resolution={n}"), end]);
-    lens_check(r, "crude start", &crude, 2.0, equal);
+    lens_check(r, "relaxed start", &relaxed, Some(0.5), equal);
+    // Named as in the resolution study, which then reuses it.
+    let (crude, _) = run("lens-crude.ron", &format!("lens-crude-{n}"), &[format!("resolution={n}"), end]);
+    lens_check(r, "crude start", &crude, Some(2.0), equal);
     figures(&state, n);
 }
 
@@ -342,8 +421,9 @@ fn lens_study(r: &mut Report, fast: bool, diamond: &Path) {
 fn figures(diamond_state: &Path, n: usize) {
     let dir = root().join("target/validation");
     let relaxed = Table::read(&dir.join("lens-relaxed"));
+    let named = format!("lens-crude-{n}");
     let crude_dir =
-        if dir.join("lens-crude/diagnostics.csv").exists() { "lens-crude" } else { "lens-crude-100" };
+        if dir.join(&named).join("diagnostics.csv").exists() { named.as_str() } else { "lens-crude" };
     let crude = Table::read(&dir.join(crude_dir));
     let (ta, da, th) = (relaxed.col("time"), relaxed.col("lens_diameter"), relaxed.col("lens_theory"));
     let (tb, db, thb) = (crude.col("time"), crude.col("lens_diameter"), crude.col("lens_theory"));
@@ -397,7 +477,7 @@ fn asymmetric_study(r: &mut Report, fast: bool) {
         &[format!("resolution={n}"), format!("end_time={end}")],
     );
     let angles = NeumannAngles::new(1.0, 0.8, 0.8).expect("triangle").phase_angles().map(f64::to_degrees);
-    lens_check(r, "γ = (1, 0.8, 0.8)", &t, 2.0, angles);
+    lens_check(r, "γ = (1, 0.8, 0.8)", &t, Some(2.0), angles);
     // A triple that is not symmetric about the flat interface: γ_12 : γ_13 : γ_23 = 5 : 4 : 3,
     // a right angle inside the lens and caps of different radii.
     println!("\nLens with γ = (1, 0.8, 0.6), {n}², crude start, t = {end}");
@@ -407,7 +487,47 @@ fn asymmetric_study(r: &mut Report, fast: bool) {
         &[format!("resolution={n}"), format!("end_time={end}"), "tension.bottom.lens=0.6".into()],
     );
     let angles = NeumannAngles::new(1.0, 0.8, 0.6).expect("triangle").phase_angles().map(f64::to_degrees);
-    lens_check(r, "γ = (1, 0.8, 0.6)", &t, 2.0, angles);
+    lens_check(r, "γ = (1, 0.8, 0.6)", &t, Some(2.0), angles);
+}
+
+/// The lens goals by resolution (crude start, per cent): the issue's 2 % at 100² and 0.3 % at
+/// 200²; 50² has none (one particle at a tip is 4 % of d there).
+fn resolution_goal(n: usize) -> Option<f64> {
+    match n {
+        100 => Some(2.0),
+        200 => Some(0.3),
+        _ => None,
+    }
+}
+
+fn resolution_study(r: &mut Report, fast: bool) {
+    let sizes: &[usize] = if fast { &[50, 100] } else { &[50, 100, 200] };
+    let end = if fast { 2.0 } else { LENS_END };
+    let equal = NeumannAngles::new(1.0, 1.0, 1.0).expect("triangle").phase_angles().map(f64::to_degrees);
+    let mut errors = Vec::new();
+    for &n in sizes {
+        // The 200² run takes several hours on two cores: `--resume` continues it if interrupted.
+        println!(
+            "
+Liquid lens, crude start, {n}², t = {end} (the resolution study)"
+        );
+        let (t, _) = run(
+            "lens-crude.ron",
+            &format!("lens-crude-{n}"),
+            &[format!("resolution={n}"), format!("end_time={end}")],
+        );
+        let err = lens_check(r, &format!("{n}²"), &t, resolution_goal(n), equal);
+        errors.push((n, err));
+    }
+    // As for the drop: an error that changes sign between resolutions has no order.
+    for w in errors.windows(2) {
+        let ((n0, e0), (n1, e1)) = (w[0], w[1]);
+        if e0 * e1 > 0.0 {
+            println!("  observed order of the diameter error, {n0}² → {n1}²: {:.2}", (e0 / e1).log2());
+        } else {
+            println!("  diameter error changes sign ({e0:+.2} % at {n0}², {e1:+.2} % at {n1}²): no order");
+        }
+    }
 }
 
 fn oscillation_study(r: &mut Report, fast: bool) {
@@ -497,7 +617,9 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let fast = args.iter().any(|a| a == "--fast");
     let only: Vec<&str> = args.iter().filter(|a| !a.starts_with("--")).map(String::as_str).collect();
-    const STUDIES: [&str; 6] = ["drop", "diamond", "lens", "asymmetric", "oscillation", "figures"];
+    const STUDIES: [&str; 7] =
+        ["drop", "diamond", "lens", "asymmetric", "oscillation", "resolution", "figures"];
+    RESUME.store(args.iter().any(|a| a == "--resume"), std::sync::atomic::Ordering::Relaxed);
     if let Some(unknown) = only.iter().find(|s| !STUDIES.contains(s)) {
         eprintln!("unknown capillary study `{unknown}`; the studies are {}", STUDIES.join(", "));
         std::process::exit(2);
@@ -523,6 +645,9 @@ fn main() {
     }
     if wants("oscillation") {
         oscillation_study(&mut r, fast);
+    }
+    if wants("resolution") {
+        resolution_study(&mut r, fast);
     }
     if r.failed.is_empty() {
         println!("\ncapillary validation: all goals met");
