@@ -211,7 +211,7 @@ fn the_incremental_projection_settings_reach_the_simulation() {
 }
 
 #[test]
-fn the_curvature_smoothing_and_extension_reach_the_force_model() {
+fn the_curvature_smoothing_extension_and_normal_passes_reach_the_force_model() {
     let smoothing =
         |text: &str| build(text).unwrap().tension.expect("tension").csf().params().smooth_curvature;
     assert!(!smoothing(DROP));
@@ -220,6 +220,9 @@ fn the_curvature_smoothing_and_extension_reach_the_force_model() {
         |text: &str| build(text).unwrap().tension.expect("tension").csf().params().extend_curvature;
     assert!(!extension(DROP));
     assert!(extension(&DROP.replace("end_time: 0.1,", "end_time: 0.1, csf: (extend_curvature: true),")));
+    let passes = |text: &str| build(text).unwrap().tension.expect("tension").csf().params().normal_smoothing;
+    assert_eq!(passes(DROP), 0);
+    assert_eq!(passes(&DROP.replace("end_time: 0.1,", "end_time: 0.1, csf: (normal_smoothing: 2),")), 2);
 }
 
 #[test]

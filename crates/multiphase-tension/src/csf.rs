@@ -54,6 +54,14 @@ pub struct CsfParams {
     pub extend_curvature: bool,
     /// How ∇·n̂ is summed over the reliable neighbours.
     pub curvature: CurvatureForm,
+    /// Extra Shepard passes over the colour from which the normals (and so κ) are taken; the
+    /// filter and the force keep the once-smoothed ∇C̃. Why: the once-smoothed colour's level
+    /// sets carry the particle arrangement's imprint, a normal error whose divergence is the
+    /// curvature's error along the interface, and that error drives the spurious currents.
+    /// On a relaxed 100² static drop (t = 2) the curvature's cos 4θ error is 2.4e-3 of 1/R with
+    /// the once-smoothed colour, 2.1e-4 with one extra pass; the exact normals on the same
+    /// particles give 2.5e-5, so the operator is not what errs. 0 (the paper's) by default.
+    pub normal_smoothing: usize,
 }
 
 /// The discrete divergence of the unit normals.
@@ -75,6 +83,7 @@ impl Default for CsfParams {
             smooth_curvature: false,
             extend_curvature: false,
             curvature: CurvatureForm::Corrected,
+            normal_smoothing: 0,
         }
     }
 }
@@ -191,8 +200,19 @@ impl Csf {
             let c = colour_field(disc, phase, a);
             let smooth = smoothed(disc, &c);
             let grad = disc.map_rows(|i| corr.inverse[i] * gradient_sum(disc, i, &smooth));
-            let normal: Vec<Option<Vec2>> =
-                grad.iter().map(|g| (g.norm() > threshold).then(|| g / g.norm())).collect();
+            let normal: Vec<Option<Vec2>> = if self.params.normal_smoothing == 0 {
+                grad.iter().map(|g| (g.norm() > threshold).then(|| g / g.norm())).collect()
+            } else {
+                let mut wide = smoothed(disc, &smooth);
+                for _ in 1..self.params.normal_smoothing {
+                    wide = smoothed(disc, &wide);
+                }
+                let direction = disc.map_rows(|i| corr.inverse[i] * gradient_sum(disc, i, &wide));
+                grad.iter()
+                    .zip(&direction)
+                    .map(|(g, d)| (g.norm() > threshold && d.norm() > 0.0).then(|| d / d.norm()))
+                    .collect()
+            };
             let form = self.params.curvature;
             let mut kappa = disc.map_rows(|i| curvature(disc, &normal, i, form));
             if self.params.interface_curvature {

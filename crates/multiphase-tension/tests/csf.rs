@@ -260,3 +260,38 @@ fn the_extended_curvature_carries_the_force_over_the_whole_colour_gradient() {
     let (e_cut, e_ext) = (jump(&cut) / expected - 1.0, jump(&ext) / expected - 1.0);
     assert!(e_ext.abs() < 0.01 && e_ext > e_cut, "cut {e_cut:+.4}, extended {e_ext:+.4}");
 }
+
+/// The |∇C̃|-weighted mean of κ over the band, and the weighted RMS of κ about it, both
+/// relative to the mean.
+fn curvature_spread(f: &InterfaceFields) -> (f64, f64) {
+    let (k, g) = (&f.curvature[0], &f.gradient[0]);
+    let band = || k.iter().zip(g).filter(|(ki, _)| **ki != 0.0).map(|(ki, gi)| (*ki, gi.norm()));
+    let sw: f64 = band().map(|(_, w)| w).sum();
+    let mean = band().map(|(ki, w)| ki * w).sum::<f64>() / sw;
+    let var = band().map(|(ki, w)| (ki - mean).powi(2) * w).sum::<f64>() / sw;
+    (mean, var.sqrt() / mean.abs())
+}
+
+#[test]
+fn normals_from_a_smoother_colour_lower_the_curvature_noise_of_a_disordered_drop() {
+    // The once-smoothed colour's level sets follow the particles' disorder, and the divergence
+    // of their normals turns it into curvature noise along the interface, the part of the force
+    // that is not a gradient. One extra pass for the normals (`CsfParams::normal_smoothing`)
+    // averages the disorder over a wider support; the force keeps the once-smoothed ∇C̃.
+    let l = Lattice::new(100, 0.2);
+    let phase = drop_phases(&l, 0.2, 1, |_| 0);
+    let table = TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap();
+    let spread = |passes| {
+        let params = CsfParams { normal_smoothing: passes, ..CsfParams::default() };
+        curvature_spread(&l.force(&Csf::new(table.clone(), params).unwrap(), &phase))
+    };
+    let ((mean0, rms0), (mean1, rms1)) = (spread(0), spread(1));
+    // Measured on this painted disc (R/Δx = 20, ±0.2Δx disorder): RMS 0.93 of the mean with the
+    // once-smoothed colour, 0.64 with one extra pass (0.87 against 0.58 on the regular lattice,
+    // where the staircase is the disorder). The bound asks for at least a fifth less.
+    assert!(rms1 < 0.8 * rms0, "RMS of κ/κ̄: {rms0:.3} once smoothed, {rms1:.3} with a pass more");
+    // The mean curvature is the pressure jump; the wider normals moved it by 0.25 %.
+    assert!((mean1 / mean0 - 1.0).abs() < 5e-3, "κ̄ {mean0} against {mean1}");
+    // A second pass lowers the noise further (measured 0.48).
+    assert!(spread(2).1 < rms1, "two passes are smoother than one");
+}

@@ -657,6 +657,7 @@ impl Scene {
                 },
                 smooth_curvature: self.csf.smooth_curvature,
                 extend_curvature: self.csf.extend_curvature,
+                normal_smoothing: self.csf.normal_smoothing,
                 ..CsfParams::default()
             };
             if !finite_positive(params.normal_threshold) {

@@ -499,6 +499,9 @@ pub struct TensionSpec {
     /// the whole support of the smoothed colour's gradient (see `CsfParams::extend_curvature`).
     /// Default false.
     pub extend_curvature: bool,
+    /// Extra smoothing passes of the colour the normals and the curvature are taken from (the
+    /// force keeps the once-smoothed gradient; see `CsfParams::normal_smoothing`). Default 0.
+    pub normal_smoothing: usize,
 }
 
 /// The curvature forms a scene can choose.
@@ -519,6 +522,7 @@ impl Default for TensionSpec {
             curvature: CurvatureSpec::Corrected,
             smooth_curvature: false,
             extend_curvature: false,
+            normal_smoothing: 0,
         }
     }
 }
