@@ -5,7 +5,8 @@
 //! Studies (name them as arguments to run only some, e.g. `cargo xtask validate capillary --
 //! drop lens`; `--fast` halves the resolution and does not enforce the goals):
 //! - `drop`: static drop, Laplace's law at R/Δx = 10, 20 and 40 and the observed order, and the
-//!   spurious currents at R/Δx = 20 once relaxed (see [`DROP_RELAXED_END`]);
+//!   spurious currents at R/Δx = 20 once relaxed, with the settings that relax it (see
+//!   [`DROP_RELAXED_END`]);
 //! - `diamond`: the paper's diamond relaxing to a circle (area and circularity);
 //! - `lens`: the lens from the diamond's relaxed circle and from the crude circle (diameter and
 //!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
@@ -186,11 +187,22 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
     (Table::read(&dir), dir)
 }
 
-/// How long the static drop at R/Δx = 20 runs to measure its currents once relaxed: by t = 0.5
-/// the painted circle's start-up currents still decay (100², the scene as it is: max|v| 2.0e-3
-/// at t = 0.5, 1.1e-3 at t = 1, 7.6e-4 at t = 2.5, 7.8e-4 at t = 3), so Ca at t = 0.5 measures
-/// the start.
-const DROP_RELAXED_END: f64 = 3.0;
+/// How long the static drop at R/Δx = 20 runs to measure its currents once relaxed, and with which
+/// settings. The scene's defaults level off at Ca ≈ 7.8e-4 (100², t = 3); the incremental
+/// projection with the smoothed curvature decays to 1.8e-4 by t = 7.5 and no further; normals from
+/// a colour smoothed twice more lower that to about 1e-4, but particles stepping over the
+/// reliable-normal filter's edge then kick it to 1.3e-4 now and then, and the curvature extended
+/// over the filter's edge removes those kicks (README, "Normals from a smoother colour").
+const DROP_RELAXED_END: f64 = 7.5;
+
+/// The settings of the relaxed drop (see [`DROP_RELAXED_END`]).
+const DROP_RELAXED_SETTINGS: [&str; 5] = [
+    "solver.incremental_pressure=true",
+    "solver.incremental_weight=0.95",
+    "csf.smooth_curvature=true",
+    "csf.normal_smoothing=2",
+    "csf.extend_curvature=true",
+];
 
 /// The time at which the Laplace jump is compared across resolutions (the 200² run takes about
 /// an hour on two cores to get there).
@@ -203,19 +215,12 @@ fn drop_study(r: &mut Report, fast: bool) {
     for n in if fast { [25, 50, 100] } else { [50, 100, 200] } {
         let ratio = 0.2 * n as f64;
         let goal = (ratio - 20.0).abs() < 1e-9;
-        let end = if goal { DROP_RELAXED_END } else { DROP_LAPLACE_TIME };
         let (t, _) = run(
             "static-drop.ron",
             &format!("drop-{n}"),
-            &[format!("resolution={n}"), format!("end_time={end}")],
+            &[format!("resolution={n}"), format!("end_time={DROP_LAPLACE_TIME}")],
         );
-        let time = t.col("time");
-        let at = |name: &str, when: f64| {
-            let k =
-                time.iter().position(|&x| (x - when).abs() < 1e-9).expect("a diagnostics row at that time");
-            t.col(name)[k]
-        };
-        let (dp, lap) = (at("drop_pressure_jump", DROP_LAPLACE_TIME), at("drop_laplace", DROP_LAPLACE_TIME));
+        let (dp, lap) = (t.last("drop_pressure_jump"), t.last("drop_laplace"));
         let err = (dp / lap - 1.0) * 100.0;
         r.check(
             &format!("R/Δx = {ratio:.0}: Δp vs γ/R"),
@@ -223,34 +228,14 @@ fn drop_study(r: &mut Report, fast: bool) {
             if goal { "≤ 1 %" } else { "" },
             goal.then_some(err.abs() <= 1.0),
         );
-        let ca = at("drop_capillary_number", DROP_LAPLACE_TIME);
         r.check(
             &format!("R/Δx = {ratio:.0}: spurious Ca at t = {DROP_LAPLACE_TIME}"),
-            format!("{ca:.2e}"),
+            format!("{:.2e}", t.last("drop_capillary_number")),
             "",
             None,
         );
         if goal {
-            // The worst Ca over the last half time unit, so one quiet output does not pass it.
-            let ca_relaxed = time
-                .iter()
-                .zip(t.col("drop_capillary_number"))
-                .filter(|&(&x, _)| x >= end - 0.5 - 1e-9)
-                .map(|(_, c)| c)
-                .fold(0.0, f64::max);
-            let (dp_end, lap_end) = (at("drop_pressure_jump", end), at("drop_laplace", end));
-            r.check(
-                &format!("R/Δx = {ratio:.0}: Δp vs γ/R at t = {end}"),
-                format!("{dp_end:.4} vs {lap_end:.4} ({:+.2} %)", (dp_end / lap_end - 1.0) * 100.0),
-                "",
-                None,
-            );
-            r.check(
-                &format!("R/Δx = {ratio:.0}: relaxed Ca = μ max|v|/γ, t ∈ [{}, {end}]", end - 0.5),
-                format!("{ca_relaxed:.2e}"),
-                "≤ 1e-4",
-                Some(ca_relaxed <= 1e-4),
-            );
+            relaxed_drop(r, n, fast);
         }
         errors.push(err);
     }
@@ -262,6 +247,36 @@ fn drop_study(r: &mut Report, fast: bool) {
             println!("  Δp error changes sign ({:+.2} % → {:+.2} %): no order", w[0], w[1]);
         }
     }
+}
+
+/// The drop at R/Δx = 20 run on until relaxed, with the settings that relax it.
+fn relaxed_drop(r: &mut Report, n: usize, fast: bool) {
+    let end = if fast { 1.0 } else { DROP_RELAXED_END };
+    let mut set: Vec<String> = DROP_RELAXED_SETTINGS.iter().map(|s| s.to_string()).collect();
+    set.extend([format!("resolution={n}"), format!("end_time={end}")]);
+    println!("  relaxed drop: {}", DROP_RELAXED_SETTINGS.join(" "));
+    let (t, _) = run("static-drop.ron", &format!("drop-{n}-relaxed"), &set);
+    // The worst Ca over the last half time unit, so one quiet output does not pass it.
+    let ca = t
+        .col("time")
+        .iter()
+        .zip(t.col("drop_capillary_number"))
+        .filter(|&(&x, _)| x >= end - 0.5 - 1e-9)
+        .map(|(_, c)| c)
+        .fold(0.0, f64::max);
+    let (dp, lap) = (t.last("drop_pressure_jump"), t.last("drop_laplace"));
+    r.check(
+        &format!("relaxed: Δp vs γ/R at t = {end}"),
+        format!("{dp:.4} vs {lap:.4} ({:+.2} %)", (dp / lap - 1.0) * 100.0),
+        "≤ 1 %",
+        Some((dp / lap - 1.0).abs() <= 0.01),
+    );
+    r.check(
+        &format!("relaxed: Ca = μ max|v|/γ, worst over t ∈ [{}, {end}]", end - 0.5),
+        format!("{ca:.2e}"),
+        "≤ 1e-4",
+        Some(ca <= 1e-4),
+    );
 }
 
 fn diamond_study(r: &mut Report, fast: bool) -> PathBuf {
