@@ -50,7 +50,10 @@ pub struct CsfParams {
     /// (κ everywhere), 50², t = 1. Particles with no reliable neighbour keep κ = 0; |∇C̃| there
     /// is below 1e-4 of its peak. Off by default: with the computed curvature the currents are
     /// set by κ's own error along the interface and did not fall (README), while the Laplace
-    /// jump of the 100² drop moved from −0.21 % to +0.46 %.
+    /// jump of the 100² drop moved from −0.21 % to +0.46 %. Once that error is lowered
+    /// ([`CsfParams::normal_smoothing`]), the cut is what is left: particles stepping over the
+    /// filter's edge kick the relaxed drop's currents from 0.9e-4 to 1.6e-4 now and then, and
+    /// with the extension they stay at 8e-5 (100², README).
     pub extend_curvature: bool,
     /// How ∇·n̂ is summed over the reliable neighbours.
     pub curvature: CurvatureForm,
@@ -60,7 +63,10 @@ pub struct CsfParams {
     /// curvature's error along the interface, and that error drives the spurious currents.
     /// On a relaxed 100² static drop (t = 2) the curvature's cos 4θ error is 2.4e-3 of 1/R with
     /// the once-smoothed colour, 2.1e-4 with one extra pass; the exact normals on the same
-    /// particles give 2.5e-5, so the operator is not what errs. 0 (the paper's) by default.
+    /// particles give 2.5e-5, so the operator is not what errs. Run from the start with the
+    /// incremental projection and the smoothed curvature, two passes bring the relaxed drop's
+    /// currents from 1.8e-4 to about 1e-4 (README). 0 (the paper's) by default: untested on the
+    /// lenses, where wider normals also smear the triple junctions.
     pub normal_smoothing: usize,
 }
 
