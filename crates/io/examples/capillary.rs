@@ -253,7 +253,8 @@ fn drop_study(r: &mut Report, fast: bool) {
 fn relaxed_drop(r: &mut Report, n: usize, fast: bool) {
     let end = if fast { 1.0 } else { DROP_RELAXED_END };
     let mut set: Vec<String> = DROP_RELAXED_SETTINGS.iter().map(|s| s.to_string()).collect();
-    set.extend([format!("resolution={n}"), format!("end_time={end}")]);
+    // Snapshots every half unit, as in the README's command, so that the same steps are taken.
+    set.extend([format!("resolution={n}"), format!("end_time={end}"), "output.every=0.5".into()]);
     println!("  relaxed drop: {}", DROP_RELAXED_SETTINGS.join(" "));
     let (t, _) = run("static-drop.ron", &format!("drop-{n}-relaxed"), &set);
     // The worst Ca over the last half time unit, so one quiet output does not pass it.
