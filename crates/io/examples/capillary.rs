@@ -38,7 +38,7 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use tripsph_io::picture;
-use tripsph_io::run::{BuildInfo, Observer, Progress, Runner};
+use tripsph_io::run::{BuildInfo, Observer, Progress, Runner, files};
 use tripsph_io::scene::{Initial, Scene, Source};
 use tripsph_projection::multiphase_tension::diagnostics;
 use tripsph_projection::multiphase_tension::theory::{
@@ -96,7 +96,6 @@ impl Table {
     }
 }
 
-/// Runs `case` (a file in cases/) with overrides into target/validation/`name`.
 /// Whether `--resume` was given: finished runs of the same scene are reused and interrupted ones
 /// continued from their checkpoints, so that an interrupted validation (the 200² lens runs for
 /// hours) loses nothing. Off by default, because a run made by an older build with the same
@@ -122,7 +121,7 @@ enum Earlier {
 /// scene file, so a diamond run again makes the relaxed lens run again.
 fn earlier(dir: &Path, scene: &str, start_state: Option<&Path>) -> Earlier {
     let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    let recorded = dir.join("scene.ron");
+    let recorded = dir.join(files::SCENE);
     if std::fs::read_to_string(&recorded).ok().as_deref() != Some(scene) {
         return Earlier::None;
     }
@@ -132,15 +131,16 @@ fn earlier(dir: &Path, scene: &str, start_state: Option<&Path>) -> Earlier {
             _ => return Earlier::None,
         }
     }
-    if dir.join("state.json").exists() {
+    if dir.join(files::STATE).exists() {
         Earlier::Finished
-    } else if dir.join("checkpoint.json").exists() {
+    } else if dir.join(files::CHECKPOINT).exists() {
         Earlier::Interrupted
     } else {
         Earlier::None
     }
 }
 
+/// Runs `case` (a file in cases/) with overrides into target/validation/`name`.
 fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
     let path = root().join("cases").join(case);
     let (mut scene, text) = Scene::read(&path).unwrap_or_else(|e| panic!("{e}"));
