@@ -226,6 +226,44 @@ fn the_curvature_smoothing_extension_and_normal_passes_reach_the_force_model() {
 }
 
 #[test]
+fn a_state_from_another_resolution_is_refused_as_a_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let coarse = build(&DROP.replace("resolution: 20", "resolution: 10")).unwrap();
+    let path = dir.path().join("coarse.json");
+    tripsph_io::StateFile::new(coarse.phase_names.clone(), coarse.simulation.state().clone())
+        .write(&path)
+        .unwrap();
+    let start = |resolution: u32| {
+        DROP.replace("resolution: 20", &format!("resolution: {resolution}")).replace(
+            "end_time: 0.1,",
+            &format!("end_time: 0.1, initial: run(path: {:?}, keep: [\"drop\"]),", path.display()),
+        )
+    };
+    let same = build(&start(10)).unwrap();
+    assert_eq!(same.simulation.state().n_fluid, coarse.simulation.state().n_fluid);
+    let (field, rule, _) = invalid(&start(20));
+    assert_eq!(field, "initial.path");
+    assert!(rule.contains("another resolution") && rule.contains("2.5000e-3"), "{rule}");
+}
+
+#[test]
+fn a_capillary_factor_beyond_the_measured_stable_one_is_warned_about() {
+    let warned = |text: &str| build(text).unwrap().warnings.iter().any(|w| w.contains("capillary factor"));
+    assert!(!warned(DROP));
+    let set = |c: f64| {
+        DROP.replace(
+            "end_time: 0.1,",
+            &format!("end_time: 0.1, solver: (time_step: adaptive(capillary: {c})),"),
+        )
+    };
+    assert!(!warned(&set(tripsph_projection::STABLE_CAPILLARY_FACTOR)));
+    assert!(warned(&set(1.8)));
+    // Without tension the factor has nothing to act on.
+    let dry = set(1.8).replace(r#"tension: {"outer": {"drop": 1.0}},"#, "");
+    assert!(!warned(&dry));
+}
+
+#[test]
 fn defaults_are_written_out_and_read_back() {
     let scene = Scene::parse("drop.ron", DROP).unwrap();
     let setup = scene.build(None).unwrap();

@@ -200,6 +200,15 @@ impl Default for ShiftingSettings {
     }
 }
 
+/// The largest capillary factor measured stable. On the static drop (R/Δx = 20, ρ = μ = γ = 1,
+/// the scene's defaults) the spurious currents decay at 1.5 (max|v| 4.8e-3 → 1.1e-3 over
+/// t ∈ [0.25, 1], as at 1) and grow at 2 (2.4e-3 at t = 0.5, 7.3e-3 at t = 1); at 2 the 50²
+/// lens opens voids at its junctions and ends 5.6 % short at t = 7, against 2.0 % at 1. The
+/// viscosity does not relax the limit here, though μ̄Δx/γ is 25 times Brackbill's scale at
+/// that drop: at 2.9 and 6.5 times Brackbill's step (Galusinski & Vigneaux's viscous limit,
+/// 2008, with C_μ = 0.1 and 0.25) the drop's currents at t = 0.5 are 6 and 45 times those at 1.
+pub const STABLE_CAPILLARY_FACTOR: f64 = 1.5;
+
 /// The factors C in the time-step limits Δt ≤ C·(limit scale); see [`crate::TimeStepLimits`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeStepFactors {

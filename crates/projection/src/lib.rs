@@ -34,7 +34,8 @@ pub mod walls;
 
 pub use config::{
     DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, PressureGradient, PressureSettings, ReferenceLattice,
-    ShiftingKind, ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
+    STABLE_CAPILLARY_FACTOR, ShiftingKind, ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode,
+    ViscositySettings,
 };
 pub use diagnostics::Integrals;
 pub use pair_density::PairDensity;

@@ -476,6 +476,21 @@ impl Scene {
                     .collect::<Result<_, SceneError>>()?;
                 let s = &earlier.state;
                 let nf = s.n_fluid;
+                // Each particle carries its lattice cell's volume, and the density invariance
+                // measures the fluid against this scene's lattice: a state from another
+                // resolution (or lattice) would start with every particle compressed or
+                // stretched and the fluid's total volume wrong.
+                let mean_volume = s.reference_volume[..nf].iter().sum::<f64>() / nf.max(1) as f64;
+                if ((mean_volume - cell_volume) / cell_volume).abs() > 1e-6 {
+                    return Err(ctx.invalid(
+                        "initial.path",
+                        format!(
+                            "the particles of `{}` have volume {mean_volume:.4e}, this scene's lattice cells {cell_volume:.4e}: the state comes from another resolution or lattice",
+                            full.display()
+                        ),
+                        Some("start from a run of this scene's resolution and lattice".into()),
+                    ));
+                }
                 positions = s.position[..nf].to_vec();
                 volumes = s.reference_volume[..nf].to_vec();
                 phase = s.phase[..nf]
@@ -688,6 +703,15 @@ impl Scene {
                     Some(format!("use Δt ≤ {value:.3e}, or the adaptive time step")),
                 ));
             }
+        }
+
+        if let (Some(_), TimeStep::Adaptive { capillary, .. }) = (&tension, &self.solver.time_step)
+            && *capillary > tripsph_projection::STABLE_CAPILLARY_FACTOR
+        {
+            warnings.push(format!(
+                "capillary factor {capillary} is above {}, the largest measured stable: at 2 the static drop's spurious currents grow and the lens opens voids at its junctions",
+                tripsph_projection::STABLE_CAPILLARY_FACTOR
+            ));
         }
 
         // Outputs and diagnostics.
