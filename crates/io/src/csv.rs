@@ -20,7 +20,11 @@ use crate::error::{Error, Result};
 #[derive(Debug)]
 pub struct CsvWriter {
     path: PathBuf,
-    file: File,
+    /// The file opened for appending; `None` after [`CsvWriter::resume`] until the first row.
+    file: Option<File>,
+    /// What a resumed series replaces the file with when its first row comes (header and kept
+    /// rows), so that a resume that fails before it writes anything leaves the file as it was.
+    pending: Option<String>,
     columns: usize,
     line: String,
 }
@@ -41,13 +45,14 @@ impl CsvWriter {
         let mut file = File::create(&path).map_err(|e| Error::io(&path, e))?;
         let header = columns.join(",") + "\n";
         file.write_all(header.as_bytes()).map_err(|e| Error::io(&path, e))?;
-        Ok(Self { path, file, columns: columns.len(), line: String::new() })
+        Ok(Self { path, file: Some(file), pending: None, columns: columns.len(), line: String::new() })
     }
 
     /// Continues the series at `path` after an interruption: keeps the first `keep` rows, drops
     /// anything after them (rows the interrupted run wrote past its last checkpoint, and a
-    /// half-written last line), and reopens for appending. Returns the writer and the kept rows,
-    /// laid out in `columns`.
+    /// half-written last line), and appends from there. Returns the writer and the kept rows,
+    /// laid out in `columns`. The file is replaced (atomically, with the first new row) only
+    /// when that row is written: until then it stays as the interrupted run left it.
     ///
     /// A header that names a subset of `columns` (a run written by an earlier version, before
     /// some diagnostics existed) is upgraded: the file is rewritten with the new header and the
@@ -107,9 +112,10 @@ impl CsvWriter {
                 rows.len()
             )));
         }
-        crate::write_atomic(&path, kept.as_bytes())?;
-        let file = std::fs::OpenOptions::new().append(true).open(&path).map_err(|e| Error::io(&path, e))?;
-        Ok((Self { path, file, columns: columns.len(), line: String::new() }, rows))
+        Ok((
+            Self { path, file: None, pending: Some(kept), columns: columns.len(), line: String::new() },
+            rows,
+        ))
     }
 
     /// Appends one row; fails without writing anything if `row` does not have one value per column.
@@ -123,7 +129,22 @@ impl CsvWriter {
         }
         self.line.clear();
         push_row(&mut self.line, row);
-        self.file.write_all(self.line.as_bytes()).map_err(|e| Error::io(&self.path, e))
+        match (&mut self.file, &self.pending) {
+            (Some(file), _) => file.write_all(self.line.as_bytes()).map_err(|e| Error::io(&self.path, e)),
+            (None, pending) => {
+                // The resumed series' first row: the kept rows and this one replace the file in
+                // one atomic write.
+                let text = pending.as_deref().unwrap_or_default().to_owned() + &self.line;
+                crate::write_atomic(&self.path, text.as_bytes())?;
+                let file = std::fs::OpenOptions::new()
+                    .append(true)
+                    .open(&self.path)
+                    .map_err(|e| Error::io(&self.path, e))?;
+                self.file = Some(file);
+                self.pending = None;
+                Ok(())
+            }
+        }
     }
 
     /// Number of columns.

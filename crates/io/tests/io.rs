@@ -223,12 +223,18 @@ fn csv_resume_keeps_rows_and_upgrades_an_older_header() {
         csv.write_row(&[0.1 * k as f64, 1.0 / (k + 1) as f64, 0.3 + 0.01 * k as f64]).unwrap();
     }
     drop(csv);
-    // Same columns: the first `keep` rows stay byte for byte, the rest (past the checkpoint) go.
+    // Same columns: the first `keep` rows stay byte for byte, the rest (past the checkpoint) go,
+    // but only once the resumed series writes: a resume that stops before that changes nothing.
     let original = fs::read_to_string(&path).unwrap();
-    let (_, rows) = CsvWriter::resume(&path, &["time", "max_speed", "lens_diameter"], 3).unwrap();
+    let (csv, rows) = CsvWriter::resume(&path, &["time", "max_speed", "lens_diameter"], 3).unwrap();
     assert_eq!(rows.len(), 3);
+    drop(csv);
+    assert_eq!(fs::read_to_string(&path).unwrap(), original, "nothing written, nothing lost");
+    let (mut csv, _) = CsvWriter::resume(&path, &["time", "max_speed", "lens_diameter"], 3).unwrap();
+    csv.write_row(&[0.3, 0.2, 0.4]).unwrap();
+    drop(csv);
     let kept: String = original.lines().take(4).map(|l| format!("{l}\n")).collect();
-    assert_eq!(fs::read_to_string(&path).unwrap(), kept);
+    assert_eq!(fs::read_to_string(&path).unwrap(), kept + "3e-1,2e-1,4e-1\n");
     // A newer version writes one more column in the middle: old rows get NaN there.
     let newer = ["time", "max_speed", "rms_speed", "lens_diameter"];
     let (mut csv, rows) = CsvWriter::resume(&path, &newer, 3).unwrap();

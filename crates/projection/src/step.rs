@@ -137,13 +137,16 @@ pub enum SetupError {
     InvalidNumerics(String),
     /// Walls cannot be laid on this box.
     #[error(
-        "walls: the box {lengths:?} is not a whole number of spacings Δx = {dx} across; resize the box or choose Δx so that it is"
+        "walls: the box {lengths:?} is not a whole number of the lattice's spacings {spacing:?} (x, y) across{}; resize the box or choose the resolution so that it is",
+        if *staggered { ", with an even number of rows" } else { "" }
     )]
     WallLattice {
         /// Box lengths.
         lengths: [f64; 2],
-        /// Spacing.
-        dx: f64,
+        /// The lattice's spacings along x and y (equal on the square lattice).
+        spacing: [f64; 2],
+        /// A staggered (hexagonal) lattice, which also needs an even number of rows.
+        staggered: bool,
     },
     /// The kernel could not be built.
     #[error(transparent)]
@@ -318,16 +321,20 @@ impl Simulation {
         let lattice_volume_factor = numerics.lattice.volume_factor(&kernel, numerics.dx);
         if state.n_wall() == 0 && physics.walls.any() {
             let (min, max) = (physics.domain.min, physics.domain.max);
-            let walls = match numerics.lattice {
-                ReferenceLattice::Square => {
-                    let layers = layers_for_support(kernel.support_radius(), numerics.dx);
-                    box_walls(min, max, numerics.dx, layers, physics.walls)
-                }
-                ReferenceLattice::Staggered { dx, dy } => {
-                    staggered_box_walls(min, max, dx, dy, kernel.support_radius(), physics.walls)
-                }
-            }
-            .ok_or(SetupError::WallLattice { lengths: physics.domain.lengths(), dx: numerics.dx })?;
+            let lengths = physics.domain.lengths();
+            let walls =
+                match numerics.lattice {
+                    ReferenceLattice::Square => {
+                        let layers = layers_for_support(kernel.support_radius(), numerics.dx);
+                        box_walls(min, max, numerics.dx, layers, physics.walls).ok_or(
+                            SetupError::WallLattice { lengths, spacing: [numerics.dx; 2], staggered: false },
+                        )
+                    }
+                    ReferenceLattice::Staggered { dx, dy } => {
+                        staggered_box_walls(min, max, dx, dy, kernel.support_radius(), physics.walls)
+                            .ok_or(SetupError::WallLattice { lengths, spacing: [dx, dy], staggered: true })
+                    }
+                }?;
             state.push_walls(&walls);
         }
         let search = NeighborSearch::new(physics.domain, kernel.support_radius())?;

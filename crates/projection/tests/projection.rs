@@ -303,8 +303,14 @@ fn bad_set_ups_are_refused_with_the_reason() {
     let mut walled = physics.clone();
     walled.walls = WallSides::ALL;
     walled.domain = tripsph_neighbor_search::Domain::new([0.0, 0.0], [1.05, 1.0]);
-    let e = Simulation::new(walled, numerics, state).err().unwrap();
-    assert!(e.to_string().contains("whole number of spacings"), "{e}");
+    let e = Simulation::new(walled.clone(), numerics.clone(), state.clone()).err().unwrap();
+    assert!(e.to_string().contains("whole number of the lattice's spacings [0.1, 0.1]"), "{e}");
+    // A staggered lattice names its own two spacings and the even row count it needs.
+    walled.domain = tripsph_neighbor_search::Domain::new([0.0, 0.0], [1.0, 1.0]);
+    let mut staggered = numerics;
+    staggered.lattice = tripsph_projection::ReferenceLattice::Staggered { dx: 0.1, dy: 0.3 };
+    let e = Simulation::new(walled, staggered, state).err().unwrap();
+    assert!(e.to_string().contains("[0.1, 0.3]") && e.to_string().contains("even number of rows"), "{e}");
 }
 
 #[test]
