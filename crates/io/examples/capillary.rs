@@ -522,7 +522,7 @@ fn resolution_study(r: &mut Report, fast: bool) {
     let equal = NeumannAngles::new(1.0, 1.0, 1.0).expect("triangle").phase_angles().map(f64::to_degrees);
     let mut errors = Vec::new();
     for &n in sizes {
-        // The 200² run takes several hours on two cores: `--resume` continues it if interrupted.
+        // The 200² run takes about 4 h on two cores: `--resume` continues it if interrupted.
         println!(
             "
 Liquid lens, crude start, {n}², t = {end} (the resolution study)"
