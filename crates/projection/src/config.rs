@@ -216,7 +216,7 @@ pub struct TimeStepFactors {
     pub advection: f64,
     /// Δt ≤ C ρ h²/μ, explicit viscosity only (default 0.125).
     pub viscous: f64,
-    /// Δt ≤ C √(ρ̄ Δx³/(2πγ)) (default 1).
+    /// Δt ≤ C √(ρ̄ Δx³/(2πγ)) (default 1; measured stable up to [`STABLE_CAPILLARY_FACTOR`]).
     pub capillary: f64,
     /// Δt ≤ C √(h/|g|) (default 0.25).
     pub body_force: f64,

@@ -379,7 +379,8 @@ pub enum TimeStep {
         /// Δt ≤ C ρh²/μ (explicit viscosity only).
         #[serde(default = "default_viscous")]
         viscous: f64,
-        /// Δt ≤ C √(ρ̄Δx³/(2πγ)).
+        /// Δt ≤ C √(ρ̄Δx³/(2πγ)); measured stable up to 1.5 (the check warns above it,
+        /// `tripsph_projection::STABLE_CAPILLARY_FACTOR`).
         #[serde(default = "one")]
         capillary: f64,
         /// Δt ≤ C √(h/|g|).
