@@ -129,22 +129,20 @@ impl CsvWriter {
         }
         self.line.clear();
         push_row(&mut self.line, row);
-        match (&mut self.file, &self.pending) {
-            (Some(file), _) => file.write_all(self.line.as_bytes()).map_err(|e| Error::io(&self.path, e)),
-            (None, pending) => {
-                // The resumed series' first row: the kept rows and this one replace the file in
-                // one atomic write.
-                let text = pending.as_deref().unwrap_or_default().to_owned() + &self.line;
-                crate::write_atomic(&self.path, text.as_bytes())?;
-                let file = std::fs::OpenOptions::new()
-                    .append(true)
-                    .open(&self.path)
-                    .map_err(|e| Error::io(&self.path, e))?;
-                self.file = Some(file);
-                self.pending = None;
-                Ok(())
-            }
+        if let Some(file) = &mut self.file {
+            return file.write_all(self.line.as_bytes()).map_err(|e| Error::io(&self.path, e));
         }
+        // The resumed series' first row: the kept rows and this one replace the file in one
+        // atomic write.
+        let text = self.pending.as_deref().unwrap_or_default().to_owned() + &self.line;
+        crate::write_atomic(&self.path, text.as_bytes())?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&self.path)
+            .map_err(|e| Error::io(&self.path, e))?;
+        self.file = Some(file);
+        self.pending = None;
+        Ok(())
     }
 
     /// Number of columns.

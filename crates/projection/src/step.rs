@@ -321,20 +321,22 @@ impl Simulation {
         let lattice_volume_factor = numerics.lattice.volume_factor(&kernel, numerics.dx);
         if state.n_wall() == 0 && physics.walls.any() {
             let (min, max) = (physics.domain.min, physics.domain.max);
-            let lengths = physics.domain.lengths();
-            let walls =
-                match numerics.lattice {
-                    ReferenceLattice::Square => {
-                        let layers = layers_for_support(kernel.support_radius(), numerics.dx);
-                        box_walls(min, max, numerics.dx, layers, physics.walls).ok_or(
-                            SetupError::WallLattice { lengths, spacing: [numerics.dx; 2], staggered: false },
-                        )
-                    }
-                    ReferenceLattice::Staggered { dx, dy } => {
-                        staggered_box_walls(min, max, dx, dy, kernel.support_radius(), physics.walls)
-                            .ok_or(SetupError::WallLattice { lengths, spacing: [dx, dy], staggered: true })
-                    }
-                }?;
+            let (walls, spacing, staggered) = match numerics.lattice {
+                ReferenceLattice::Square => {
+                    let layers = layers_for_support(kernel.support_radius(), numerics.dx);
+                    (box_walls(min, max, numerics.dx, layers, physics.walls), [numerics.dx; 2], false)
+                }
+                ReferenceLattice::Staggered { dx, dy } => (
+                    staggered_box_walls(min, max, dx, dy, kernel.support_radius(), physics.walls),
+                    [dx, dy],
+                    true,
+                ),
+            };
+            let walls = walls.ok_or(SetupError::WallLattice {
+                lengths: physics.domain.lengths(),
+                spacing,
+                staggered,
+            })?;
             state.push_walls(&walls);
         }
         let search = NeighborSearch::new(physics.domain, kernel.support_radius())?;
