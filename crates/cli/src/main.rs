@@ -237,7 +237,8 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
             .collect();
         println!(
             "{}",
-            serde_json::json!({"dir": dir, "steps": summary.steps, "wall_seconds": summary.wall_seconds, "last": last, "comparisons": comparisons})
+            serde_json::json!({"dir": dir, "steps": summary.steps, "wall_seconds": summary.wall_seconds, "last": last, "comparisons": comparisons,
+                "settled": summary.settled.as_ref().map(|s| serde_json::json!({"diagnostic": s.diagnostic, "time": s.time, "change": s.change}))})
         );
         return;
     }
@@ -247,6 +248,17 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
         summary.wall_seconds,
         dir.display()
     );
+    if let Some(s) = &summary.settled {
+        println!(
+            "  settled: {} moved {:+.3} % between its means over the last {} and the {} before (tolerance {} %); stopped at t = {:.6}",
+            s.diagnostic,
+            s.change * 100.0,
+            s.over,
+            s.over,
+            s.tolerance * 100.0,
+            s.time
+        );
+    }
     for c in &summary.comparisons {
         if !c.measured.is_finite() {
             println!(
@@ -267,6 +279,7 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
         // figure is a transient, not the equilibrium the analytic value describes (a settled
         // 50² lens moves by under 1 % of its error, the same lens at t = 2 by 20 %).
         if let Some(change) = c.recent_change
+            && summary.settled.is_none()
             && change.abs() > 0.05 * c.error().abs()
             && change.abs() > 1e-4
         {

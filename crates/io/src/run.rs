@@ -13,7 +13,7 @@
 
 use crate::error::Error;
 use crate::picture::{self, Colouring};
-use crate::scene::{DiagnosticPlan, Scene, SceneError, SceneSetup, Source};
+use crate::scene::{DiagnosticPlan, Scene, SceneError, SceneSetup, Source, Until};
 use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, StateFile, VtuSeries};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -194,6 +194,23 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Analytic comparisons of the last row.
     pub comparisons: Vec<Comparison>,
+    /// Set when the scene's end condition stopped the run before its end time.
+    pub settled: Option<Settled>,
+}
+
+/// How a run's `until: settled(...)` condition was met.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settled {
+    /// The column that settled.
+    pub diagnostic: String,
+    /// When the run stopped.
+    pub time: f64,
+    /// The relative change between the last two windows' means.
+    pub change: f64,
+    /// The condition's tolerance.
+    pub tolerance: f64,
+    /// The condition's window.
+    pub over: f64,
 }
 
 /// A measured figure of the last diagnostics row beside its analytic value.
@@ -444,22 +461,27 @@ impl Runner {
         let wall_before = self.schedule.wall_seconds;
         let end = self.setup.scene.end_time;
         let eps = 1e-9 * end;
+        let mut settled = None;
         loop {
             let t = self.setup.simulation.state().time;
             if t >= self.schedule.next_diagnostics - eps {
                 self.record_diagnostics()?;
                 self.schedule.next_diagnostics = next_after(t, self.setup.diagnostics_every, eps);
+                settled = self.settled();
             }
-            if t >= self.schedule.next_output - eps {
+            // A settled run ends with its last state in the outputs, as at the end time.
+            let last_snapshot = self.schedule.snapshots.last().map_or(f64::NEG_INFINITY, |e| e.time);
+            let final_snapshot = settled.is_some() && last_snapshot < t - eps;
+            if t >= self.schedule.next_output - eps || final_snapshot {
                 self.write_snapshot(observer)?;
                 self.schedule.next_output = next_after(t, self.setup.output_every, eps);
             }
             self.schedule.wall_seconds = wall_before + start.elapsed().as_secs_f64();
-            if t >= self.schedule.next_checkpoint - eps {
+            if t >= self.schedule.next_checkpoint - eps || settled.is_some() {
                 self.schedule.next_checkpoint = next_after(t, self.setup.checkpoint_every, eps);
                 self.write_checkpoint("running")?;
             }
-            if t >= end - eps {
+            if t >= end - eps || settled.is_some() {
                 break;
             }
             if observer.stop_requested() {
@@ -471,8 +493,15 @@ impl Runner {
                 .min(self.schedule.next_output)
                 .min(self.schedule.next_diagnostics)
                 .min(self.schedule.next_checkpoint);
+            // Equal steps to the next output, each at most the step the limits allow now (they
+            // may have grown since the last step: a capped or transient step must not stay).
             let remaining = (target - t).max(eps);
-            let cap = remaining / (remaining / (self.schedule.last_dt * (1.0 + 1e-9))).ceil().max(1.0);
+            let next =
+                self.setup.simulation.next_dt(self.setup.tension.as_ref().map(|f| f as &dyn InterfaceForce));
+            let cap = match next {
+                Some(dt) => remaining / (remaining / (dt * (1.0 + 1e-9))).ceil().max(1.0),
+                None => remaining,
+            };
             let force = self.setup.tension.as_mut().map(|f| f as &mut dyn InterfaceForce);
             let info = match self.setup.simulation.step_capped(force, cap) {
                 Ok(info) => info,
@@ -499,7 +528,27 @@ impl Runner {
         if self.setup.scene.output.png {
             self.write_plots()?;
         }
-        Ok(self.summary(start.elapsed().as_secs_f64()))
+        let mut summary = self.summary(start.elapsed().as_secs_f64());
+        summary.settled = settled;
+        Ok(summary)
+    }
+
+    /// The scene's end condition, checked on the rows so far: `Some` once it holds. Rows are
+    /// restored on a resume, so a resumed run stops where a continuous one does.
+    fn settled(&self) -> Option<Settled> {
+        let Some(Until::Settled { diagnostic, tolerance, over }) = &self.setup.scene.until else {
+            return None;
+        };
+        let k = self.columns.iter().position(|c| c == diagnostic)?;
+        let time = self.setup.simulation.state().time;
+        let change = self.change_over(k, time, *over)?;
+        (change.abs() <= *tolerance).then(|| Settled {
+            diagnostic: diagnostic.clone(),
+            time,
+            change,
+            tolerance: *tolerance,
+            over: *over,
+        })
     }
 
     fn summary(&self, wall: f64) -> Summary {
@@ -526,6 +575,7 @@ impl Runner {
             steps: self.setup.simulation.state().step,
             wall_seconds: wall,
             comparisons,
+            settled: None,
         }
     }
 
@@ -533,7 +583,15 @@ impl Runner {
     /// and over the tenth before it.
     fn recent_change(&self, k: usize) -> Option<f64> {
         let end = self.setup.simulation.state().time;
-        let tenth = end / 10.0;
+        self.change_over(k, end, end / 10.0)
+    }
+
+    /// Relative change of column `k` between its means over (end − window, end] and the window
+    /// before it; `None` unless each holds two finite values.
+    fn change_over(&self, k: usize, end: f64, tenth: f64) -> Option<f64> {
+        if end < 2.0 * tenth * (1.0 - 1e-9) {
+            return None;
+        }
         let mean = |from: f64, to: f64| {
             let sel: Vec<f64> = self
                 .rows
@@ -554,7 +612,8 @@ impl Runner {
         let parts = vec![
             ("neighbor_search", t.neighbor_search.as_secs_f64()),
             ("operators", t.operators.as_secs_f64()),
-            ("forces_and_viscosity", t.forces.as_secs_f64()),
+            ("interface_force", t.interface_force.as_secs_f64()),
+            ("viscosity", t.viscosity.as_secs_f64()),
             ("pressure_assembly", t.assembly.as_secs_f64()),
             ("pressure_solve", t.pressure_solve.as_secs_f64()),
             ("corrector", t.corrector.as_secs_f64()),
@@ -666,6 +725,11 @@ fn next_after(t: f64, every: f64, eps: f64) -> f64 {
 }
 
 fn columns(setup: &SceneSetup) -> Vec<String> {
+    column_names(&setup.diagnostics, &setup.phase_names)
+}
+
+/// The columns of `diagnostics.csv` for these diagnostics and phases, in order.
+pub(crate) fn column_names(diagnostics: &[DiagnosticPlan], phase_names: &[String]) -> Vec<String> {
     let mut c: Vec<String> = [
         "time",
         "step",
@@ -679,10 +743,10 @@ fn columns(setup: &SceneSetup) -> Vec<String> {
     .iter()
     .map(|s| s.to_string())
     .collect();
-    for d in &setup.diagnostics {
+    for d in diagnostics {
         match d {
             DiagnosticPlan::PhaseAreas => {
-                for n in &setup.phase_names {
+                for n in phase_names {
                     c.push(format!("area_{n}"));
                     c.push(format!("volume_{n}"));
                     c.push(format!("interface_length_{n}"));

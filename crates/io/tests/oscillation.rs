@@ -18,8 +18,16 @@ impl Observer for Quiet {
 fn drop_oscillates_with_the_period_of_its_viscous_normal_mode() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/oscillating-drop.ron");
     let (mut scene, text) = Scene::read(&path).unwrap();
-    for s in ["resolution=50", "velocity.oscillating_drop.amplitude=0.3", "end_time=0.7", "output.every=0.7"]
-    {
+    // At 50² the plain projection's third crossing lies in the spurious currents and moves with
+    // the step (0.600 at Δt = 8.3e-4, none by t = 0.7 at 1e-3); the incremental one holds it.
+    for s in [
+        "resolution=50",
+        "velocity.oscillating_drop.amplitude=0.3",
+        "end_time=0.7",
+        "output.every=0.7",
+        "solver.incremental_pressure=true",
+        "solver.pressure_corrections=0",
+    ] {
         scene = scene.set(s).unwrap();
     }
     let source = Source { file: path.display().to_string(), text };
@@ -60,12 +68,12 @@ fn drop_oscillates_with_the_period_of_its_viscous_normal_mode() {
         err * 100.0,
         mode.damping()
     );
-    // Measured: −1.6 % at 50² (R/Δx = 10), +0.2 % at 100². The bound 5 % is three times the
-    // 50² error; what it rules out: Lamb's inviscid period (0.3245) is 20 % short of the
+    // Measured: +0.5 % at 50² (R/Δx = 10) with the incremental projection (−1.6 % with
+    // the plain one). The bound 5 % is three times the plain projection's 50² error; it rules out: Lamb's inviscid period (0.3245) is 20 % short of the
     // reference, and a tension 10 % off moves the period by 5 %.
     assert!(err.abs() < 0.05, "period error {:.2} %", err * 100.0);
     assert!((fit.period / lamb_period(2, 1.0, 1.0, 1.0, 0.2) - 1.0) > 0.15);
-    // Damping: measured −2.6 % at 50², −11 % at 100² (three peaks only, the last one near the
+    // Damping: measured −3.6 % at 50² (−2.6 % with the plain projection; three peaks only, the last one near the
     // particle noise). 25 % still tells it from no damping and from viscous potential flow
     // (2n²ν/R² = 10, twice the exact 5.1).
     assert!((damping / mode.damping() - 1.0).abs() < 0.25, "damping {damping} vs {}", mode.damping());

@@ -225,3 +225,88 @@ fn one_writer_per_folder_and_a_read_only_view_that_writes_nothing() {
         .unwrap();
     assert!(!dir.join("run.lock").exists());
 }
+
+const SETTLING_DROP: &str = r#"(
+    domain: (max: (1.0, 1.0)),
+    resolution: 20,
+    phases: [(name: "outer"), (name: "drop")],
+    tension: {"outer": {"drop": 1.0}},
+    regions: [(phase: "drop", shape: circle(centre: (0.5, 0.5), radius: 0.3))],
+    end_time: 3.0,
+    until: settled(diagnostic: "drop_pressure_jump", tolerance: 1e-3, over: 0.1),
+    output: (every: 0.5, diagnostics_every: 0.02, checkpoint_every: 0.1, png: false),
+    diagnostics: [drop(phase: "drop")],
+)"#;
+
+fn start_settling(dir: &Path) -> Runner {
+    let scene = Scene::parse("drop.ron", SETTLING_DROP).unwrap();
+    let setup = scene.build(Some(&Source { file: "drop.ron".into(), text: SETTLING_DROP.into() })).unwrap();
+    Runner::start(setup, "drop.ron", dir, false, BuildInfo::default()).unwrap()
+}
+
+/// Means of column `k` over (end − w, end] and the window before it, from the CSV's rows.
+fn window_change(rows: &[Vec<f64>], k: usize, end: f64, w: f64) -> f64 {
+    let mean = |a: f64, b: f64| {
+        let sel: Vec<f64> = rows.iter().filter(|r| r[0] > a && r[0] <= b).map(|r| r[k]).collect();
+        sel.iter().sum::<f64>() / sel.len() as f64
+    };
+    mean(end - w, end) / mean(end - 2.0 * w, end - w) - 1.0
+}
+
+#[test]
+fn a_run_stops_at_the_first_row_where_its_diagnostic_has_settled() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("drop");
+    let summary = start_settling(&dir).run(&mut Quiet { stop_after: None, steps: 0 }).unwrap();
+    let settled = summary.settled.expect("the drop's jump settles long before t = 3");
+    assert!(settled.time < 1.0, "stopped at t = {}", settled.time);
+    assert!(settled.change.abs() <= 1e-3);
+
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let k = lines.next().unwrap().split(',').position(|c| c == "drop_pressure_jump").unwrap();
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+    let last = rows.last().unwrap();
+    assert_eq!(last[0], settled.time, "the last row is the one that settled");
+    let change = window_change(&rows, k, settled.time, 0.1);
+    assert!((change - settled.change).abs() < 1e-12, "{change} against {}", settled.change);
+    // One row earlier the condition did not hold yet, or the run would have stopped there.
+    let before = rows[rows.len() - 2][0];
+    if before >= 0.2 - 1e-9 {
+        assert!(window_change(&rows[..rows.len() - 1], k, before, 0.1).abs() > 1e-3);
+    }
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    assert!(pvd.contains(&format!("timestep=\"{:?}\"", settled.time)), "the last state is a snapshot: {pvd}");
+    let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    assert!(manifest.contains("\"status\": \"finished\""));
+}
+
+#[test]
+fn a_resumed_run_settles_where_a_continuous_one_does() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    let cut = tmp.path().join("cut");
+    start_settling(&whole).run(&mut Quiet { stop_after: None, steps: 0 }).unwrap();
+    let err = start_settling(&cut).run(&mut Quiet { stop_after: Some(40), steps: 0 }).unwrap_err();
+    assert!(matches!(err, RunError::Interrupted { .. }), "{err}");
+    let summary = Runner::resume(&cut, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    assert!(summary.settled.is_some());
+    assert_same_results(&whole, &cut);
+}
+
+#[test]
+fn an_end_condition_on_a_column_the_scene_does_not_record_is_refused() {
+    let text = SETTLING_DROP.replace("\"drop_pressure_jump\"", "\"drop_presure_jump\"");
+    let scene = Scene::parse("drop.ron", &text).unwrap();
+    let err = scene.build(Some(&Source { file: "drop.ron".into(), text: text.clone() })).err().unwrap();
+    let msg = format!("{err:?}");
+    assert!(msg.contains("until.diagnostic") && msg.contains("drop_pressure_jump"), "{msg}");
+    let short = SETTLING_DROP.replace("over: 0.1", "over: 0.03");
+    let scene = Scene::parse("drop.ron", &short).unwrap();
+    let err = scene.build(Some(&Source { file: "drop.ron".into(), text: short.clone() })).err().unwrap();
+    assert!(format!("{err:?}").contains("until.over"), "{err:?}");
+}

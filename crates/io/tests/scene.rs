@@ -261,6 +261,20 @@ fn a_capillary_factor_beyond_the_measured_stable_one_is_warned_about() {
     // Without tension the factor has nothing to act on.
     let dry = set(1.8).replace(r#"tension: {"outer": {"drop": 1.0}},"#, "");
     assert!(!warned(&dry));
+    // The incremental projection keeps the Laplace jump to factor 8.
+    let incremental = |c: f64| {
+        DROP.replace(
+            "end_time: 0.1,",
+            &format!(
+                "end_time: 0.1, solver: (incremental_pressure: true, time_step: adaptive(capillary: {c})),"
+            ),
+        )
+    };
+    assert!(!warned(&incremental(tripsph_projection::STABLE_INCREMENTAL_CAPILLARY_FACTOR)));
+    assert!(warned(&incremental(12.0)));
+    let (field, rule, _) = invalid(&incremental(120.0));
+    assert_eq!(field, "solver.time_step.capillary");
+    assert!(rule.contains("outside (0, 100]"), "{rule}");
 }
 
 #[test]

@@ -63,11 +63,12 @@ fn bench_step(c: &mut Criterion) {
                 v_iters += info.viscosity.map_or(0, |v| v[0].iterations + v[1].iterations);
             }
             eprintln!(
-                "step/{name}/{particles}: total {:.2} ms = search {:.2} + operators {:.2} + forces/viscosity {:.2} + assembly {:.2} + pressure solve {:.2} + corrector {:.2} + shifting {:.2}; PPE iterations {:.1}, viscous iterations {:.1} (x+y) per step",
+                "step/{name}/{particles}: total {:.2} ms = search {:.2} + operators {:.2} + interface force {:.2} + viscosity {:.2} + assembly {:.2} + pressure solve {:.2} + corrector {:.2} + shifting {:.2}; PPE iterations {:.1}, viscous iterations {:.1} (x+y) per step",
                 ms(total.total, steps),
                 ms(total.neighbor_search, steps),
                 ms(total.operators, steps),
-                ms(total.forces, steps),
+                ms(total.interface_force, steps),
+                ms(total.viscosity, steps),
                 ms(total.assembly, steps),
                 ms(total.pressure_solve, steps),
                 ms(total.corrector, steps),

@@ -200,14 +200,21 @@ impl Default for ShiftingSettings {
     }
 }
 
-/// The largest capillary factor measured stable. On the static drop (R/Δx = 20, ρ = μ = γ = 1,
-/// the scene's defaults) the spurious currents decay at 1.5 (max|v| 4.8e-3 → 1.1e-3 over
-/// t ∈ [0.25, 1], as at 1) and grow at 2 (2.4e-3 at t = 0.5, 7.3e-3 at t = 1); at 2 the 50²
-/// lens opens voids at its junctions and ends 5.6 % short at t = 7, against 2.0 % at 1. The
-/// viscosity does not relax the limit here, though μ̄Δx/γ is 25 times Brackbill's scale at
-/// that drop: at 2.9 and 6.5 times Brackbill's step (Galusinski & Vigneaux's viscous limit,
-/// 2008, with C_μ = 0.1 and 0.25) the drop's currents at t = 0.5 are 6 and 45 times those at 1.
+/// The largest capillary factor measured accurate with the plain projection. Its error is not an
+/// instability but a bias: the approximate projection's defect (L − DG)p, with p the Laplace
+/// pressure, leaves a divergence each step that the density invariance corrects only slowly, so
+/// the static drop's Laplace jump at t = 1 (R/Δx = 10) errs by +2.1 % at factor 1, +2.7 % at 2 and
+/// +4.8 % at 4 (docs/performance.md).
 pub const STABLE_CAPILLARY_FACTOR: f64 = 1.5;
+
+/// The largest capillary factor measured accurate with the incremental projection
+/// (`PressureSettings::incremental`), which solves for the pressure's change only, so the defect
+/// acts on that: the static drop's jump at t = 1 errs by +2.0 % at factor 1 and at 8, and the
+/// crude lens at 100² ends at −0.25 % at t = 7 in 2 800 steps (docs/performance.md).
+pub const STABLE_INCREMENTAL_CAPILLARY_FACTOR: f64 = 8.0;
+
+/// The largest capillary factor a scene may ask for.
+pub const MAX_CAPILLARY_FACTOR: f64 = 100.0;
 
 /// The factors C in the time-step limits Δt ≤ C·(limit scale); see [`crate::TimeStepLimits`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -216,7 +223,8 @@ pub struct TimeStepFactors {
     pub advection: f64,
     /// Δt ≤ C ρ h²/μ, explicit viscosity only (default 0.125).
     pub viscous: f64,
-    /// Δt ≤ C √(ρ̄ Δx³/(2πγ)) (default 1; measured stable up to [`STABLE_CAPILLARY_FACTOR`]).
+    /// Δt ≤ C √(ρ̄ Δx³/(2πγ)) (default 1; measured accurate up to [`STABLE_CAPILLARY_FACTOR`], and
+    /// up to [`STABLE_INCREMENTAL_CAPILLARY_FACTOR`] with the incremental projection).
     pub capillary: f64,
     /// Δt ≤ C √(h/|g|) (default 0.25).
     pub body_force: f64,

@@ -30,12 +30,13 @@ mod step;
 mod tension;
 pub mod timestep;
 mod viscosity;
+mod wall_passes;
 pub mod walls;
 
 pub use config::{
-    DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, PressureGradient, PressureSettings, ReferenceLattice,
-    STABLE_CAPILLARY_FACTOR, ShiftingKind, ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode,
-    ViscositySettings,
+    DEFAULT_INCREMENTAL_WEIGHT, MAX_CAPILLARY_FACTOR, Numerics, Physics, PressureGradient, PressureSettings,
+    ReferenceLattice, STABLE_CAPILLARY_FACTOR, STABLE_INCREMENTAL_CAPILLARY_FACTOR, ShiftingKind,
+    ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
 };
 pub use diagnostics::Integrals;
 pub use pair_density::PairDensity;

@@ -25,6 +25,7 @@ use crate::shifting;
 use crate::state::ParticleState;
 use crate::timestep::{self, Limit, TimeStepLimits};
 use crate::viscosity;
+use crate::wall_passes;
 use crate::walls::{PressureCondition, WallStencils, box_walls, layers_for_support, staggered_box_walls};
 use std::time::{Duration, Instant};
 use tripsph_neighbor_search::{NeighborList, NeighborSearch, SearchError};
@@ -64,8 +65,10 @@ pub struct StepTimings {
     pub neighbor_search: Duration,
     /// Kernel pairs, ψ, correction tensors, wall stencils.
     pub operators: Duration,
-    /// Viscous, body and interface forces (including the implicit viscous solves).
-    pub forces: Duration,
+    /// The interface force model (colours, normals, curvature, tension).
+    pub interface_force: Duration,
+    /// Body force, the viscous term (including the implicit viscous solves) and v*.
+    pub viscosity: Duration,
     /// PPE assembly (divergence, stencil, matrix).
     pub assembly: Duration,
     /// PPE solve.
@@ -82,7 +85,8 @@ impl std::ops::AddAssign for StepTimings {
     fn add_assign(&mut self, o: Self) {
         self.neighbor_search += o.neighbor_search;
         self.operators += o.operators;
-        self.forces += o.forces;
+        self.interface_force += o.interface_force;
+        self.viscosity += o.viscosity;
         self.assembly += o.assembly;
         self.pressure_solve += o.pressure_solve;
         self.corrector += o.corrector;
@@ -199,13 +203,6 @@ pub enum StepError {
         reason: String,
     },
 }
-
-/// Fixed-point passes of the implicit viscous solve over the wall velocities.
-const WALL_VELOCITY_PASSES: usize = 3;
-
-/// Relative tolerance of the implicit viscous solves in the wall passes before the last (the
-/// last one uses the configured tolerance).
-const INNER_PASS_TOLERANCE: f64 = 1e-6;
 
 /// The terms a scene needs, fixed at set-up.
 #[derive(Clone, Debug, PartialEq)]
@@ -480,6 +477,12 @@ impl Simulation {
         Self::limits_for(&self.physics, &self.numerics, &self.plan, &self.state, cap)
     }
 
+    /// The Δt the next step takes before any cap ([`Simulation::step_capped`]): the binding limit
+    /// for the current state, or the fixed step; `None` when nothing binds.
+    pub fn next_dt(&self, force: Option<&dyn InterfaceForce>) -> Option<f64> {
+        timestep::choose(&self.numerics.time_step, &self.limits(force)).map(|(dt, _)| dt)
+    }
+
     /// One step without an interface force.
     pub fn step(&mut self) -> Result<StepInfo, StepError> {
         self.step_with(None)
@@ -643,6 +646,8 @@ impl Simulation {
                 acc[i] += f[i] / density[i];
             }
         }
+        timings.interface_force = t.elapsed();
+        let t = Instant::now();
         // The old pressure gradient: the implicit viscous solve acts on it (see below), and the
         // incremental projection carries it in v*, so that the PPE solves for the change only.
         let incremental = self.numerics.pressure.incremental;
@@ -683,49 +688,25 @@ impl Simulation {
                     let acc_total: Vec<Vec2> = (0..nf).map(|i| acc[i] - grad_old[i]).collect();
                     let mut x: Vec<f64> = (0..nf).map(|i| v_n[i].x + acc_total[i].x * dt).collect();
                     let mut y: Vec<f64> = (0..nf).map(|i| v_n[i].y + acc_total[i].y * dt).collect();
-                    // The wall velocities depend on the new fluid velocities (slip conditions);
-                    // a few fixed-point passes, each warm-started, stand in for coupling them
-                    // into the matrix (which would add two-hop fill). One pass with walls taken
-                    // from vⁿ lags the wall by a step and drags a free-slip wall.
-                    let passes = if self.state.n_wall() > 0 { WALL_VELOCITY_PASSES } else { 1 };
-                    let mut infos: Option<[SolveInfo; 2]> = None;
-                    // The matrix is the same for both components and every pass (the wall
+                    // The matrix is the same for both components and every wall pass (the wall
                     // velocities enter the right-hand side only): one assembly, one
                     // preconditioner.
-                    let k = viscosity::implicit_matrix(&disc, &c, &mass, dt);
-                    let final_tolerance = self.numerics.viscosity.solver.rel_tol;
-                    for pass in 0..passes {
-                        for i in 0..nf {
-                            self.state.velocity[i] = Vec2::new(x[i], y[i]);
-                        }
-                        walls.apply_velocity(&mut self.state, self.physics.slip);
-                        self.state.velocity[..nf].copy_from_slice(&v_n);
-                        let [bx, by] =
-                            viscosity::implicit_rhs(&disc, &c, &mass, dt, &self.state.velocity, &acc_total);
-                        // Passes before the last only supply wall velocities to the next one; the
-                        // fixed point contracts by about ½ a pass (measured in the 100² lens: the
-                        // last pass still moves v by 2 % of |v|), so solving them below
-                        // INNER_PASS_TOLERANCE buys nothing the truncation does not swamp.
-                        let last = pass + 1 == passes;
-                        self.viscosity_solver.params_mut().rel_tol =
-                            if last { final_tolerance } else { final_tolerance.max(INNER_PASS_TOLERANCE) };
-                        // Both components in one lockstep solve, which reads the matrix once
-                        // an iteration for the two (bit-identical to solving them in turn).
-                        let [ix, iy] = if pass == 0 {
-                            self.viscosity_solver.solve_pair(&k, [&bx, &by], [&mut x, &mut y])
-                        } else {
-                            self.viscosity_solver.resolve_pair(&k, [&bx, &by], [&mut x, &mut y])
-                        }
+                    let mirror_walls = self.physics.slip == crate::walls::SlipCondition::NoSlip;
+                    let k = viscosity::implicit_matrix(&disc, &c, &mass, dt, mirror_walls);
+                    let system = wall_passes::ImplicitViscosity {
+                        disc: &disc,
+                        coefficients: &c,
+                        mass: &mass,
+                        dt,
+                        acceleration: &acc_total,
+                        v_n: &v_n,
+                        matrix: &k,
+                        walls: &walls,
+                        slip: self.physics.slip,
+                    };
+                    let [ix, iy] = system
+                        .solve(&mut self.viscosity_solver, &mut self.state, [&mut x, &mut y])
                         .map_err(|source| StepError::ViscositySolve { step, source })?;
-                        infos = Some(match infos {
-                            None => [ix, iy],
-                            Some([px, py]) => [
-                                SolveInfo { iterations: px.iterations + ix.iterations, ..ix },
-                                SolveInfo { iterations: py.iterations + iy.iterations, ..iy },
-                            ],
-                        });
-                    }
-                    let [ix, iy] = infos.expect("at least one pass");
                     for i in 0..nf {
                         let added_back = grad_old[i] * (dt * (1.0 - beta));
                         self.state.velocity[i] = Vec2::new(x[i], y[i]) + added_back;
@@ -741,7 +722,7 @@ impl Simulation {
         // The mirrored wall velocities serve the viscous term only; continuity and the
         // corrector see the walls as they are, at rest (Adami, Hu & Adams 2012).
         self.state.velocity[nf..].iter_mut().for_each(|v| *v = Vec2::zeros());
-        timings.forces = t.elapsed();
+        timings.viscosity = t.elapsed();
 
         // Pressure Poisson equation.
         let t = Instant::now();

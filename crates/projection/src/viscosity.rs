@@ -52,7 +52,18 @@ pub fn explicit_acceleration(
 /// The implicit matrix K = diag(m/Δt + Σ_j c_ij) − (c_ij off the diagonal) over the fluid
 /// unknowns. It does not depend on the velocities, so a step assembles it once for both
 /// components and every wall pass.
-pub fn implicit_matrix(disc: &Discretisation<'_>, c: &[f64], mass: &[f64], dt: f64) -> CsMat<f64> {
+///
+/// With `mirror_walls` (no-slip walls, whose velocity is minus the average of the fluid next to
+/// them) the diagonal also carries Σ_walls c_iw: the mirror's share v_w ≈ −v_i is taken
+/// implicitly and only the remainder v_w + v_i lags ([`implicit_rhs`] adds it). The matrix stays
+/// symmetric, and the wall passes then contract much faster at large viscous diffusion numbers.
+pub fn implicit_matrix(
+    disc: &Discretisation<'_>,
+    c: &[f64],
+    mass: &[f64],
+    dt: f64,
+    mirror_walls: bool,
+) -> CsMat<f64> {
     let n = disc.n_updated;
     let (matrix, _) = fluid_matrix(disc, None, |i, row| {
         let mut diag = mass[i] / dt;
@@ -61,6 +72,8 @@ pub fn implicit_matrix(disc: &Discretisation<'_>, c: &[f64], mass: &[f64], dt: f
             diag += c[k];
             if j < n {
                 row.push(j, -c[k]);
+            } else if mirror_walls {
+                diag += c[k];
             }
         }
         (diag, ())
@@ -68,26 +81,67 @@ pub fn implicit_matrix(disc: &Discretisation<'_>, c: &[f64], mass: &[f64], dt: f
     matrix
 }
 
-/// The right-hand sides of K v* = m/Δt v^n + m a + Σ_walls c_iw v_w (x and y components):
-/// the wall velocities are known, so they move to the right-hand side.
-pub fn implicit_rhs(
-    disc: &Discretisation<'_>,
-    c: &[f64],
-    mass: &[f64],
-    dt: f64,
-    velocity: &[Vec2],
-    acceleration: &[Vec2],
-) -> [Vec<f64>; 2] {
-    let n = disc.n_updated;
-    let b = disc.map_rows(|i| {
-        let mut b = velocity[i] * (mass[i] / dt) + acceleration[i] * mass[i];
-        for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
-            let j = j as usize;
-            if j >= n {
-                b += velocity[j] * c[k]; // wall, known velocity
-            }
+/// The right-hand sides of K v* = m/Δt vⁿ + m a + Σ_walls c_iw v_w (x and y components): the
+/// wall velocities are known, so they move to the right-hand side. The part without walls is
+/// formed once a step and only the rows next to a wall are redone for each wall pass.
+pub struct ImplicitRhs {
+    /// m/Δt vⁿ + m a of every fluid row.
+    base: Vec<Vec2>,
+    /// The fluid rows with a wall neighbour.
+    wall_rows: Vec<usize>,
+}
+
+impl ImplicitRhs {
+    /// The wall-free part for the fluid rows of `disc`.
+    pub fn new(
+        disc: &Discretisation<'_>,
+        mass: &[f64],
+        dt: f64,
+        v_n: &[Vec2],
+        acceleration: &[Vec2],
+    ) -> Self {
+        let n = disc.n_updated;
+        let base = disc.map_rows(|i| v_n[i] * (mass[i] / dt) + acceleration[i] * mass[i]);
+        let wall_rows =
+            (0..n).filter(|&i| disc.neighbors_of(i).last().is_some_and(|&j| j as usize >= n)).collect();
+        Self { base, wall_rows }
+    }
+
+    /// Writes both components for the wall velocities in `velocity[n..]`. With `mirrored`, the
+    /// current iterate of the fluid velocities for a matrix built with `mirror_walls`, the
+    /// lagged part is c_iw (v_w + v_i).
+    pub fn fill(
+        &self,
+        disc: &Discretisation<'_>,
+        c: &[f64],
+        velocity: &[Vec2],
+        mirrored: Option<[&[f64]; 2]>,
+        out: [&mut Vec<f64>; 2],
+    ) {
+        let n = disc.n_updated;
+        let [bx, by] = out;
+        bx.clear();
+        by.clear();
+        bx.extend(self.base.iter().map(|b| b.x));
+        by.extend(self.base.iter().map(|b| b.y));
+        let rows: Vec<(usize, Vec2)> = self
+            .wall_rows
+            .par_iter()
+            .map(|&i| {
+                let mut b = self.base[i];
+                let own = mirrored.map_or(Vec2::zeros(), |[x, y]| Vec2::new(x[i], y[i]));
+                for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+                    let j = j as usize;
+                    if j >= n {
+                        b += (velocity[j] + own) * c[k];
+                    }
+                }
+                (i, b)
+            })
+            .collect();
+        for (i, b) in rows {
+            bx[i] = b.x;
+            by[i] = b.y;
         }
-        b
-    });
-    [b.iter().map(|b| b.x).collect(), b.iter().map(|b| b.y).collect()]
+    }
 }

@@ -71,9 +71,10 @@ fn profile_error(sim: &Simulation, exact: impl Fn(f64) -> f64) -> f64 {
 
 #[test]
 fn poiseuille_transient_and_steady_profile() {
-    // 20 particles across here; 40 in xtask validate, where the goal is 1 %. Δt = 0.0025: the
-    // transient error is first order in Δt (measured 3.3 % at Δt = 0.01, 1.1 % at 0.0025, 0.35 %
-    // at 0.0002 explicit), the steady one is spatial (0.15 % at 20 across).
+    // The transient at 20 particles across, Δt = 0.0025: its error is first order in Δt
+    // (measured 3.3 % at Δt = 0.01, 1.1 % at 0.0025, 0.35 % at 0.0002 explicit). The steady
+    // error is spatial and set by the no-slip walls: 0.59 % at 20 across and 0.093 % at 40 with
+    // the wall velocities converged every step; three fixed passes left 0.45 % and 0.42 %.
     let (physics, mut numerics, state) = poiseuille(20, 0.6);
     numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
     let mut sim = Simulation::new(physics, numerics, state).unwrap();
@@ -82,13 +83,16 @@ fn poiseuille_transient_and_steady_profile() {
         run_to(&mut sim, t, |_, _| {});
         transient.push(profile_error(&sim, |y| poiseuille_velocity(y, t)));
     }
-    run_to(&mut sim, 1.5, |_, _| {});
-    let steady = profile_error(&sim, |y| 4.0 * y * (1.0 - y));
-    eprintln!("Poiseuille 20 across: transient L2 errors {transient:?}, steady {steady:.3e}");
-    assert!(steady < 0.005, "steady L2 error {steady}");
     assert!(transient.iter().all(|&e| e < 0.02), "transient {transient:?}");
+    let (physics, mut numerics, state) = poiseuille(40, 0.6);
+    numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
+    let mut fine = Simulation::new(physics, numerics, state).unwrap();
+    run_to(&mut fine, 1.5, |_, _| {});
+    let steady = profile_error(&fine, |y| 4.0 * y * (1.0 - y));
+    eprintln!("Poiseuille: transient L2 errors {transient:?} (20 across), steady {steady:.3e} (40 across)");
+    assert!(steady < 0.002, "steady L2 error {steady}");
     // Transverse velocity stays negligible.
-    let vmax = sim.state().velocity[..sim.state().n_fluid].iter().map(|v| v.y.abs()).fold(0.0, f64::max);
+    let vmax = fine.state().velocity[..fine.state().n_fluid].iter().map(|v| v.y.abs()).fold(0.0, f64::max);
     assert!(vmax < 1e-3, "transverse velocity {vmax}");
 }
 

@@ -705,13 +705,22 @@ impl Scene {
             }
         }
 
-        if let (Some(_), TimeStep::Adaptive { capillary, .. }) = (&tension, &self.solver.time_step)
-            && *capillary > tripsph_projection::STABLE_CAPILLARY_FACTOR
-        {
-            warnings.push(format!(
-                "capillary factor {capillary} is above {}, the largest measured stable: at 2 the static drop's spurious currents grow and the lens opens voids at its junctions",
-                tripsph_projection::STABLE_CAPILLARY_FACTOR
-            ));
+        if let (Some(_), TimeStep::Adaptive { capillary, .. }) = (&tension, &self.solver.time_step) {
+            let (stable, projection) = if self.solver.incremental_pressure {
+                (tripsph_projection::STABLE_INCREMENTAL_CAPILLARY_FACTOR, "the incremental projection")
+            } else {
+                (tripsph_projection::STABLE_CAPILLARY_FACTOR, "the plain projection")
+            };
+            if *capillary > stable {
+                let hint = if self.solver.incremental_pressure {
+                    ""
+                } else {
+                    "; with solver.incremental_pressure = true factors up to 8 keep the Laplace jump"
+                };
+                warnings.push(format!(
+                    "capillary factor {capillary} is above {stable}, the largest measured accurate with {projection}: the static drop's Laplace jump drifts with the step{hint}"
+                ));
+            }
         }
 
         // Outputs and diagnostics.
@@ -765,6 +774,37 @@ impl Scene {
                     DiagnosticPlan::Drop { phase: phase_index(phase, field("phase"))? }
                 }
             });
+        }
+        if let Some(Until::Settled { diagnostic, tolerance, over }) = &self.until {
+            let columns = crate::run::column_names(&diagnostics, &names);
+            if !columns.iter().any(|c| c == diagnostic) {
+                let hint = suggest(diagnostic, columns.iter().map(String::as_str));
+                return Err(ctx.invalid(
+                    "until.diagnostic",
+                    format!(
+                        "`{diagnostic}` is not a column of this scene's diagnostics ({})",
+                        columns.join(", ")
+                    ),
+                    hint.map(|h| format!("did you mean `{h}`?")),
+                ));
+            }
+            if !(finite_positive(*tolerance) && *tolerance < 1.0) {
+                return Err(ctx.invalid(
+                    "until.tolerance",
+                    format!("must be in (0, 1), got {tolerance}"),
+                    None,
+                ));
+            }
+            if !finite_positive(*over) || *over < 2.0 * diagnostics_every {
+                return Err(ctx.invalid(
+                    "until.over",
+                    format!(
+                        "must be at least two diagnostics intervals ({:e}) so that each window holds two rows, got {over}",
+                        2.0 * diagnostics_every
+                    ),
+                    None,
+                ));
+            }
         }
         let mut scene = self.clone();
         scene.output.every = Some(output_every);
@@ -889,10 +929,14 @@ impl Scene {
                     ("capillary", capillary),
                     ("body_force", body_force),
                 ] {
-                    if !(finite_positive(v) && v <= 2.0) {
+                    // The capillary factor can go well beyond 2 with the incremental projection
+                    // (see `STABLE_CAPILLARY_FACTOR` and the check below).
+                    let most =
+                        if name == "capillary" { tripsph_projection::MAX_CAPILLARY_FACTOR } else { 2.0 };
+                    if !(finite_positive(v) && v <= most) {
                         return Err(ctx.invalid(
                             format!("solver.time_step.{name}"),
-                            format!("factor {v} is outside (0, 2]"),
+                            format!("factor {v} is outside (0, {most}]"),
                             Some(
                                 "the factors scale the stability limits; defaults are 0.25, 0.125, 1, 0.25"
                                     .into(),

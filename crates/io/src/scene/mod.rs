@@ -89,6 +89,10 @@ pub struct Scene {
     pub csf: TensionSpec,
     /// Simulated end time.
     pub end_time: f64,
+    /// Stop before `end_time` once the answer is there, e.g.
+    /// `until: settled(diagnostic: "lens_diameter", tolerance: 1e-4, over: 0.5)`. Default none.
+    #[serde(default)]
+    pub until: Option<Until>,
     /// Output cadence and formats. Defaults: see [`OutputSpec`].
     #[serde(default)]
     pub output: OutputSpec,
@@ -379,8 +383,10 @@ pub enum TimeStep {
         /// Δt ≤ C ρh²/μ (explicit viscosity only).
         #[serde(default = "default_viscous")]
         viscous: f64,
-        /// Δt ≤ C √(ρ̄Δx³/(2πγ)); measured stable up to 1.5 (the check warns above it,
-        /// `tripsph_projection::STABLE_CAPILLARY_FACTOR`).
+        /// Δt ≤ C √(ρ̄Δx³/(2πγ)); measured accurate up to 1.5 with the plain projection and up
+        /// to 8 with `solver.incremental_pressure` (the check warns above them,
+        /// `tripsph_projection::STABLE_CAPILLARY_FACTOR` and
+        /// `STABLE_INCREMENTAL_CAPILLARY_FACTOR`), at most 100.
         #[serde(default = "one")]
         capillary: f64,
         /// Δt ≤ C √(h/|g|).
@@ -526,6 +532,22 @@ impl Default for TensionSpec {
             normal_smoothing: 0,
         }
     }
+}
+
+/// An end condition checked at every diagnostics row.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Until {
+    /// The diagnostics column `diagnostic` has settled: the means over the last `over` time
+    /// units and over the `over` before them differ by at most `tolerance`, relative.
+    Settled {
+        /// A column of `diagnostics.csv`, e.g. `lens_diameter` or `drop_pressure_jump`.
+        diagnostic: String,
+        /// Largest relative change between the two windows' means.
+        tolerance: f64,
+        /// Length of each window, in simulated time.
+        over: f64,
+    },
 }
 
 /// Outputs.

@@ -1,0 +1,181 @@
+//! The implicit viscous solve with walls whose velocity follows the fluid's.
+//!
+//! A wall particle's velocity is a linear function of its fluid neighbours' (the mirrored
+//! average of the slip condition), so the backward-Euler system couples the fluid rows through
+//! the walls. Coupling them into the matrix would add two-hop fill and break its symmetry;
+//! instead the solve is repeated with the walls fixed, each pass warm-started, until the walls a
+//! pass saw are those its solution gives (to [`WALL_TOLERANCE`]). At no-slip walls the mirror's
+//! own-particle share is implicit (`viscosity::implicit_matrix`'s `mirror_walls`), so only the
+//! small remainder lags; free-slip walls lag whole, and Anderson acceleration of depth 1 (Walker &
+//! Ni 2011) over the wall velocities speeds their passes up. A fixed count of three passes left
+//! the walls unconverged at large viscous diffusion numbers, and at eight times the capillary
+//! step the flow in the box corners went unstable (docs/decisions.md).
+
+use crate::linear::{CsMat, LinearSolver, SolveError, SolveInfo};
+use crate::state::ParticleState;
+use crate::viscosity;
+use crate::walls::{SlipCondition, WallStencils};
+use tripsph_operators::{Discretisation, Vec2};
+
+/// Passes before the walls' change may end the iteration (then one final pass at the full
+/// tolerance): the first measured change compares with the walls of the initial guess.
+const MIN_INNER_PASSES: usize = 2;
+
+/// The passes end once a pass changes no wall velocity by more than this fraction of the fastest
+/// fluid particle.
+const WALL_TOLERANCE: f64 = 1e-3;
+
+/// Tolerance of the first inner pass; later inner passes are solved to
+/// [`INNER_TOLERANCE_PER_CHANGE`] of the walls' last change, since the next pass supersedes them.
+const FIRST_INNER_TOLERANCE: f64 = 1e-2;
+
+/// An inner pass's relative tolerance per unit of the walls' last relative change.
+const INNER_TOLERANCE_PER_CHANGE: f64 = 0.1;
+
+/// At most this many passes a step; the last one is solved at the full tolerance regardless.
+const MAX_PASSES: usize = 40;
+
+/// One step's backward-Euler viscous system K v = m/Δt vⁿ + m a + Σ_walls c_iw v_w.
+pub(crate) struct ImplicitViscosity<'a> {
+    /// Lists, pairs and volumes at r*.
+    pub disc: &'a Discretisation<'a>,
+    /// c_ij of every CSR entry of the fluid rows.
+    pub coefficients: &'a [f64],
+    /// Fluid particle masses.
+    pub mass: &'a [f64],
+    /// The step.
+    pub dt: f64,
+    /// The acceleration the solve acts on (forces and the old pressure gradient).
+    pub acceleration: &'a [Vec2],
+    /// vⁿ of the fluid particles.
+    pub v_n: &'a [Vec2],
+    /// K over the fluid unknowns.
+    pub matrix: &'a CsMat<f64>,
+    /// The walls' fluid stencils.
+    pub walls: &'a WallStencils,
+    /// The walls' slip condition.
+    pub slip: SlipCondition,
+}
+
+impl ImplicitViscosity<'_> {
+    /// Solves for both velocity components; `xy` holds the initial guess on entry and v* on
+    /// exit, and the state's wall velocities are those of the last pass. Returns the iterations
+    /// summed over the passes, with the last pass's residual.
+    pub(crate) fn solve(
+        &self,
+        solver: &mut LinearSolver,
+        state: &mut ParticleState,
+        xy: [&mut Vec<f64>; 2],
+    ) -> Result<[SolveInfo; 2], SolveError> {
+        let [x, y] = xy;
+        let nf = state.n_fluid;
+        let n_wall = state.n_wall();
+        let final_tolerance = solver.params().rel_tol;
+        let mut inner_tolerance = final_tolerance.max(FIRST_INNER_TOLERANCE);
+        let mut used: Vec<Vec2> = Vec::with_capacity(n_wall);
+        let mut anderson = Anderson::default();
+        let mut infos: Option<[SolveInfo; 2]> = None;
+        let rhs = viscosity::ImplicitRhs::new(self.disc, self.mass, self.dt, self.v_n, self.acceleration);
+        let (mut bx, mut by) = (Vec::with_capacity(nf), Vec::with_capacity(nf));
+        let mut last = n_wall == 0;
+        let mut pass = 0;
+        let result = loop {
+            for i in 0..nf {
+                state.velocity[i] = Vec2::new(x[i], y[i]);
+            }
+            self.walls.apply_velocity(state, self.slip);
+            if pass > 0 && !last {
+                let scale = state.velocity[..nf].iter().map(|v| v.norm()).fold(0.0, f64::max);
+                let change =
+                    state.velocity[nf..].iter().zip(&used).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+                last =
+                    (pass >= MIN_INNER_PASSES && change <= WALL_TOLERANCE * scale) || pass + 1 >= MAX_PASSES;
+                let relative = change / scale.max(f64::MIN_POSITIVE);
+                inner_tolerance = final_tolerance.max((INNER_TOLERANCE_PER_CHANGE * relative).min(1e-2));
+                anderson.extrapolate(&mut state.velocity[nf..], &used);
+            }
+            used.clear();
+            used.extend_from_slice(&state.velocity[nf..]);
+            let mirrored = (self.slip == SlipCondition::NoSlip).then_some([&x[..], &y[..]]);
+            rhs.fill(self.disc, self.coefficients, &state.velocity, mirrored, [&mut bx, &mut by]);
+            solver.params_mut().rel_tol = if last { final_tolerance } else { inner_tolerance };
+            // Both components in one lockstep solve, which reads the matrix once an iteration
+            // for the two (bit-identical to solving them in turn).
+            let solved = if pass == 0 {
+                solver.solve_pair(self.matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+            } else {
+                solver.resolve_pair(self.matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+            };
+            let [ix, iy] = match solved {
+                Ok(i) => i,
+                Err(e) => break Err(e),
+            };
+            infos = Some(match infos {
+                None => [ix, iy],
+                Some([px, py]) => [
+                    SolveInfo { iterations: px.iterations + ix.iterations, ..ix },
+                    SolveInfo { iterations: py.iterations + iy.iterations, ..iy },
+                ],
+            });
+            if last {
+                break Ok(infos.expect("one pass solved"));
+            }
+            pass += 1;
+        };
+        solver.params_mut().rel_tol = final_tolerance;
+        result
+    }
+}
+
+/// Anderson acceleration of depth 1 for w = g(w): w_{k+1} = g_k − γ(g_k − g_{k−1}) with
+/// γ = f_k·(f_k − f_{k−1}) / |f_k − f_{k−1}|², f = g(w) − w. Sums run in index order, so the
+/// result does not depend on the thread count.
+#[derive(Default)]
+struct Anderson {
+    previous: Option<(Vec<Vec2>, Vec<Vec2>)>,
+}
+
+impl Anderson {
+    /// Replaces g = g(w_k) in `g` by w_{k+1}, given the w_k that produced it.
+    fn extrapolate(&mut self, g: &mut [Vec2], w: &[Vec2]) {
+        let f: Vec<Vec2> = g.iter().zip(w).map(|(g, w)| g - w).collect();
+        let current = g.to_vec();
+        if let Some((g_prev, f_prev)) = &self.previous {
+            let (mut num, mut den) = (0.0, 0.0);
+            for (fk, fp) in f.iter().zip(f_prev) {
+                let df = fk - fp;
+                num += fk.dot(&df);
+                den += df.dot(&df);
+            }
+            if den > 0.0 && (num / den).is_finite() {
+                let gamma = num / den;
+                for (gk, gp) in g.iter_mut().zip(g_prev) {
+                    *gk -= (*gk - gp) * gamma;
+                }
+            }
+        }
+        self.previous = Some((current, f));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn anderson_solves_a_linear_fixed_point_in_two_steps() {
+        // g(w) = 0.9 w + 1 (fixed point 10) in each component: a plain iteration needs about
+        // 130 steps to 1e-6, Anderson depth 1 is exact for a scalar linear map after two.
+        let g = |w: &[Vec2]| -> Vec<Vec2> { w.iter().map(|w| w * 0.9 + Vec2::new(1.0, 1.0)).collect() };
+        let mut anderson = Anderson::default();
+        let mut w = vec![Vec2::zeros(); 3];
+        for _ in 0..3 {
+            let mut next = g(&w);
+            anderson.extrapolate(&mut next, &w);
+            w = next;
+        }
+        for wi in &w {
+            assert!((wi - Vec2::new(10.0, 10.0)).norm() < 1e-9, "{wi:?}");
+        }
+    }
+}
