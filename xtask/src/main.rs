@@ -5,6 +5,8 @@
 //!   resolutions), each printing measured against expected.
 //! - `bench`: every crate's criterion benchmarks, then a summary table of medians written to
 //!   `target/bench-summary.md`.
+//! - `time-to-answer`: the wall time per simulated time unit of every scene, beside a baseline
+//!   build, into `docs/time-to-answer.md`.
 //! - `tidy`: repository rules that rustfmt and clippy cannot check (every `.rs` file opens with a
 //!   `//!` paragraph).
 
@@ -12,6 +14,7 @@ use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod answer;
 mod bench;
 mod tidy;
 
@@ -29,6 +32,9 @@ commands:
              projection parts: taylor-green, poiseuille, rest, trade-offs)
   bench      run all criterion benchmarks and write target/bench-summary.md
              (extra arguments go to criterion, e.g. `cargo xtask bench -- neighbors`)
+  time-to-answer [SCENE...] [--baseline BIN --baseline-cases DIR]
+             wall time per simulated time unit of every scene in cases/ at two resolutions,
+             beside a baseline build if given; writes docs/time-to-answer.md
   tidy       check repository rules (every .rs file opens with a //! paragraph)
 ";
 
@@ -38,6 +44,7 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("validate") => validate(&root, &args[1..]),
         Some("bench") => bench::run(&root, &args[1..]),
+        Some("time-to-answer") => answer::run(&root, &args[1..]),
         Some("tidy") => tidy::run(&root),
         Some("help" | "--help" | "-h") | None => {
             print!("{USAGE}");
