@@ -688,11 +688,6 @@ impl Simulation {
                     let acc_total: Vec<Vec2> = (0..nf).map(|i| acc[i] - grad_old[i]).collect();
                     let mut x: Vec<f64> = (0..nf).map(|i| v_n[i].x + acc_total[i].x * dt).collect();
                     let mut y: Vec<f64> = (0..nf).map(|i| v_n[i].y + acc_total[i].y * dt).collect();
-                    // The matrix is the same for both components and every wall pass (the wall
-                    // velocities enter the right-hand side only): one assembly, one
-                    // preconditioner.
-                    let mirror_walls = self.physics.slip == crate::walls::SlipCondition::NoSlip;
-                    let k = viscosity::implicit_matrix(&disc, &c, &mass, dt, mirror_walls);
                     let system = wall_passes::ImplicitViscosity {
                         disc: &disc,
                         coefficients: &c,
@@ -700,7 +695,6 @@ impl Simulation {
                         dt,
                         acceleration: &acc_total,
                         v_n: &v_n,
-                        matrix: &k,
                         walls: &walls,
                         slip: self.physics.slip,
                     };

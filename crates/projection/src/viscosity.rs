@@ -55,7 +55,7 @@ pub fn explicit_acceleration(
 ///
 /// With `mirror_walls` (no-slip walls, whose velocity is minus the average of the fluid next to
 /// them) the diagonal also carries Σ_walls c_iw: the mirror's share v_w ≈ −v_i is taken
-/// implicitly and only the remainder v_w + v_i lags ([`implicit_rhs`] adds it). The matrix stays
+/// implicitly and only the remainder v_w + v_i lags ([`ImplicitRhs::update_wall_rows`] adds it). The matrix stays
 /// symmetric, and the wall passes then contract much faster at large viscous diffusion numbers.
 pub fn implicit_matrix(
     disc: &Discretisation<'_>,
@@ -107,10 +107,16 @@ impl ImplicitRhs {
         Self { base, wall_rows }
     }
 
-    /// Writes both components for the wall velocities in `velocity[n..]`. With `mirrored`, the
-    /// current iterate of the fluid velocities for a matrix built with `mirror_walls`, the
-    /// lagged part is c_iw (v_w + v_i).
-    pub fn fill(
+    /// Both components without the walls: the right-hand sides of the rows away from them, to
+    /// be completed by [`ImplicitRhs::update_wall_rows`].
+    pub fn wall_free(&self) -> [Vec<f64>; 2] {
+        [self.base.iter().map(|b| b.x).collect(), self.base.iter().map(|b| b.y).collect()]
+    }
+
+    /// Rewrites the rows next to a wall in `out` (from [`ImplicitRhs::wall_free`]) for the wall
+    /// velocities in `velocity[n..]`. With `mirrored`, the current iterate of the fluid
+    /// velocities for a matrix built with `mirror_walls`, the lagged part is c_iw (v_w + v_i).
+    pub fn update_wall_rows(
         &self,
         disc: &Discretisation<'_>,
         c: &[f64],
@@ -120,10 +126,6 @@ impl ImplicitRhs {
     ) {
         let n = disc.n_updated;
         let [bx, by] = out;
-        bx.clear();
-        by.clear();
-        bx.extend(self.base.iter().map(|b| b.x));
-        by.extend(self.base.iter().map(|b| b.y));
         let rows: Vec<(usize, Vec2)> = self
             .wall_rows
             .par_iter()

@@ -11,7 +11,7 @@
 //! the walls unconverged at large viscous diffusion numbers, and at eight times the capillary
 //! step the flow in the box corners went unstable (docs/decisions.md).
 
-use crate::linear::{CsMat, LinearSolver, SolveError, SolveInfo};
+use crate::linear::{LinearSolver, SolveError, SolveInfo};
 use crate::state::ParticleState;
 use crate::viscosity;
 use crate::walls::{SlipCondition, WallStencils};
@@ -49,8 +49,6 @@ pub(crate) struct ImplicitViscosity<'a> {
     pub acceleration: &'a [Vec2],
     /// vⁿ of the fluid particles.
     pub v_n: &'a [Vec2],
-    /// K over the fluid unknowns.
-    pub matrix: &'a CsMat<f64>,
     /// The walls' fluid stencils.
     pub walls: &'a WallStencils,
     /// The walls' slip condition.
@@ -75,8 +73,14 @@ impl ImplicitViscosity<'_> {
         let mut used: Vec<Vec2> = Vec::with_capacity(n_wall);
         let mut anderson = Anderson::default();
         let mut infos: Option<[SolveInfo; 2]> = None;
+        // The matrix is the same for both components and every pass (the walls enter the
+        // right-hand side only): one assembly, one preconditioner. At no-slip walls it carries
+        // the mirror's own share, and the right-hand side then lags only the remainder.
+        let mirrored_walls = self.slip == SlipCondition::NoSlip;
+        let matrix =
+            viscosity::implicit_matrix(self.disc, self.coefficients, self.mass, self.dt, mirrored_walls);
         let rhs = viscosity::ImplicitRhs::new(self.disc, self.mass, self.dt, self.v_n, self.acceleration);
-        let (mut bx, mut by) = (Vec::with_capacity(nf), Vec::with_capacity(nf));
+        let [mut bx, mut by] = rhs.wall_free();
         let mut last = n_wall == 0;
         let mut pass = 0;
         let result = loop {
@@ -96,15 +100,15 @@ impl ImplicitViscosity<'_> {
             }
             used.clear();
             used.extend_from_slice(&state.velocity[nf..]);
-            let mirrored = (self.slip == SlipCondition::NoSlip).then_some([&x[..], &y[..]]);
-            rhs.fill(self.disc, self.coefficients, &state.velocity, mirrored, [&mut bx, &mut by]);
+            let mirrored = mirrored_walls.then_some([&x[..], &y[..]]);
+            rhs.update_wall_rows(self.disc, self.coefficients, &state.velocity, mirrored, [&mut bx, &mut by]);
             solver.params_mut().rel_tol = if last { final_tolerance } else { inner_tolerance };
             // Both components in one lockstep solve, which reads the matrix once an iteration
             // for the two (bit-identical to solving them in turn).
             let solved = if pass == 0 {
-                solver.solve_pair(self.matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+                solver.solve_pair(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
             } else {
-                solver.resolve_pair(self.matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+                solver.resolve_pair(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
             };
             let [ix, iy] = match solved {
                 Ok(i) => i,
