@@ -2,7 +2,7 @@
 //! γ^a (Smith, Solis & Chopp 2002), and the checks that refuse an ill-posed set.
 //!
 //! The decomposition γ_ab = γ^a + γ^b has a unique solution for two phases (γ^1 = γ^2 = ½γ_12)
-//! and three phases (../shared/reference/NOTES.md §1). For four or more phases the system is
+//! and three phases (docs/theory.md §1). For four or more phases the system is
 //! over-determined and has no solution in general, so it is refused rather than approximated.
 
 use crate::TensionError;
@@ -118,7 +118,7 @@ impl TensionTable {
 }
 
 /// Phase-specific tensions γ^a from the pairwise tensions of three phases
-/// (Smith, Solis & Chopp 2002; ../shared/reference/NOTES.md §1):
+/// (Smith, Solis & Chopp 2002; docs/theory.md §1):
 /// γ^1 = ½(γ_12 + γ_13 − γ_23), γ^2 = ½(γ_12 − γ_13 + γ_23), γ^3 = ½(−γ_12 + γ_13 + γ_23).
 ///
 /// They satisfy γ_ab = γ^a + γ^b for every pair.
@@ -181,7 +181,7 @@ mod tests {
 
     #[test]
     fn paper_diamond_case_leaves_only_phase_three_active() {
-        // γ_12 = 0, γ_13 = γ_23 = 1: fluids 1 and 2 behave as one (NOTES.md §1).
+        // γ_12 = 0, γ_13 = γ_23 = 1: fluids 1 and 2 behave as one (docs/theory.md §1).
         assert_eq!(phase_specific_tensions(0.0, 1.0, 1.0), [0.0, 0.0, 1.0]);
         let t = TensionTable::from_pairs(3, &[(0, 2, 1.0), (1, 2, 1.0)]).unwrap();
         assert_eq!(t.phase_specific().unwrap(), vec![0.0, 0.0, 1.0]);

@@ -1,6 +1,6 @@
 //! Analytic references the interface diagnostics are compared with: Neumann's triangle at a
 //! triple junction, the equilibrium liquid lens, Laplace's law and Lamb's oscillating drop
-//! (../shared/reference/NOTES.md §§2–3, with the paper's eq. 13 erratum corrected),
+//! (docs/theory.md §§2–3, with the paper's eq. 13 erratum corrected),
 //! and the exact linear viscous mode of a drop in another fluid ([`DropModeProblem`]).
 
 use std::f64::consts::PI;
@@ -86,7 +86,7 @@ pub fn lamb_period(n: u32, gamma: f64, rho_in: f64, rho_out: f64, radius: f64) -
     2.0 * PI / omega2.sqrt()
 }
 
-/// Viscous damping rate of mode n of a free cylinder, ≈ 2n(n − 1)ν/R² (NOTES §3), to leading
+/// Viscous damping rate of mode n of a free cylinder, ≈ 2n(n − 1)ν/R² (docs/theory.md §3), to leading
 /// order in ν. It holds for a drop in vacuum only: an outer fluid adds a slip layer at the
 /// interface that damps at order √(νω) ([`DropModeProblem`] has the exact mode).
 pub fn lamb_damping_rate(n: u32, nu: f64, radius: f64) -> f64 {
@@ -105,7 +105,7 @@ mod tests {
             assert!((phi.to_degrees() - 120.0).abs() < 1e-12);
         }
         assert!((cap_area_factor(PI / 3.0) - 0.81891).abs() < 5e-6);
-        // NOTES §2: A = π(0.299/2)² → 0.4141; A = π·0.15² → 0.4155; γ = (1, 0.8, 0.8) → 0.4596.
+        // docs/theory.md §2: A = π(0.299/2)² → 0.4141; A = π·0.15² → 0.4155; γ = (1, 0.8, 0.8) → 0.4596.
         let d = |dia: f64, g: [f64; 3]| {
             LensTheory::new(PI * (dia / 2.0).powi(2), g[0], g[1], g[2]).unwrap().diameter
         };

@@ -174,7 +174,7 @@ fn consistent_row(disc: &Discretisation<'_>, h: Real, i: usize, out: &mut [Real]
     z.iter().all(|v| v.is_finite())
 }
 
-/// How ∇·(∇p/ρ) weighs a pair of densities (Cummins & Rudman 1999; NOTES.md §5).
+/// How ∇·(∇p/ρ) weighs a pair of densities (Cummins & Rudman 1999; docs/theory.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureLaplacianForm {

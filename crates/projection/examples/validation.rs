@@ -1,6 +1,6 @@
 //! The projection step's validation for `cargo xtask validate`: each case printed as measured
 //! against its analytic value and goal, with pass or fail; exits non-zero if a goal is missed.
-//! Cases (../shared/reference/NOTES.md §3): Taylor–Green decay at Re = 100 (25², 50², 100², and
+//! Cases (docs/theory.md §3): Taylor–Green decay at Re = 100 (25², 50², 100², and
 //! the time-step factor table), Poiseuille flow at 40 across (steady profile and transient),
 //! fluids at rest under gravity (one fluid, and densities 1 and 1000), and the speed–accuracy
 //! table of the numerical knobs. Name parts to run only those: taylor-green, poiseuille, rest,

@@ -1,4 +1,4 @@
-//! Canonical validation set-ups with analytic references (../shared/reference/NOTES.md §3):
+//! Canonical validation set-ups with analytic references (docs/theory.md §3):
 //! Taylor–Green vortex, body-force-driven Poiseuille flow, and a stably stratified two-layer
 //! fluid at rest; and the capillary cases of the paper (diamond, liquid lens) and beyond (static
 //! drop). Shared by the tests, `cargo xtask validate` and the benchmarks, so all three

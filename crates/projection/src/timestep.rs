@@ -1,4 +1,4 @@
-//! Time-step limits (../shared/reference/NOTES.md §4) and the choice of Δt.
+//! Time-step limits (docs/theory.md §4) and the choice of Δt.
 
 use crate::config::{TimeStepFactors, TimeStepMode, ViscosityMode};
 use std::fmt;
@@ -117,7 +117,7 @@ mod tests {
 
     #[test]
     fn paper_setup_limits() {
-        // ρ = μ = 1, Δx = 0.01, h = 1.3Δx (NOTES.md §4): the explicit viscous limit is about 2e-5
+        // ρ = μ = 1, Δx = 0.01, h = 1.3Δx (docs/theory.md §4): the explicit viscous limit is about 2e-5
         // and the capillary one about 4e-4.
         let f = TimeStepFactors::default();
         let dx: f64 = 0.01;
