@@ -192,7 +192,7 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
 /// projection with the smoothed curvature decays to 1.8e-4 by t = 7.5 and no further; normals from
 /// a colour smoothed twice more lower that to about 1e-4, but particles stepping over the
 /// reliable-normal filter's edge then kick it to 1.3e-4 now and then, and the curvature extended
-/// over the filter's edge removes those kicks (README, "Normals from a smoother colour").
+/// over the filter's edge removes those kicks (docs/measurements.md, "Normals from a smoother colour").
 const DROP_RELAXED_END: f64 = 7.5;
 
 /// The settings of the relaxed drop (see [`DROP_RELAXED_END`]).
@@ -253,7 +253,7 @@ fn drop_study(r: &mut Report, fast: bool) {
 fn relaxed_drop(r: &mut Report, n: usize, fast: bool) {
     let end = if fast { 1.0 } else { DROP_RELAXED_END };
     let mut set: Vec<String> = DROP_RELAXED_SETTINGS.iter().map(|s| s.to_string()).collect();
-    // Snapshots every half unit, as in the README's command, so that the same steps are taken.
+    // Snapshots every half unit, as in the command in docs/measurements.md, so that the same steps are taken.
     set.extend([format!("resolution={n}"), format!("end_time={end}"), "output.every=0.5".into()]);
     println!("  relaxed drop: {}", DROP_RELAXED_SETTINGS.join(" "));
     let (t, _) = run("static-drop.ron", &format!("drop-{n}-relaxed"), &set);
@@ -317,7 +317,7 @@ fn diamond_study(r: &mut Report, fast: bool) -> PathBuf {
 /// at 100² the lens with γ = (1, 0.8, 0.8) opens by 0.15 % per 0.1 at t = 2.5 and settles by
 /// t = 4. So t = 2 measured the transient, not the equilibrium. At 100² with the default
 /// density invariance a void opens at the junctions of the equal-tension lens from t ≈ 3.7 on
-/// and its diameter swings by ±0.3 % (see the README): the settled check below reports that.
+/// and its diameter swings by ±0.3 % (docs/measurements.md): the settled check below reports that.
 /// The relaxed start creeps longer than t = 5: at 100² its half-unit means are −0.62, −0.54,
 /// −0.52, −0.48, −0.42 and −0.43 % over [4, 4.5] … [6.5, 7], so it runs to t = 7 (the creep of
 /// 0.08 % per half unit at t = 5 passed the settled check and still moved the figure by 0.1 %).

@@ -39,7 +39,7 @@ pub struct CsfParams {
     /// variation drives spurious currents. Off by default: over the first half time unit it
     /// did not lower the spurious currents of the static drop, and it spreads the band-edge
     /// error inwards. Over long runs it does help (50², t = 10: max|v| 4.6e-4 against 6.1e-3
-    /// with the plain projection, 2.8e-4 with the incremental one; the README's table).
+    /// with the plain projection, 2.8e-4 with the incremental one; docs/measurements.md).
     pub smooth_curvature: bool,
     /// Give each particle whose normal is not reliable the |∇C̃|-weighted mean curvature of its
     /// reliable neighbours, so that the force γκ∇C̃ covers the whole support of ∇C̃ instead of
@@ -49,11 +49,11 @@ pub struct CsfParams {
     /// 2.3e-4 (cut, fastest particles at the band's edges, r − R = ±3.4Δx) to 9.5e-6
     /// (κ everywhere), 50², t = 1. Particles with no reliable neighbour keep κ = 0; |∇C̃| there
     /// is below 1e-4 of its peak. Off by default: with the computed curvature the currents are
-    /// set by κ's own error along the interface and did not fall (README), while the Laplace
+    /// set by κ's own error along the interface and did not fall (docs/measurements.md), while the Laplace
     /// jump of the 100² drop moved from −0.21 % to +0.46 %. Once that error is lowered
     /// ([`CsfParams::normal_smoothing`]), the cut is what is left: particles stepping over the
     /// filter's edge kick the relaxed drop's currents from 0.9e-4 to 1.6e-4 now and then, and
-    /// with the extension they stay at 8e-5 (100², README).
+    /// with the extension they stay at 8e-5 (100², docs/measurements.md).
     pub extend_curvature: bool,
     /// How ∇·n̂ is summed over the reliable neighbours.
     pub curvature: CurvatureForm,
@@ -65,7 +65,7 @@ pub struct CsfParams {
     /// the once-smoothed colour, 2.1e-4 with one extra pass; the exact normals on the same
     /// particles give 2.5e-5, so the operator is not what errs. Run from the start with the
     /// incremental projection and the smoothed curvature, two passes bring the relaxed drop's
-    /// currents from 1.8e-4 to about 1e-4 (README). 0 (the paper's) by default: untested on the
+    /// currents from 1.8e-4 to about 1e-4 (docs/measurements.md). 0 (the paper's) by default: untested on the
     /// lenses, where wider normals also smear the triple junctions.
     pub normal_smoothing: usize,
 }

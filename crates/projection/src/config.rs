@@ -96,7 +96,7 @@ pub struct PressureSettings {
     /// at t = 0.75, 1.9e-2 at t = 2. β < 1 multiplies that memory by β each step, and at rest
     /// the pressure solves ((1 − β)L + βDG) p = D f, so a gradient force stays balanced up to
     /// (1 − β) of the plain projection's error. Measured on the 100² drop, max|v| at t = 2:
-    /// 5.6e-4 with 0.95 (decaying), against 1.9e-2 with 1 (see the README's table). 0 is the
+    /// 5.6e-4 with 0.95 (decaying), against 1.9e-2 with 1 (see docs/measurements.md). 0 is the
     /// plain projection. Default 0.95; used only when `incremental` is set.
     #[serde(default = "default_incremental_weight")]
     pub incremental_weight: f64,

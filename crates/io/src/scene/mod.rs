@@ -442,7 +442,7 @@ pub struct SolverSpec {
     /// (the Laplacian's own mean). Matters only where the densities differ.
     pub pair_density: PairDensity,
     /// Incremental projection: the PPE solves for the pressure's change, the old gradient rides
-    /// in v*. Balances gradient-form forces exactly at rest (see the README's knob table).
+    /// in v*. Balances gradient-form forces exactly at rest (docs/measurements.md).
     /// Default false.
     pub incremental_pressure: bool,
     /// β of the incremental projection, in [0, 1]: the share of the old pressure each step
@@ -498,9 +498,9 @@ pub struct TensionSpec {
     /// neighbours, which damps the particle-scale noise of κ along the interface. Default
     /// false. On the 50² static drop it stops the slow growth of the spurious currents over
     /// long runs, and with `solver.incremental_pressure` (which balances a constant-curvature
-    /// force exactly at rest) it halves them (see the README's table of long runs). At 100²
+    /// force exactly at rest) it halves them (see docs/measurements.md of long runs). At 100²
     /// (R/Δx = 20) the two together grew with the pure incremental form (β = 1); with the
-    /// default `solver.incremental_weight` of 0.95 they decay (the README's 100² table).
+    /// default `solver.incremental_weight` of 0.95 they decay (docs/measurements.md).
     pub smooth_curvature: bool,
     /// Carry the curvature from the reliable-normal band to its neighbours, so the force covers
     /// the whole support of the smoothed colour's gradient (see `CsfParams::extend_curvature`).
