@@ -133,7 +133,9 @@ pub struct Progress {
 pub trait Observer {
     /// Called after every step.
     fn progress(&mut self, progress: &Progress);
-    /// True when the run should stop at the next step boundary (it then checkpoints).
+    /// True when the run should stop (it then checkpoints at the next step whose
+    /// preconditioners a resumed run would rebuild too, at most `solver.preconditioner_every`
+    /// − 1 steps later, so that the resumed run is bit-identical to an uninterrupted one).
     fn stop_requested(&self) -> bool {
         false
     }
@@ -484,7 +486,7 @@ impl Runner {
             if t >= end - eps || settled.is_some() {
                 break;
             }
-            if observer.stop_requested() {
+            if observer.stop_requested() && self.setup.simulation.rebuilds_preconditioners() {
                 self.write_checkpoint("interrupted")?;
                 let s = self.setup.simulation.state();
                 return Err(RunError::Interrupted { time: s.time, step: s.step, dir: self.dir.clone() });
@@ -646,6 +648,8 @@ impl Runner {
     }
 
     fn write_checkpoint(&mut self, status: &str) -> Result<(), RunError> {
+        // A run resumed from this checkpoint starts with fresh preconditioners; so does this one.
+        self.setup.simulation.refresh_preconditioners();
         let cp = Checkpoint {
             format: "tripsph-checkpoint".into(),
             state: StateFile::new(self.setup.phase_names.clone(), self.setup.simulation.state().clone()),
@@ -668,6 +672,9 @@ impl Runner {
     }
 
     fn write_snapshot(&mut self, observer: &mut dyn Observer) -> Result<(), RunError> {
+        // A run may end here and be continued later (`resume --end-time`): rebuilt where the
+        // continued run will rebuild, an uninterrupted run stays bit-identical to it.
+        self.setup.simulation.refresh_preconditioners();
         let snapshot = snapshot(&self.setup)?;
         if let Some(series) = &mut self.series {
             let path = series.write(&snapshot)?;

@@ -186,13 +186,27 @@ fn the_viscous_solver_settings_reach_the_simulation() {
     use tripsph_projection::linear::Preconditioner;
     let viscous = |text: &str| build(text).unwrap().simulation.numerics().viscosity.solver;
     let default = viscous(DROP);
-    assert_eq!((default.preconditioner, default.rel_tol), (Preconditioner::Auto, 1e-10));
+    let library = tripsph_projection::Numerics::with_spacing(0.01).viscosity.solver;
+    assert_eq!((default.preconditioner, default.rel_tol), (Preconditioner::Auto, library.rel_tol));
     let set = DROP.replace(
         "end_time: 0.1,",
         "end_time: 0.1, solver: (viscous_preconditioner: ilu0, viscous_tolerance: 1e-7),",
     );
     let chosen = viscous(&set);
     assert_eq!((chosen.preconditioner, chosen.rel_tol), (Preconditioner::Ilu0, 1e-7));
+}
+
+#[test]
+fn the_preconditioner_schedule_reaches_the_simulation_and_zero_is_refused() {
+    let every = |text: &str| build(text).map(|s| s.simulation.numerics().preconditioner_every);
+    assert_eq!(every(DROP).unwrap(), tripsph_projection::PRECONDITIONER_EVERY);
+    let set = |k: &str| {
+        DROP.replace("end_time: 0.1,", &format!("end_time: 0.1, solver: (preconditioner_every: {k}),"))
+    };
+    assert_eq!(every(&set("3")).unwrap(), 3);
+    let err = every(&set("0")).err().expect("zero is refused");
+    let text = err.to_string();
+    assert!(text.contains("solver.preconditioner_every") && text.contains("at least 1"), "{text}");
 }
 
 #[test]

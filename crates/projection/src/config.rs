@@ -157,7 +157,11 @@ impl Default for ViscositySettings {
                 // setup and triangular solves are sequential, and it was never the fastest.
                 method: Method::ConjugateGradient,
                 preconditioner: Preconditioner::Auto,
-                rel_tol: 1e-10,
+                // Relative to ‖b‖ ≈ ‖m vⁿ/Δt‖, so about the relative velocity error a step
+                // leaves; 1e-8 keeps it near 1e-5 even in the light phase of a density ratio of
+                // 1000. Against 1e-10 it moved the 100² lens's diameter at t = 1 by 3e-11 and
+                // took 7 % less time (docs/performance.md).
+                rel_tol: 1e-8,
                 abs_tol: 1e-14,
                 max_iter: 1000,
             },
@@ -212,6 +216,9 @@ pub const STABLE_CAPILLARY_FACTOR: f64 = 1.5;
 /// acts on that: the static drop's jump at t = 1 errs by +2.0 % at factor 1 and at 8, and the
 /// crude lens at 100² ends at −0.25 % at t = 7 in 2 800 steps (docs/performance.md).
 pub const STABLE_INCREMENTAL_CAPILLARY_FACTOR: f64 = 8.0;
+
+/// Default of [`Numerics::preconditioner_every`].
+pub const PRECONDITIONER_EVERY: u64 = 5;
 
 /// The largest capillary factor a scene may ask for.
 pub const MAX_CAPILLARY_FACTOR: f64 = 100.0;
@@ -280,6 +287,12 @@ pub struct Numerics {
     /// Reorder fluid particles by cell every this many steps, and once at set-up (cache locality
     /// as particles mix); `None` never reorders.
     pub reorder_every: Option<u64>,
+    /// Steps a Jacobi or multigrid preconditioner is kept for the slowly changing pressure and
+    /// viscous matrices before it is rebuilt (1: every step). It is also rebuilt after a
+    /// reorder, at a checkpoint, and for the viscous solve when Δt has changed by more than a
+    /// quarter. A kept one costs a few more iterations but no accuracy: the solves still meet
+    /// their tolerances.
+    pub preconditioner_every: u64,
     /// The lattice the fluid was laid on: its number density ψ₀ is what the density invariance
     /// (`pressure.density_invariance`) pulls ψ back to, and walls laid at set-up continue it.
     pub lattice: ReferenceLattice,
@@ -355,6 +368,7 @@ impl Numerics {
             shifting: Some(ShiftingSettings::default()),
             time_step: TimeStepMode::default(),
             reorder_every: Some(25),
+            preconditioner_every: PRECONDITIONER_EVERY,
             lattice: ReferenceLattice::Square,
         }
     }

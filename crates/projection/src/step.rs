@@ -236,7 +236,16 @@ pub struct Simulation {
     /// and A its cell area: what 1/ψ is, relative to A, for any particle whose support the
     /// lattice fills. The walls continue the same lattice.
     lattice_volume_factor: f64,
+    /// The next step rebuilds the preconditioners whatever the schedule says (after set-up, a
+    /// reorder, a change to the state, or a checkpoint; see [`Simulation::refresh_preconditioners`]).
+    refresh_preconditioners: bool,
+    /// Δt the viscous preconditioner was built for: its matrix's diagonal holds m/Δt.
+    viscous_preconditioner_dt: f64,
 }
+
+/// The viscous preconditioner is rebuilt when Δt has changed by more than this factor since it
+/// was built: the step's viscous diffusion number is what its hierarchy was shaped for.
+const VISCOUS_PRECONDITIONER_DT_RATIO: f64 = 1.25;
 
 impl Simulation {
     /// Validates the set-up, lays walls if the state has none and `physics.walls` asks for
@@ -384,6 +393,8 @@ impl Simulation {
             warnings,
             lattice_volume_factor,
             first_dt: None,
+            refresh_preconditioners: true,
+            viscous_preconditioner_dt: f64::NAN,
         })
     }
 
@@ -408,9 +419,25 @@ impl Simulation {
         Ok(f(&Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid)))
     }
 
-    /// The current state, for initial conditions and tests.
+    /// The current state, for initial conditions and tests. The next step rebuilds the
+    /// preconditioners, since the particles may have been reordered.
     pub fn state_mut(&mut self) -> &mut ParticleState {
+        self.refresh_preconditioners = true;
         &mut self.state
+    }
+
+    /// Makes the next step rebuild the linear solvers' preconditioners, as a simulation restored
+    /// from a checkpoint does: a runner calls it at every checkpoint, so that a continued run
+    /// follows the same rebuild schedule as a resumed one and stays bit-identical to it.
+    pub fn refresh_preconditioners(&mut self) {
+        self.refresh_preconditioners = true;
+    }
+
+    /// Whether the next step rebuilds the preconditioners (a restored simulation does too):
+    /// the steps where a run may stop and be resumed bit-identically.
+    pub fn rebuilds_preconditioners(&self) -> bool {
+        self.refresh_preconditioners
+            || self.state.step.is_multiple_of(self.numerics.preconditioner_every.max(1))
     }
 
     /// The physics.
@@ -520,6 +547,13 @@ impl Simulation {
                 ),
             });
         }
+
+        // Preconditioners are kept for `preconditioner_every` steps; see `Numerics`.
+        let rebuild = self.rebuilds_preconditioners();
+        self.refresh_preconditioners = false;
+        let ratio = dt / self.viscous_preconditioner_dt;
+        let rebuild_viscous = rebuild
+            || !(1.0 / VISCOUS_PRECONDITIONER_DT_RATIO..=VISCOUS_PRECONDITIONER_DT_RATIO).contains(&ratio);
 
         // Predictor positions.
         let r_n: Vec<Vec2> = self.state.position[..nf].to_vec();
@@ -699,8 +733,11 @@ impl Simulation {
                         slip: self.physics.slip,
                     };
                     let [ix, iy] = system
-                        .solve(&mut self.viscosity_solver, &mut self.state, [&mut x, &mut y])
+                        .solve(&mut self.viscosity_solver, &mut self.state, [&mut x, &mut y], rebuild_viscous)
                         .map_err(|source| StepError::ViscositySolve { step, source })?;
+                    if rebuild_viscous {
+                        self.viscous_preconditioner_dt = dt;
+                    }
                     for i in 0..nf {
                         let added_back = grad_old[i] * (dt * (1.0 - beta));
                         self.state.velocity[i] = Vec2::new(x[i], y[i]) + added_back;
@@ -756,7 +793,12 @@ impl Simulation {
             p[k] = 0.0;
         }
         let time = self.state.time;
-        let pressure_info = self.pressure_solver.solve(&system.matrix, &system.rhs, &mut p).map_err(|source| {
+        let solved = if rebuild {
+            self.pressure_solver.solve(&system.matrix, &system.rhs, &mut p)
+        } else {
+            self.pressure_solver.solve_keeping(&system.matrix, &system.rhs, &mut p)
+        };
+        let pressure_info = solved.map_err(|source| {
             if matches!(source, SolveError::NonFinite { .. }) {
                 // Non-finite data in the PPE means v* already blew up: say so, not "solver failed".
                 StepError::Diverged {
@@ -838,6 +880,7 @@ impl Simulation {
         self.state.step += 1;
         if self.numerics.reorder_every.is_some_and(|k| k > 0 && self.state.step.is_multiple_of(k)) {
             self.state.reorder_fluid(&domain, self.kernel.support_radius());
+            self.refresh_preconditioners = true;
         }
         let max_speed = self.check_health(dt, h)?;
         timings.total = t_start.elapsed();

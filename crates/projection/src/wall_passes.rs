@@ -58,12 +58,14 @@ pub(crate) struct ImplicitViscosity<'a> {
 impl ImplicitViscosity<'_> {
     /// Solves for both velocity components; `xy` holds the initial guess on entry and v* on
     /// exit, and the state's wall velocities are those of the last pass. Returns the iterations
-    /// summed over the passes, with the last pass's residual.
+    /// summed over the passes, with the last pass's residual. Without `rebuild` the solver keeps
+    /// the preconditioner of an earlier step where that is valid.
     pub(crate) fn solve(
         &self,
         solver: &mut LinearSolver,
         state: &mut ParticleState,
         xy: [&mut Vec<f64>; 2],
+        rebuild: bool,
     ) -> Result<[SolveInfo; 2], SolveError> {
         let [x, y] = xy;
         let nf = state.n_fluid;
@@ -105,8 +107,10 @@ impl ImplicitViscosity<'_> {
             solver.params_mut().rel_tol = if last { final_tolerance } else { inner_tolerance };
             // Both components in one lockstep solve, which reads the matrix once an iteration
             // for the two (bit-identical to solving them in turn).
-            let solved = if pass == 0 {
+            let solved = if pass == 0 && rebuild {
                 solver.solve_pair(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+            } else if pass == 0 {
+                solver.solve_pair_keeping(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
             } else {
                 solver.resolve_pair(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
             };

@@ -855,6 +855,14 @@ impl Scene {
         n.pressure.solver.preconditioner = preconditioner;
         n.pressure.solver.rel_tol = s.tolerance;
         n.pressure.solver.max_iter = s.max_iterations;
+        if s.preconditioner_every == 0 {
+            return Err(ctx.invalid(
+                "solver.preconditioner_every",
+                "must be at least 1 (1 rebuilds the preconditioners every step)",
+                Some(format!("the default is {}", tripsph_projection::PRECONDITIONER_EVERY)),
+            ));
+        }
+        n.preconditioner_every = s.preconditioner_every;
         if s.pressure_corrections > 20 {
             return Err(ctx.invalid(
                 "solver.pressure_corrections",
@@ -891,7 +899,7 @@ impl Scene {
             return Err(ctx.invalid(
                 "solver.viscous_tolerance",
                 format!("must be in (0, 1), got {}", s.viscous_tolerance),
-                Some("the default is 1e-10".into()),
+                Some("the default is 1e-8".into()),
             ));
         }
         n.viscosity.solver.rel_tol = s.viscous_tolerance;

@@ -427,6 +427,10 @@ pub struct SolverSpec {
     pub tolerance: f64,
     /// Iteration cap of the PPE solve. Default 2000.
     pub max_iterations: usize,
+    /// Steps a Jacobi or multigrid preconditioner of the pressure and viscous solves is kept
+    /// before it is rebuilt; 1 rebuilds it every step. Default 5. It changes the cost only,
+    /// not the answer beyond the tolerances (docs/performance.md).
+    pub preconditioner_every: u64,
     /// Defect-correction passes towards an exact projection after each PPE solve (Dirichlet
     /// walls or none). Default 0.
     pub pressure_corrections: usize,
@@ -455,7 +459,7 @@ pub struct SolverSpec {
     /// step's viscous diffusion number is small, AMG once it is large), `jacobi`, `ilu0` or
     /// `amg`. It changes the cost only, not the answer (beyond the tolerance).
     pub viscous_preconditioner: ViscousPreconditioner,
-    /// Relative tolerance of the implicit viscous solves. Default 1e-10; each decade costs
+    /// Relative tolerance of the implicit viscous solves. Default 1e-8; each decade costs
     /// about 1.2√κ more CG + Jacobi iterations (κ the diffusion number's condition bound).
     pub viscous_tolerance: f64,
     /// Shifting. Default `xu(beta: 0.04)`.
@@ -470,6 +474,7 @@ impl Default for SolverSpec {
             pressure: PressureSolver::CgAmg,
             tolerance: 1e-8,
             max_iterations: 2000,
+            preconditioner_every: tripsph_projection::PRECONDITIONER_EVERY,
             pressure_corrections: 0,
             density_invariance: 0.05,
             pair_density: PairDensity::NearestDistance,
@@ -477,7 +482,7 @@ impl Default for SolverSpec {
             incremental_weight: tripsph_projection::DEFAULT_INCREMENTAL_WEIGHT,
             viscosity: Viscosity::Implicit,
             viscous_preconditioner: ViscousPreconditioner::Auto,
-            viscous_tolerance: 1e-10,
+            viscous_tolerance: 1e-8,
             shifting: Shifting::Xu { beta: 0.04 },
             time_step: TimeStep::default(),
         }

@@ -25,7 +25,7 @@
 
 use rayon::prelude::*;
 
-use super::parallel::{CHUNK, CsrView, residual_view};
+use super::parallel::{CHUNK, Column, CsrView, residual_view};
 use super::precond::{SetupError, jacobi_setup, jacobi_setup_unsorted};
 
 /// A coupling −a_ij counts as strong when it is at least this fraction of the row's strongest.
@@ -68,6 +68,46 @@ impl Csr {
     }
 }
 
+/// A level as the cycle reads it: `u32` columns and `f32` values, half the bytes per entry of
+/// the `f64` matrix, since the cycle's residuals are memory-bound sparse products and most of a
+/// preconditioned iteration. The cycle is still a fixed symmetric operator (the rounding of
+/// a_ij and a_ji is the same), so CG converges to the tolerance as before; only the iterates
+/// differ, by about f32's rounding times the tolerance.
+#[derive(Debug, Default)]
+struct CompactCsr {
+    n: usize,
+    indptr: Vec<usize>,
+    indices: Vec<u32>,
+    data: Vec<f32>,
+}
+
+impl CompactCsr {
+    /// Copies `a` into `self`, reusing the storage.
+    fn copy_from<C: Column>(&mut self, a: CsrView<'_, C, f64>) -> Result<(), SetupError> {
+        if u32::try_from(a.n_cols).is_err() {
+            return Err(SetupError::TooLarge);
+        }
+        self.n = a.n_rows;
+        self.indptr.clear();
+        self.indptr.extend_from_slice(a.indptr);
+        self.indices.clear();
+        self.indices.extend(a.indices.iter().map(|&j| j.at() as u32));
+        self.data.clear();
+        self.data.extend(a.data.iter().map(|&v| v as f32));
+        Ok(())
+    }
+
+    fn view(&self) -> CsrView<'_, u32, f32> {
+        CsrView {
+            n_rows: self.n,
+            n_cols: self.n,
+            indptr: &self.indptr,
+            indices: &self.indices,
+            data: &self.data,
+        }
+    }
+}
+
 /// How a level maps onto the next coarser one, and its smoother.
 #[derive(Debug, Default)]
 struct Transfer {
@@ -99,6 +139,8 @@ struct Work {
 pub(crate) struct Amg {
     /// Coarse matrices: `coarse[k]` is level k + 1.
     coarse: Vec<Csr>,
+    /// Every level, the finest included, as the cycle reads it.
+    compact: Vec<CompactCsr>,
     /// `transfer[k]` maps level k to level k + 1 (level 0 is the caller's matrix).
     transfer: Vec<Transfer>,
     /// `work[k]` belongs to level k.
@@ -172,6 +214,10 @@ impl Amg {
             self.lu.factor(coarsest)?;
         }
         let levels = self.levels();
+        self.compact.resize_with(levels, CompactCsr::default);
+        for (k, compact) in self.compact.iter_mut().enumerate() {
+            compact.copy_from(if k == 0 { a } else { self.coarse[k - 1].view() })?;
+        }
         self.work.resize_with(levels, Work::default);
         for (k, work) in self.work.iter_mut().enumerate() {
             let n = if k == 0 { a.n_rows } else { self.coarse[k - 1].n };
@@ -182,11 +228,13 @@ impl Amg {
         Ok(())
     }
 
-    /// z = B r, one W-cycle from z = 0 on the matrix the hierarchy was built from.
+    /// z = B r, one W-cycle from z = 0 on the matrix the hierarchy was built from (its compact
+    /// copy; `a` only has to be that matrix).
     pub(crate) fn apply(&mut self, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
-        let coarse: Vec<CsrView<'_>> = std::iter::once(a).chain(self.coarse.iter().map(Csr::view)).collect();
+        debug_assert_eq!(a.n_rows, self.compact.first().map_or(0, |c| c.n));
+        let levels: Vec<CsrView<'_, u32, f32>> = self.compact.iter().map(CompactCsr::view).collect();
         let coarsest = Coarsest { lu: &self.lu, smoother: &self.coarsest_smoother };
-        cycle(&coarse, &self.transfer, &mut self.work, coarsest, r, z);
+        cycle(&levels, &self.transfer, &mut self.work, coarsest, r, z);
     }
 }
 
@@ -352,7 +400,7 @@ struct Coarsest<'a> {
 
 /// x = B_k b for level k (`levels[0]`), recursing to the coarser levels.
 fn cycle(
-    levels: &[CsrView<'_>],
+    levels: &[CsrView<'_, u32, f32>],
     transfer: &[Transfer],
     work: &mut [Work],
     coarsest: Coarsest<'_>,
@@ -420,7 +468,14 @@ fn restrict(transfer: &Transfer, r: &[f64], bc: &mut [f64]) {
 }
 
 /// `sweeps` damped-Jacobi sweeps on A x = b from x = 0.
-fn smooth_from_zero(w: &[f64], a: CsrView<'_>, b: &[f64], x: &mut [f64], r: &mut [f64], sweeps: usize) {
+fn smooth_from_zero(
+    w: &[f64],
+    a: CsrView<'_, u32, f32>,
+    b: &[f64],
+    x: &mut [f64],
+    r: &mut [f64],
+    sweeps: usize,
+) {
     x.fill(0.0);
     for _ in 0..sweeps {
         residual_view(a, b, x, r);

@@ -92,6 +92,10 @@ impl<'a> Problem<'a> {
         match error {
             SetupError::ZeroPivot => SolveError::SingularMatrix { info },
             SetupError::NonFinite => SolveError::NonFinite { info },
+            SetupError::TooLarge => SolveError::Breakdown {
+                info,
+                reason: "more than 2³² unknowns for the multigrid preconditioner's 32-bit indices; use jacobi",
+            },
         }
     }
 }

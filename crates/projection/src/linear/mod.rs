@@ -257,6 +257,17 @@ impl SolveError {
     }
 }
 
+/// What a solve may keep of the preconditioner the previous one built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reuse {
+    /// Nothing: build it for this matrix.
+    Rebuild,
+    /// All of it: the matrix is the one of the previous solve.
+    SameMatrix,
+    /// What stays valid for a changed matrix of the same size.
+    Earlier,
+}
+
 /// Reusable solver: owns its scratch vectors (and, for ILU(0)/direct, factor storage) so a
 /// time-stepping code solves every step without reallocating.
 ///
@@ -268,6 +279,8 @@ pub struct LinearSolver {
     params: SolverParams,
     /// The preconditioner storage holds the one of the matrix of the last solve.
     preconditioner_ready: bool,
+    /// Rows of the matrix that preconditioner was built for.
+    preconditioner_rows: usize,
     krylov: krylov::Workspace,
     /// The second system's vectors in [`solve_pair`](Self::solve_pair).
     krylov_second: krylov::Workspace,
@@ -307,7 +320,22 @@ impl LinearSolver {
     /// initial guess already meets the tolerance it is returned untouched with 0 iterations.
     /// On error, `x` holds the last iterate (see [`SolveError`]).
     pub fn solve(&mut self, a: &CsMat<f64>, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
-        self.solve_with(a, b, x, false)
+        self.solve_with(a, b, x, Reuse::Rebuild)
+    }
+
+    /// Like [`LinearSolver::solve`], but keeps the preconditioner built for an earlier matrix of
+    /// the same size where that is still a valid one: Jacobi and multigrid are fixed symmetric
+    /// positive definite operators whatever matrix they are applied with, so CG converges to
+    /// the same tolerance, in a few more iterations when the matrix has changed (a time step's
+    /// system drifting slowly with the particles). ILU(0) reads the matrix's pattern and the
+    /// direct solver factors the matrix itself; those are rebuilt.
+    pub fn solve_keeping(
+        &mut self,
+        a: &CsMat<f64>,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<SolveInfo, SolveError> {
+        self.solve_with(a, b, x, Reuse::Earlier)
     }
 
     /// Like [`LinearSolver::solve`] for a matrix equal to the one of the previous call (another
@@ -315,7 +343,7 @@ impl LinearSolver {
     /// preconditioner built then is reused instead of rebuilt. The results are those of
     /// `solve`, bit for bit, when `a` is indeed the same.
     pub fn resolve(&mut self, a: &CsMat<f64>, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, SolveError> {
-        self.solve_with(a, b, x, true)
+        self.solve_with(a, b, x, Reuse::SameMatrix)
     }
 
     /// Solves A x₀ = b₀ and A x₁ = b₁ for one matrix (the two velocity components of an
@@ -332,7 +360,18 @@ impl LinearSolver {
         b: [&[f64]; 2],
         x: [&mut [f64]; 2],
     ) -> Result<[SolveInfo; 2], SolveError> {
-        self.solve_pair_with(a, b, x, false)
+        self.solve_pair_with(a, b, x, Reuse::Rebuild)
+    }
+
+    /// [`solve_pair`](Self::solve_pair) keeping an earlier matrix's preconditioner where it is
+    /// still valid, as [`solve_keeping`](Self::solve_keeping) does.
+    pub fn solve_pair_keeping(
+        &mut self,
+        a: &CsMat<f64>,
+        b: [&[f64]; 2],
+        x: [&mut [f64]; 2],
+    ) -> Result<[SolveInfo; 2], SolveError> {
+        self.solve_pair_with(a, b, x, Reuse::Earlier)
     }
 
     /// [`solve_pair`](Self::solve_pair) for the matrix of the previous call, reusing its
@@ -343,7 +382,7 @@ impl LinearSolver {
         b: [&[f64]; 2],
         x: [&mut [f64]; 2],
     ) -> Result<[SolveInfo; 2], SolveError> {
-        self.solve_pair_with(a, b, x, true)
+        self.solve_pair_with(a, b, x, Reuse::SameMatrix)
     }
 
     fn solve_pair_with(
@@ -351,7 +390,7 @@ impl LinearSolver {
         a: &CsMat<f64>,
         b: [&[f64]; 2],
         x: [&mut [f64]; 2],
-        reuse_preconditioner: bool,
+        reuse: Reuse,
     ) -> Result<[SolveInfo; 2], SolveError> {
         let [x0, x1] = x;
         let norms = b.map(norm2);
@@ -363,11 +402,11 @@ impl LinearSolver {
             a.cols() == rows && [b[0].len(), b[1].len(), x0.len(), x1.len()].iter().all(|&n| n == rows);
         let both_iterate = norms.iter().all(|n| n.is_finite() && *n > 0.0);
         if self.params.method != Method::ConjugateGradient || !shapes_fit || !both_iterate {
-            let first = self.solve_with(a, b[0], x0, reuse_preconditioner)?;
-            let second = self.solve_with(a, b[1], x1, true)?;
+            let first = self.solve_with(a, b[0], x0, reuse)?;
+            let second = self.solve_with(a, b[1], x1, Reuse::SameMatrix)?;
             return Ok([first, second]);
         }
-        let reuse_preconditioner = reuse_preconditioner && self.preconditioner_ready;
+        let reuse_preconditioner = self.may_reuse(reuse, rows);
         self.preconditioner_ready = false;
         let params = self.params;
         let result = parallel::with_csr_view(a, |view| {
@@ -382,7 +421,27 @@ impl LinearSolver {
         });
         self.preconditioner_ready =
             !matches!(result, Err(SolveError::SingularMatrix { .. } | SolveError::NonFinite { .. }));
+        self.preconditioner_rows = rows;
         result
+    }
+
+    /// Whether a solve asking for `reuse` on a matrix of `rows` rows may skip the setup.
+    fn may_reuse(&self, reuse: Reuse, rows: usize) -> bool {
+        // Reuse only what a previous solve actually built (it may have returned before building
+        // anything, for a zero right-hand side).
+        let built = self.preconditioner_ready && self.preconditioner_rows == rows;
+        match reuse {
+            Reuse::Rebuild => false,
+            Reuse::SameMatrix => built,
+            Reuse::Earlier => {
+                built
+                    && self.params.method != Method::Direct
+                    && matches!(
+                        self.preconditioner.resolved(self.params.preconditioner),
+                        Preconditioner::None | Preconditioner::Jacobi | Preconditioner::Amg
+                    )
+            }
+        }
     }
 
     fn solve_with(
@@ -390,13 +449,11 @@ impl LinearSolver {
         a: &CsMat<f64>,
         b: &[f64],
         x: &mut [f64],
-        reuse_preconditioner: bool,
+        reuse: Reuse,
     ) -> Result<SolveInfo, SolveError> {
-        // Reuse only what a previous solve of this matrix actually built (it may have returned
-        // before building anything, for a zero right-hand side).
-        let reuse_preconditioner = reuse_preconditioner && self.preconditioner_ready;
-        self.preconditioner_ready = false;
         let (rows, cols) = (a.rows(), a.cols());
+        let reuse_preconditioner = self.may_reuse(reuse, rows);
+        self.preconditioner_ready = false;
         if rows != cols || b.len() != rows || x.len() != rows {
             let rhs = if b.len() == rows { x.len() } else { b.len() };
             return Err(SolveError::DimensionMismatch { rows, cols, rhs });
@@ -430,6 +487,7 @@ impl LinearSolver {
         // A Krylov solve that got past its setup leaves the preconditioner of `a` behind.
         self.preconditioner_ready = params.method != Method::Direct
             && !matches!(result, Err(SolveError::SingularMatrix { .. } | SolveError::NonFinite { .. }));
+        self.preconditioner_rows = rows;
         result
     }
 }

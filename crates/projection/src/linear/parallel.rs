@@ -23,9 +23,51 @@ pub(crate) const CHUNK: usize = 4096;
 /// Rows per rayon task in SpMV: enough that task overhead is negligible at 5–50 nonzeros a row.
 const SPMV_ROWS: usize = 512;
 
+/// A column index as stored: `usize` in the caller's matrices, `u32` in the compact copies the
+/// multigrid cycle reads (a third fewer bytes per entry).
+pub(crate) trait Column: Copy + Send + Sync {
+    /// The index as a `usize`.
+    fn at(self) -> usize;
+}
+
+impl Column for usize {
+    #[inline]
+    fn at(self) -> usize {
+        self
+    }
+}
+
+impl Column for u32 {
+    #[inline]
+    fn at(self) -> usize {
+        self as usize
+    }
+}
+
+/// A stored matrix value: `f64`, or `f32` in the multigrid cycle's compact copies; every sum is
+/// formed in `f64`.
+pub(crate) trait Value: Copy + Send + Sync {
+    /// The value as an `f64`.
+    fn get(self) -> f64;
+}
+
+impl Value for f64 {
+    #[inline]
+    fn get(self) -> f64 {
+        self
+    }
+}
+
+impl Value for f32 {
+    #[inline]
+    fn get(self) -> f64 {
+        f64::from(self)
+    }
+}
+
 /// A CSR matrix as borrowed arrays, with the row pointer rebased to start at zero.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct CsrView<'a> {
+#[derive(Debug)]
+pub(crate) struct CsrView<'a, C = usize, V = f64> {
     /// Number of rows.
     pub n_rows: usize,
     /// Number of columns.
@@ -33,12 +75,20 @@ pub(crate) struct CsrView<'a> {
     /// Row pointer, `n_rows + 1` entries, `indptr[0] == 0`.
     pub indptr: &'a [usize],
     /// Column index of each stored entry, sorted within a row.
-    pub indices: &'a [usize],
+    pub indices: &'a [C],
     /// Value of each stored entry.
-    pub data: &'a [f64],
+    pub data: &'a [V],
 }
 
-impl CsrView<'_> {
+impl<C, V> Clone for CsrView<'_, C, V> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<C, V> Copy for CsrView<'_, C, V> {}
+
+impl<C, V> CsrView<'_, C, V> {
     /// Entry range of row `i` in `indices` and `data`.
     #[inline]
     pub fn row_range(&self, i: usize) -> Range<usize> {
@@ -85,7 +135,7 @@ pub(crate) fn spmv_view(a: CsrView<'_>, x: &[f64], y: &mut [f64]) {
 }
 
 /// r = b − A x, parallel over blocks of rows.
-pub(crate) fn residual_view(a: CsrView<'_>, b: &[f64], x: &[f64], r: &mut [f64]) {
+pub(crate) fn residual_view<C: Column, V: Value>(a: CsrView<'_, C, V>, b: &[f64], x: &[f64], r: &mut [f64]) {
     debug_assert_eq!(b.len(), a.n_rows);
     r.par_chunks_mut(SPMV_ROWS).zip(b.par_chunks(SPMV_ROWS)).enumerate().for_each(|(block, (rs, bs))| {
         let first = block * SPMV_ROWS;
@@ -98,7 +148,7 @@ pub(crate) fn residual_view(a: CsrView<'_>, b: &[f64], x: &[f64], r: &mut [f64])
 /// Σ_j a_ij x_j over the stored entries of row `i`: whole groups of four entries go to four
 /// lanes, the remainder to a fifth sum, combined in a fixed order.
 #[inline]
-fn row_dot(a: CsrView<'_>, i: usize, x: &[f64]) -> f64 {
+fn row_dot<C: Column, V: Value>(a: CsrView<'_, C, V>, i: usize, x: &[f64]) -> f64 {
     let [d] = row_dots(a, i, [x]);
     d
 }
@@ -106,7 +156,7 @@ fn row_dot(a: CsrView<'_>, i: usize, x: &[f64]) -> f64 {
 /// [`row_dot`] for K vectors at once, reading the row's entries once; each vector's sum is
 /// formed exactly as `row_dot` forms it.
 #[inline]
-fn row_dots<const K: usize>(a: CsrView<'_>, i: usize, x: [&[f64]; K]) -> [f64; K] {
+fn row_dots<C: Column, V: Value, const K: usize>(a: CsrView<'_, C, V>, i: usize, x: [&[f64]; K]) -> [f64; K] {
     let range = a.row_range(i);
     let (indices, data) = (&a.indices[range.clone()], &a.data[range]);
     // Four independent partial sums: one running sum would serialise every row on the
@@ -117,13 +167,13 @@ fn row_dots<const K: usize>(a: CsrView<'_>, i: usize, x: [&[f64]; K]) -> [f64; K
     for (js, vs) in index_chunks.by_ref().zip(data_chunks.by_ref()) {
         for (lanes, x) in lanes.iter_mut().zip(&x) {
             for lane in 0..4 {
-                lanes[lane] += vs[lane] * x[js[lane]];
+                lanes[lane] += vs[lane].get() * x[js[lane].at()];
             }
         }
     }
     let (rest_j, rest_v) = (index_chunks.remainder(), data_chunks.remainder());
     std::array::from_fn(|k| {
-        let tail: f64 = rest_j.iter().zip(rest_v).map(|(&j, &v)| v * x[k][j]).sum();
+        let tail: f64 = rest_j.iter().zip(rest_v).map(|(&j, &v)| v.get() * x[k][j.at()]).sum();
         let l = &lanes[k];
         (l[0] + l[1]) + (l[2] + l[3]) + tail
     })

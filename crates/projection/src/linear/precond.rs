@@ -19,6 +19,8 @@ pub(crate) enum SetupError {
     ZeroPivot,
     /// A NaN or infinite pivot: the matrix holds non-finite values.
     NonFinite,
+    /// More unknowns than the multigrid cycle's 32-bit column indices can address.
+    TooLarge,
 }
 
 /// Storage for whichever preconditioner the parameters ask for.
