@@ -198,13 +198,13 @@ fn the_viscous_solver_settings_reach_the_simulation() {
 
 #[test]
 fn the_preconditioner_schedule_reaches_the_simulation_and_zero_is_refused() {
-    let every = |text: &str| build(text).map(|s| s.simulation.numerics().preconditioner_every);
-    assert_eq!(every(DROP).unwrap(), tripsph_projection::PRECONDITIONER_EVERY);
+    let every = |text: &str| build(text).unwrap().simulation.numerics().preconditioner_every;
+    assert_eq!(every(DROP), tripsph_projection::PRECONDITIONER_EVERY);
     let set = |k: &str| {
         DROP.replace("end_time: 0.1,", &format!("end_time: 0.1, solver: (preconditioner_every: {k}),"))
     };
-    assert_eq!(every(&set("3")).unwrap(), 3);
-    let err = every(&set("0")).err().expect("zero is refused");
+    assert_eq!(every(&set("3")), 3);
+    let Err(err) = build(&set("0")) else { panic!("zero is refused") };
     let text = err.to_string();
     assert!(text.contains("solver.preconditioner_every") && text.contains("at least 1"), "{text}");
 }

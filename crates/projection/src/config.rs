@@ -214,7 +214,7 @@ pub const STABLE_CAPILLARY_FACTOR: f64 = 1.5;
 /// The largest capillary factor measured accurate with the incremental projection
 /// (`PressureSettings::incremental`), which solves for the pressure's change only, so the defect
 /// acts on that: the static drop's jump at t = 1 errs by +2.0 % at factor 1 and at 8, and the
-/// crude lens at 100² ends at −0.25 % at t = 7 in 2 800 steps (docs/performance.md).
+/// crude lens at 100² ends at −0.22 % at t = 7 in 2 450 steps (docs/performance.md).
 pub const STABLE_INCREMENTAL_CAPILLARY_FACTOR: f64 = 8.0;
 
 /// Default of [`Numerics::preconditioner_every`].
