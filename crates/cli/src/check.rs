@@ -8,17 +8,81 @@ use tripsph_projection::InterfaceForce;
 use tripsph_projection::multiphase_tension::theory::LensTheory;
 use tripsph_projection::multiphase_tension::{WettingRegime, wetting_regime};
 
-/// Measured cost of one step per particle on the 2-core reference machine: the lens at 100²
-/// (1.17·10⁴ particles, walls included) takes 0.11 s a step on one thread with the AMG pressure
-/// solver (9.5 µs per particle-step); two threads are faster, so the estimate errs long. The
-/// AMG iteration count barely grows with resolution, so one figure serves all sizes.
-const SECONDS_PER_PARTICLE_STEP: f64 = 1.0e-5;
+/// Steps the trial takes before it times any: the first one carries the start-up solves and
+/// the first preconditioner setups.
+const TRIAL_WARM_UP: usize = 1;
+
+/// Steps the trial times. The rebuild schedule of the preconditioners repeats every
+/// `solver.preconditioner_every` steps, so the trial covers one such period (at least one step).
+fn trial_steps(setup: &SceneSetup) -> usize {
+    setup.simulation.numerics().preconditioner_every.clamp(1, 10) as usize
+}
+
+/// The cost of a step, measured by taking a few on this machine: what a step costs depends on
+/// the scene in ways no table captures (the wall passes and iterations of the implicit viscous
+/// solve follow the step's diffusion number, the tension model and the walls), so the estimate
+/// times the real thing (docs/decisions.md).
+pub struct Trial {
+    /// Mean wall time of the timed steps.
+    pub seconds_per_step: f64,
+    /// What the outputs cost, each timed once.
+    pub outputs: tripsph_io::run::OutputCosts,
+    /// Steps timed.
+    pub steps: usize,
+    /// Worker threads the steps ran on.
+    pub threads: usize,
+}
+
+/// Takes [`TRIAL_WARM_UP`] steps and times the next [`trial_steps`], on `threads` workers (all
+/// cores when `None`). A step that fails is the answer too: the scene would fail the same way.
+pub fn trial(setup: &mut SceneSetup, threads: Option<usize>) -> Result<Trial, String> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        builder = builder.num_threads(n);
+    }
+    let pool = builder.build().map_err(|e| e.to_string())?;
+    let timed = trial_steps(setup);
+    pool.install(|| {
+        let mut elapsed = 0.0;
+        for k in 0..TRIAL_WARM_UP + timed {
+            let force = setup.tension.as_mut().map(|f| f as &mut dyn InterfaceForce);
+            let start = std::time::Instant::now();
+            setup.simulation.step_with(force).map_err(|e| e.to_string())?;
+            if k >= TRIAL_WARM_UP {
+                elapsed += start.elapsed().as_secs_f64();
+            }
+        }
+        let outputs = tripsph_io::run::output_costs(setup).map_err(|e| e.to_string())?;
+        Ok(Trial {
+            seconds_per_step: elapsed / timed as f64,
+            outputs,
+            steps: timed,
+            threads: pool.current_num_threads(),
+        })
+    })
+}
+
+impl Trial {
+    /// The run's wall time: its steps and what it writes.
+    pub fn seconds(&self, plan: &tripsph_io::run::RunPlan) -> f64 {
+        plan.steps * self.seconds_per_step
+            + plan.snapshots * self.outputs.snapshot
+            + plan.diagnostics_rows * self.outputs.diagnostics_row
+            + plan.checkpoints * self.outputs.checkpoint
+    }
+
+    /// The share of [`Trial::seconds`] that is output.
+    fn output_seconds(&self, plan: &tripsph_io::run::RunPlan) -> f64 {
+        self.seconds(plan) - plan.steps * self.seconds_per_step
+    }
+}
 
 struct Facts {
     limits: Vec<(&'static str, f64)>,
     binding: (&'static str, f64),
+    plan: tripsph_io::run::RunPlan,
+    step_source: &'static str,
     steps: f64,
-    seconds: f64,
     numbers: Vec<(String, f64, String)>,
     lenses: Vec<(String, LensTheory, f64)>,
 }
@@ -37,8 +101,15 @@ fn facts(setup: &SceneSetup) -> Facts {
         .iter()
         .copied()
         .fold(("none (fluid at rest, no forces)", f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-    let steps = (setup.scene.end_time / binding.1).ceil();
-    let seconds = steps * sim.state().len() as f64 * SECONDS_PER_PARTICLE_STEP;
+    // A fixed step is the step, whatever the limits say (they only warn about it).
+    let (step, step_source) = match sim.numerics().time_step {
+        tripsph_projection::TimeStepMode::Fixed { dt } => (dt, "of the fixed Δt"),
+        tripsph_projection::TimeStepMode::Adaptive { max, .. } => {
+            (binding.1.min(max), "at the binding limit")
+        }
+    };
+    let plan = tripsph_io::run::plan(setup, step);
+    let steps = plan.steps;
 
     // Scales: L the size of the first bounded region (a drop's radius), else the box height;
     // γ the largest pair tension; ρ, μ of the first phase.
@@ -104,11 +175,11 @@ fn facts(setup: &SceneSetup) -> Facts {
             }
         }
     }
-    Facts { limits, binding, steps, seconds, numbers, lenses }
+    Facts { limits, binding, plan, step_source, steps, numbers, lenses }
 }
 
 /// The human-readable report.
-pub fn report(setup: &SceneSetup, file: &str) -> String {
+pub fn report(setup: &SceneSetup, file: &str, trial: &Result<Trial, String>) -> String {
     let f = facts(setup);
     let sim = &setup.simulation;
     let s = sim.state();
@@ -172,14 +243,33 @@ pub fn report(setup: &SceneSetup, file: &str) -> String {
             let _ = writeln!(out, "  {k:<7} {v:.4}  ({what})");
         }
     }
-    let _ = writeln!(
-        out,
-        "\ncost: about {:.0} steps at the binding limit, ~{:.0} s on a 2-core machine ({:.0} µs per particle-step measured); memory ~{:.0} MiB",
-        f.steps,
-        f.seconds,
-        SECONDS_PER_PARTICLE_STEP * 1e6,
-        setup.memory_estimate / 2f64.powi(20)
-    );
+    let memory = setup.memory_estimate / 2f64.powi(20);
+    match trial {
+        Ok(t) => {
+            let _ = writeln!(
+                out,
+                "\ncost: about {:.0} steps {} × {:.1} ms a step (steps {}–{} timed here, {} threads), and {:.0} snapshots, {:.0} diagnostics rows and {:.0} checkpoints ({} in all) ≈ {}; memory ~{memory:.0} MiB",
+                f.steps,
+                f.step_source,
+                t.seconds_per_step * 1e3,
+                TRIAL_WARM_UP + 1,
+                TRIAL_WARM_UP + t.steps,
+                t.threads,
+                f.plan.snapshots,
+                f.plan.diagnostics_rows,
+                f.plan.checkpoints,
+                duration(t.output_seconds(&f.plan)),
+                duration(t.seconds(&f.plan)),
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(
+                out,
+                "\ncost: about {:.0} steps {}; memory ~{memory:.0} MiB\nwarning: the trial steps failed, so a run would fail the same way: {e}",
+                f.steps, f.step_source
+            );
+        }
+    }
     for w in &setup.warnings {
         let _ = writeln!(out, "warning: {w}");
     }
@@ -188,7 +278,7 @@ pub fn report(setup: &SceneSetup, file: &str) -> String {
 }
 
 /// The same facts as JSON.
-pub fn json(setup: &SceneSetup) -> serde_json::Value {
+pub fn json(setup: &SceneSetup, trial: &Result<Trial, String>) -> serde_json::Value {
     let f = facts(setup);
     let s = setup.simulation.state();
     serde_json::json!({
@@ -200,11 +290,28 @@ pub fn json(setup: &SceneSetup) -> serde_json::Value {
         "limits": f.limits.iter().map(|(k, v)| (k.to_string(), if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null })).collect::<serde_json::Map<_, _>>(),
         "binding_limit": f.binding.0,
         "estimated_steps": f.steps,
-        "estimated_seconds": f.seconds,
+        "estimated_seconds": trial.as_ref().ok().map(|t| t.seconds(&f.plan)),
+        "estimated_output_seconds": trial.as_ref().ok().map(|t| t.output_seconds(&f.plan)),
+        "seconds_per_step": trial.as_ref().ok().map(|t| t.seconds_per_step),
+        "trial_threads": trial.as_ref().ok().map(|t| t.threads),
+        "trial_error": trial.as_ref().err(),
         "memory_bytes": setup.memory_estimate,
         "dimensionless": f.numbers.iter().map(|(k, v, _)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "lenses": f.lenses.iter().map(|(n, l, a)| serde_json::json!({"phase": n, "area": a, "diameter": l.diameter, "angles_deg": l.angles.phase_angles().map(f64::to_degrees)})).collect::<Vec<_>>(),
         "warnings": setup.warnings,
         "scene": setup.scene.to_ron(),
     })
+}
+
+/// A wall time as seconds, minutes or hours.
+fn duration(seconds: f64) -> String {
+    if seconds < 10.0 {
+        format!("{seconds:.1} s")
+    } else if seconds < 120.0 {
+        format!("{seconds:.0} s")
+    } else if seconds < 7200.0 {
+        format!("{:.0} min", seconds / 60.0)
+    } else {
+        format!("{:.1} h", seconds / 3600.0)
+    }
 }

@@ -71,6 +71,10 @@ enum Command {
         /// Override a scene value.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+        /// Worker threads of the trial steps that time the cost [default: all cores]; give the
+        /// count the run will use
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Continue an interrupted run from its last checkpoint, or a finished one to a later end.
     Resume {
@@ -139,7 +143,7 @@ fn main() -> ExitCode {
         Some(Command::Run { scene, out, set, force, threads }) => {
             with_threads(threads, || run(&scene, out, &set, force, flags)).and_then(|r| r)
         }
-        Some(Command::Check { scene, set }) => check(&scene, &set, flags),
+        Some(Command::Check { scene, set, threads }) => check(&scene, &set, threads, flags),
         Some(Command::Resume { dir, end_time, threads }) => {
             with_threads(threads, || resume(&dir, end_time, flags)).and_then(|r| r)
         }
@@ -346,14 +350,19 @@ fn resume(dir: &Path, end_time: Option<f64>, flags: OutputFlags) -> Result<(), F
     execute(runner, dir, flags)
 }
 
-fn check(scene: &Path, set: &[String], flags: OutputFlags) -> Result<(), Failure> {
+fn check(scene: &Path, set: &[String], threads: Option<usize>, flags: OutputFlags) -> Result<(), Failure> {
+    if threads == Some(0) {
+        return Err(fail(2, "--threads must be at least 1"));
+    }
     let (scene_v, source) = load(scene, set)?;
     let setup = scene_v.build(Some(&source))?;
-    let text = check::report(&setup, &source.file);
+    // The trial steps a copy: the report describes the scene as it starts.
+    let mut stepped = scene_v.build(Some(&source))?;
+    let trial = check::trial(&mut stepped, threads);
     if flags.json {
-        println!("{}", check::json(&setup));
+        println!("{}", check::json(&setup, &trial));
     } else {
-        print!("{text}");
+        print!("{}", check::report(&setup, &source.file, &trial));
     }
     Ok(())
 }

@@ -32,12 +32,42 @@ fn check_reports_limits_tensions_and_the_lens_prediction() {
         "Oh",
         "memory",
         "h_over_dx",
+        "2450 steps at the binding limit",
+        "ms a step (steps 2–6 timed here",
     ] {
         assert!(s.contains(want), "`{want}` missing from:\n{s}");
     }
     let json = tripsph(&["check", case("static-drop.ron").to_str().unwrap(), "--json"], tmp.path());
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("valid JSON");
     assert_eq!(v["binding_limit"], "capillary");
+    let (per_step, total) =
+        (v["seconds_per_step"].as_f64().unwrap(), v["estimated_seconds"].as_f64().unwrap());
+    let output = v["estimated_output_seconds"].as_f64().unwrap();
+    let steps = v["estimated_steps"].as_f64().unwrap();
+    assert!(per_step > 0.0 && output > 0.0 && ((total - output) / per_step - steps).abs() < 1e-6 * steps);
+}
+
+#[test]
+fn check_times_trial_steps_and_reports_one_that_fails() {
+    // Sixty times the capillary step with the plain projection blows the drop apart within a
+    // few steps: check says so instead of estimating a cost.
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = case("static-drop.ron");
+    let args = [
+        "check",
+        scene.to_str().unwrap(),
+        "--set",
+        "resolution=30",
+        "--set",
+        "solver.time_step=adaptive(capillary: 60.0)",
+        "--threads",
+        "1",
+    ];
+    let out = tripsph(&args, tmp.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.contains("warning: the trial steps failed") && s.contains("diverged"), "{s}");
+    assert!(!s.contains("ms a step"), "no cost from a failed trial:\n{s}");
 }
 
 #[test]

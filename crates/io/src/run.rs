@@ -727,6 +727,111 @@ impl Runner {
     }
 }
 
+/// What a run of a scene will do, counted before it runs: for `tripsph check`'s estimate.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunPlan {
+    /// Steps.
+    pub steps: f64,
+    /// Snapshots (VTU and PNG), the one at t = 0 included.
+    pub snapshots: f64,
+    /// Rows of `diagnostics.csv`.
+    pub diagnostics_rows: f64,
+    /// Checkpoints, the final one included.
+    pub checkpoints: f64,
+}
+
+/// The plan of a run of `setup` whose every step may be `dt` long: the runner's cadence
+/// (outputs, diagnostics rows, checkpoints, the end) with each stretch split into equal steps no
+/// longer than `dt`, as [`Runner::run`] splits it.
+pub fn plan(setup: &SceneSetup, dt: f64) -> RunPlan {
+    let end = setup.scene.end_time;
+    let eps = 1e-9 * end;
+    let (mut output, mut diagnostics, mut checkpoint) =
+        (setup.output_every, setup.diagnostics_every, setup.checkpoint_every);
+    let mut t = 0.0;
+    let mut plan = RunPlan { snapshots: 1.0, diagnostics_rows: 1.0, checkpoints: 1.0, ..RunPlan::default() };
+    while t < end - eps {
+        let target = end.min(output).min(diagnostics).min(checkpoint);
+        let remaining = (target - t).max(eps);
+        plan.steps += if dt.is_finite() { (remaining / (dt * (1.0 + 1e-9))).ceil().max(1.0) } else { 1.0 };
+        t = target;
+        for (next, every, count) in [
+            (&mut output, setup.output_every, &mut plan.snapshots),
+            (&mut diagnostics, setup.diagnostics_every, &mut plan.diagnostics_rows),
+            (&mut checkpoint, setup.checkpoint_every, &mut plan.checkpoints),
+        ] {
+            if t >= *next - eps {
+                *next = next_after(t, every, eps);
+                *count += 1.0;
+            }
+        }
+    }
+    plan
+}
+
+/// Times [`output_costs`] takes of each output, keeping the fastest.
+const OUTPUT_SAMPLES: usize = 3;
+
+/// Wall seconds of what a run writes besides its steps, each timed on `setup` as it is.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OutputCosts {
+    /// One snapshot: the VTU file and, where the scene draws them, the PNG picture.
+    pub snapshot: f64,
+    /// One row of diagnostics (the lens and drop measurements included).
+    pub diagnostics_row: f64,
+    /// One checkpoint (the whole state as JSON, written atomically).
+    pub checkpoint: f64,
+}
+
+/// Times a snapshot, a diagnostics row and a checkpoint of `setup` (the fastest of
+/// [`OUTPUT_SAMPLES`] each), written into a
+/// directory of the system's temporary folder that it creates and removes again (it touches
+/// nothing else).
+pub fn output_costs(setup: &SceneSetup) -> Result<OutputCosts, Error> {
+    let dir = std::env::temp_dir().join(format!("tripsph-check-{}", std::process::id()));
+    std::fs::create_dir(&dir).map_err(|e| Error::io(&dir, e))?;
+    let once = || {
+        let start = Instant::now();
+        let snap = snapshot(setup)?;
+        if setup.scene.output.vtu {
+            crate::write_vtu(dir.join("snapshot.vtu"), &snap, Encoding::Binary)?;
+        }
+        if setup.scene.output.png {
+            particle_picture(setup, &snap).write(dir.join("snapshot.png"))?;
+        }
+        let snapshot_seconds = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        let _ = diagnostics_row(setup, f64::NAN, (f64::NAN, f64::NAN));
+        let diagnostics_row_seconds = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        StateFile::new(setup.phase_names.clone(), setup.simulation.state().clone())
+            .write(dir.join("checkpoint.json"))?;
+        Ok::<_, Error>(OutputCosts {
+            snapshot: snapshot_seconds,
+            diagnostics_row: diagnostics_row_seconds,
+            checkpoint: start.elapsed().as_secs_f64(),
+        })
+    };
+    // The fastest of three: the first write of a fresh folder is slower than a run's writes.
+    let timed = (0..OUTPUT_SAMPLES).try_fold(None, |best: Option<OutputCosts>, _| {
+        let c = once()?;
+        Ok::<_, Error>(Some(match best {
+            None => c,
+            Some(b) => OutputCosts {
+                snapshot: b.snapshot.min(c.snapshot),
+                diagnostics_row: b.diagnostics_row.min(c.diagnostics_row),
+                checkpoint: b.checkpoint.min(c.checkpoint),
+            },
+        }))
+    });
+    let timed = timed.map(Option::unwrap_or_default);
+    for file in ["snapshot.vtu", "snapshot.png", "checkpoint.json"] {
+        let _ = std::fs::remove_file(dir.join(file));
+    }
+    let _ = std::fs::remove_dir(&dir);
+    timed
+}
+
 fn next_after(t: f64, every: f64, eps: f64) -> f64 {
     ((t + eps) / every).floor() * every + every
 }

@@ -4,6 +4,8 @@
 //! split of the step time into its parts and the solver iteration counts are printed once per
 //! configuration (stderr), from the same run, so the table in a note comes from one place.
 //!
+//! `step_threads` times the default configuration at 10⁴ particles on one and on two threads.
+//!
 //! The steps run inside a rayon pool, as `tripsph run` runs them: a parallel loop started from
 //! outside a pool is injected into the global one and its caller blocks on a latch, which cost
 //! about a fifth of the step at 10⁴ particles (hundreds of small parallel loops a step, each
@@ -84,5 +86,21 @@ fn bench_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step);
+/// The default step (CG + AMG) at 10⁴ particles on one and on two worker threads, in the same
+/// run, for the parallel speed-up.
+fn bench_threads(c: &mut Criterion) {
+    let mut group = c.benchmark_group("step_threads");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(100 * 100));
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+        let mut sim = pool.install(|| simulation(100, Method::ConjugateGradient, Preconditioner::Amg));
+        group.bench_function(BenchmarkId::new("cg_amg_10000", threads), |b| {
+            b.iter(|| pool.install(|| sim.step().expect("stable")))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_threads);
 criterion_main!(benches);

@@ -47,17 +47,24 @@ const COARSE_ITERATIONS: usize = 2;
 /// Marks an unknown that has no aggregate (left to the smoother) or is not yet assigned.
 const NONE: usize = usize::MAX;
 
-/// An owned CSR matrix (a coarse level).
-#[derive(Debug, Default)]
-struct Csr {
+/// An owned square CSR matrix: a coarse level in `f64`, or, with `u32` columns and `f32`
+/// values ([`CompactCsr`]), a level as the cycle reads it.
+#[derive(Debug)]
+struct Csr<C = usize, V = f64> {
     n: usize,
     indptr: Vec<usize>,
-    indices: Vec<usize>,
-    data: Vec<f64>,
+    indices: Vec<C>,
+    data: Vec<V>,
 }
 
-impl Csr {
-    fn view(&self) -> CsrView<'_> {
+impl<C, V> Default for Csr<C, V> {
+    fn default() -> Self {
+        Self { n: 0, indptr: Vec::new(), indices: Vec::new(), data: Vec::new() }
+    }
+}
+
+impl<C, V> Csr<C, V> {
+    fn view(&self) -> CsrView<'_, C, V> {
         CsrView {
             n_rows: self.n,
             n_cols: self.n,
@@ -73,13 +80,7 @@ impl Csr {
 /// preconditioned iteration. The cycle is still a fixed symmetric operator (the rounding of
 /// a_ij and a_ji is the same), so CG converges to the tolerance as before; only the iterates
 /// differ, by about f32's rounding times the tolerance.
-#[derive(Debug, Default)]
-struct CompactCsr {
-    n: usize,
-    indptr: Vec<usize>,
-    indices: Vec<u32>,
-    data: Vec<f32>,
-}
+type CompactCsr = Csr<u32, f32>;
 
 impl CompactCsr {
     /// Copies `a` into `self`, reusing the storage.
@@ -95,16 +96,6 @@ impl CompactCsr {
         self.data.clear();
         self.data.extend(a.data.iter().map(|&v| v as f32));
         Ok(())
-    }
-
-    fn view(&self) -> CsrView<'_, u32, f32> {
-        CsrView {
-            n_rows: self.n,
-            n_cols: self.n,
-            indptr: &self.indptr,
-            indices: &self.indices,
-            data: &self.data,
-        }
     }
 }
 
@@ -173,7 +164,7 @@ impl Amg {
         let mut intermediate = Csr::default();
         let mut second = Transfer::default();
         loop {
-            let matrix = self.coarse.last().map_or(a, Csr::view);
+            let matrix = self.coarse.last().map_or(a, |c| c.view());
             let n = matrix.n_rows;
             if n <= COARSEST {
                 break;
@@ -204,7 +195,7 @@ impl Amg {
             self.transfer.push(transfer);
             self.coarse.push(coarse);
         }
-        let coarsest = self.coarse.last().map_or(a, Csr::view);
+        let coarsest = self.coarse.last().map_or(a, |c| c.view());
         if coarsest.n_rows > 4 * COARSEST {
             // Coarsening stalled on a large level: a dense LU would cost too much, so that
             // level is smoothed instead (the cycle still converges, only more slowly).
@@ -232,7 +223,7 @@ impl Amg {
     /// copy; `a` only has to be that matrix).
     pub(crate) fn apply(&mut self, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
         debug_assert_eq!(a.n_rows, self.compact.first().map_or(0, |c| c.n));
-        let levels: Vec<CsrView<'_, u32, f32>> = self.compact.iter().map(CompactCsr::view).collect();
+        let levels: Vec<CsrView<'_, u32, f32>> = self.compact.iter().map(Csr::view).collect();
         let coarsest = Coarsest { lu: &self.lu, smoother: &self.coarsest_smoother };
         cycle(&levels, &self.transfer, &mut self.work, coarsest, r, z);
     }
