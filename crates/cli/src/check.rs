@@ -13,7 +13,7 @@ use tripsph_projection::multiphase_tension::{WettingRegime, wetting_regime};
 const TRIAL_WARM_UP: usize = 1;
 
 /// Steps the trial times. The rebuild schedule of the preconditioners repeats every
-/// `solver.preconditioner_every` steps, so the trial covers one such period (at least one step).
+/// `solver.preconditioner_every` steps, so the trial covers one such period (one to ten steps).
 fn trial_steps(setup: &SceneSetup) -> usize {
     setup.simulation.numerics().preconditioner_every.clamp(1, 10) as usize
 }
@@ -65,15 +65,14 @@ pub fn trial(setup: &mut SceneSetup, threads: Option<usize>) -> Result<Trial, St
 impl Trial {
     /// The run's wall time: its steps and what it writes.
     pub fn seconds(&self, plan: &tripsph_io::run::RunPlan) -> f64 {
-        plan.steps * self.seconds_per_step
-            + plan.snapshots * self.outputs.snapshot
-            + plan.diagnostics_rows * self.outputs.diagnostics_row
-            + plan.checkpoints * self.outputs.checkpoint
+        plan.steps * self.seconds_per_step + self.output_seconds(plan)
     }
 
     /// The share of [`Trial::seconds`] that is output.
     fn output_seconds(&self, plan: &tripsph_io::run::RunPlan) -> f64 {
-        self.seconds(plan) - plan.steps * self.seconds_per_step
+        plan.snapshots * self.outputs.snapshot
+            + plan.diagnostics_rows * self.outputs.diagnostics_row
+            + plan.checkpoints * self.outputs.checkpoint
     }
 }
 
