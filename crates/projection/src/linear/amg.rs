@@ -22,11 +22,18 @@
 //! Setup is deterministic: the matching runs in index order, the row-wise parts (strongest
 //! couplings, Galerkin rows) in parallel with one task per row; the cycle uses the row-parallel SpMV and
 //! element-wise updates only (no reductions), so it is bit-identical for any thread count.
+//! Both refill storage that [`Amg`] keeps between builds, so once a first build has sized it, a
+//! rebuild for a matrix of about the same size and number of nonzeros allocates nothing, and
+//! neither does the cycle.
+
+use std::ops::Range;
+use std::sync::{Mutex, PoisonError};
 
 use rayon::prelude::*;
 
 use super::parallel::{CHUNK, Column, CsrView, residual_view};
 use super::precond::{SetupError, jacobi_setup, jacobi_setup_unsorted};
+use super::reserve_room;
 
 /// A coupling −a_ij counts as strong when it is at least this fraction of the row's strongest.
 const STRENGTH: f64 = 0.25;
@@ -90,10 +97,13 @@ impl CompactCsr {
         }
         self.n = a.n_rows;
         self.indptr.clear();
+        reserve_room(&mut self.indptr, a.indptr.len());
         self.indptr.extend_from_slice(a.indptr);
         self.indices.clear();
+        reserve_room(&mut self.indices, a.indices.len());
         self.indices.extend(a.indices.iter().map(|&j| j.at() as u32));
         self.data.clear();
+        reserve_room(&mut self.data, a.data.len());
         self.data.extend(a.data.iter().map(|&v| v as f32));
         Ok(())
     }
@@ -125,21 +135,52 @@ struct Work {
     d: Vec<f64>,
 }
 
+/// Scratch of the pairwise matching, kept between setups.
+#[derive(Debug, Default)]
+struct Matching {
+    /// Whether each row is paired already (or left out of the matching).
+    assigned: Vec<bool>,
+    /// The strongest coupling max_j −a_ij of each row.
+    strongest: Vec<f64>,
+}
+
+/// Scratch of [`galerkin`], kept between setups.
+#[derive(Debug, Default)]
+struct GalerkinScratch {
+    /// Block k of coarse rows sums its entries into `slot_ptr[k]..slot_ptr[k + 1]` of the output
+    /// arrays, room for an upper bound of its entries, before the blocks are packed together.
+    slot_ptr: Vec<usize>,
+    /// One marker array per rayon thread, each taken by the block its thread sums; every entry
+    /// is [`NONE`] between rows, so which array a block takes does not change the result.
+    markers: Vec<Mutex<Vec<usize>>>,
+}
+
 /// The multigrid hierarchy of the matrix it was last built from.
+///
+/// Every vector is storage kept between builds: a build refills it in place, and the levels of
+/// a deeper earlier hierarchy stay allocated past `depth` for the next builds to reuse.
 #[derive(Debug, Default)]
 pub(crate) struct Amg {
-    /// Coarse matrices: `coarse[k]` is level k + 1.
+    /// Number of coarse levels of the current hierarchy.
+    depth: usize,
+    /// Coarse matrices: `coarse[k]` is level k + 1, for k < `depth`.
     coarse: Vec<Csr>,
-    /// Every level, the finest included, as the cycle reads it.
+    /// The first `depth + 1` levels, the finest included, as the cycle reads them.
     compact: Vec<CompactCsr>,
-    /// `transfer[k]` maps level k to level k + 1 (level 0 is the caller's matrix).
+    /// `transfer[k]` maps level k to level k + 1 (level 0 is the caller's matrix), k < `depth`.
     transfer: Vec<Transfer>,
-    /// `work[k]` belongs to level k.
+    /// `work[k]` belongs to level k, k ≤ `depth`.
     work: Vec<Work>,
+    /// The pair matrix P₁ᵀ A P₁ halfway through coarsening a level; scratch of the setup.
+    pair_matrix: Csr,
+    /// The matching of the pair matrix's unknowns into aggregates (no smoother); scratch too.
+    pair_transfer: Transfer,
+    /// Scratch of the matching.
+    matching: Matching,
+    /// Scratch of the Galerkin products.
+    galerkin: GalerkinScratch,
     /// LU of the coarsest level.
     lu: DenseLu,
-    /// Scratch for the matching.
-    assigned: Vec<bool>,
     /// ω / a_ii of a coarsest level that could not be factored (stalled coarsening).
     coarsest_smoother: Vec<f64>,
 }
@@ -147,55 +188,63 @@ pub(crate) struct Amg {
 impl Amg {
     /// Number of levels including the finest (for reports and tests).
     pub(crate) fn levels(&self) -> usize {
-        self.transfer.len() + 1
+        self.depth + 1
     }
 
     /// Unknowns per level, finest first.
     #[cfg(test)]
     pub(crate) fn sizes(&self, fine: usize) -> Vec<usize> {
-        std::iter::once(fine).chain(self.coarse.iter().map(|c| c.n)).collect()
+        std::iter::once(fine).chain(self.coarse[..self.depth].iter().map(|c| c.n)).collect()
     }
 
     /// Builds the hierarchy for `a`, reusing the storage of earlier builds.
     pub(crate) fn setup(&mut self, a: CsrView<'_>) -> Result<(), SetupError> {
-        // Storage of the previous hierarchy is recycled level by level.
-        let mut old_coarse = std::mem::take(&mut self.coarse).into_iter();
-        let mut old_transfer = std::mem::take(&mut self.transfer).into_iter();
-        let mut intermediate = Csr::default();
-        let mut second = Transfer::default();
+        let Self { depth, coarse, transfer, pair_matrix, pair_transfer, matching, galerkin: scratch, .. } =
+            self;
+        *depth = 0;
         loop {
-            let matrix = self.coarse.last().map_or(a, |c| c.view());
+            // Storage for the level this pass may add, unless an earlier build left it.
+            if coarse.len() == *depth {
+                coarse.push(Csr::default());
+                transfer.push(Transfer::default());
+            }
+            let (built, rest) = coarse.split_at_mut(*depth);
+            let matrix = built.last().map_or(a, Csr::view);
             let n = matrix.n_rows;
             if n <= COARSEST {
                 break;
             }
-            let mut transfer = old_transfer.next().unwrap_or_default();
-            if self.coarse.is_empty() {
-                jacobi_setup(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
+            let level = &mut transfer[*depth];
+            if *depth == 0 {
+                jacobi_setup(matrix, JACOBI_WEIGHT, &mut level.weighted_inverse_diagonal)?;
             } else {
-                jacobi_setup_unsorted(matrix, JACOBI_WEIGHT, &mut transfer.weighted_inverse_diagonal)?;
+                jacobi_setup_unsorted(matrix, JACOBI_WEIGHT, &mut level.weighted_inverse_diagonal)?;
             }
             // Two passes of pairwise matching: level → pairs → aggregates of about four.
-            let first = self.coarse.is_empty();
-            let pairs = match_pairs(matrix, first, &mut transfer.aggregate, &mut self.assigned);
-            group_members(&transfer.aggregate, pairs, &mut transfer.member_ptr, &mut transfer.members);
-            galerkin(matrix, &transfer, pairs, &mut intermediate);
-            let n_coarse = match_pairs(intermediate.view(), false, &mut second.aggregate, &mut self.assigned);
+            let first = *depth == 0;
+            let pairs = match_pairs(matrix, first, &mut level.aggregate, matching);
+            group_members(&level.aggregate, pairs, &mut level.member_ptr, &mut level.members);
+            galerkin(matrix, level, pairs, pair_matrix, scratch);
+            let n_coarse = match_pairs(pair_matrix.view(), false, &mut pair_transfer.aggregate, matching);
             if n_coarse == 0 || (n_coarse as f64) * MIN_REDUCTION > n as f64 {
                 break;
             }
             // A_c = P₂ᵀ (P₁ᵀ A P₁) P₂: the second product runs on the smaller pair matrix.
-            group_members(&second.aggregate, n_coarse, &mut second.member_ptr, &mut second.members);
-            let mut coarse = old_coarse.next().unwrap_or_default();
-            galerkin(intermediate.view(), &second, n_coarse, &mut coarse);
-            for agg in transfer.aggregate.iter_mut().filter(|agg| **agg != NONE) {
-                *agg = second.aggregate[*agg];
+            group_members(
+                &pair_transfer.aggregate,
+                n_coarse,
+                &mut pair_transfer.member_ptr,
+                &mut pair_transfer.members,
+            );
+            galerkin(pair_matrix.view(), pair_transfer, n_coarse, &mut rest[0], scratch);
+            for agg in level.aggregate.iter_mut().filter(|agg| **agg != NONE) {
+                *agg = pair_transfer.aggregate[*agg];
             }
-            group_members(&transfer.aggregate, n_coarse, &mut transfer.member_ptr, &mut transfer.members);
-            self.transfer.push(transfer);
-            self.coarse.push(coarse);
+            group_members(&level.aggregate, n_coarse, &mut level.member_ptr, &mut level.members);
+            *depth += 1;
         }
-        let coarsest = self.coarse.last().map_or(a, |c| c.view());
+        let depth = self.depth;
+        let coarsest = if depth == 0 { a } else { self.coarse[depth - 1].view() };
         if coarsest.n_rows > 4 * COARSEST {
             // Coarsening stalled on a large level: a dense LU would cost too much, so that
             // level is smoothed instead (the cycle still converges, only more slowly).
@@ -204,16 +253,18 @@ impl Amg {
         } else {
             self.lu.factor(coarsest)?;
         }
-        let levels = self.levels();
-        self.compact.resize_with(levels, CompactCsr::default);
-        for (k, compact) in self.compact.iter_mut().enumerate() {
-            compact.copy_from(if k == 0 { a } else { self.coarse[k - 1].view() })?;
+        let levels = depth + 1;
+        if self.compact.len() < levels {
+            self.compact.resize_with(levels, CompactCsr::default);
+            self.work.resize_with(levels, Work::default);
         }
-        self.work.resize_with(levels, Work::default);
-        for (k, work) in self.work.iter_mut().enumerate() {
-            let n = if k == 0 { a.n_rows } else { self.coarse[k - 1].n };
+        for k in 0..levels {
+            let matrix = if k == 0 { a } else { self.coarse[k - 1].view() };
+            self.compact[k].copy_from(matrix)?;
+            let work = &mut self.work[k];
             for v in [&mut work.b, &mut work.x, &mut work.r, &mut work.r2, &mut work.d] {
-                v.resize(n, 0.0);
+                reserve_room(v, matrix.n_rows);
+                v.resize(matrix.n_rows, 0.0);
             }
         }
         Ok(())
@@ -223,51 +274,56 @@ impl Amg {
     /// copy; `a` only has to be that matrix).
     pub(crate) fn apply(&mut self, a: CsrView<'_>, r: &[f64], z: &mut [f64]) {
         debug_assert_eq!(a.n_rows, self.compact.first().map_or(0, |c| c.n));
-        let levels: Vec<CsrView<'_, u32, f32>> = self.compact.iter().map(Csr::view).collect();
+        let levels = self.levels();
         let coarsest = Coarsest { lu: &self.lu, smoother: &self.coarsest_smoother };
-        cycle(&levels, &self.transfer, &mut self.work, coarsest, r, z);
+        cycle(
+            &self.compact[..levels],
+            &self.transfer[..self.depth],
+            &mut self.work[..levels],
+            coarsest,
+            r,
+            z,
+        );
     }
 }
 
 /// Pairwise matching: writes each row's pair index into `aggregate` ([`NONE`] for rows left to
 /// the smoother when `drop_dominant`) and returns the number of pairs (singletons included).
-/// `assigned` is scratch.
 fn match_pairs(
     a: CsrView<'_>,
     drop_dominant: bool,
     aggregate: &mut Vec<usize>,
-    assigned: &mut Vec<bool>,
+    scratch: &mut Matching,
 ) -> usize {
     let n = a.n_rows;
+    let Matching { assigned, strongest } = scratch;
     aggregate.clear();
+    reserve_room(aggregate, n);
     aggregate.resize(n, NONE);
-    assigned.clear();
+    // Every entry of these two is written below.
+    reserve_room(assigned, n);
     assigned.resize(n, false);
+    reserve_room(strongest, n);
+    strongest.resize(n, 0.0);
     // Strongest coupling of each row, max_j −a_ij; rows without off-diagonal coupling, or
     // dominant enough for the smoother alone, get no aggregate. Row by row and independent, so
     // parallel; only the matching below has to run in index order.
-    let rows: Vec<(f64, bool)> = (0..n)
-        .into_par_iter()
-        .with_min_len(CHUNK / 8)
-        .map(|i| {
+    strongest.par_iter_mut().zip(assigned.par_iter_mut()).enumerate().with_min_len(CHUNK / 8).for_each(
+        |(i, (strongest, skip))| {
             let range = a.row_range(i);
-            let (mut diagonal, mut off_sum, mut strongest) = (0.0, 0.0, 0.0_f64);
+            let (mut diagonal, mut off_sum, mut max) = (0.0, 0.0, 0.0_f64);
             for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
                 if j == i {
                     diagonal = v;
                 } else {
                     off_sum += v.abs();
-                    strongest = strongest.max(-v);
+                    max = max.max(-v);
                 }
             }
-            (strongest, off_sum == 0.0 || (drop_dominant && diagonal >= DOMINANCE * off_sum))
-        })
-        .collect();
-    let mut strongest = Vec::with_capacity(n);
-    for (i, &(s, skip)) in rows.iter().enumerate() {
-        assigned[i] = skip;
-        strongest.push(s);
-    }
+            *strongest = max;
+            *skip = off_sum == 0.0 || (drop_dominant && diagonal >= DOMINANCE * off_sum);
+        },
+    );
     let mut count = 0;
     for i in 0..n {
         if assigned[i] {
@@ -297,6 +353,7 @@ fn match_pairs(
 /// Members of each coarse unknown, ascending, as a CSR-like list (counting sort).
 fn group_members(aggregate: &[usize], n_coarse: usize, ptr: &mut Vec<usize>, members: &mut Vec<usize>) {
     ptr.clear();
+    reserve_room(ptr, n_coarse + 1);
     ptr.resize(n_coarse + 1, 0);
     for &agg in aggregate {
         if agg != NONE {
@@ -307,18 +364,22 @@ fn group_members(aggregate: &[usize], n_coarse: usize, ptr: &mut Vec<usize>, mem
         ptr[k + 1] += ptr[k];
     }
     members.clear();
+    reserve_room(members, ptr[n_coarse]);
     members.resize(ptr[n_coarse], 0);
-    let mut next = ptr[..n_coarse].to_vec();
+    // ptr[I] is the fill position of unknown I, which leaves it at the start of I + 1; shifting
+    // the pointers up by one afterwards restores the starts.
     for (i, &agg) in aggregate.iter().enumerate() {
         if agg != NONE {
-            members[next[agg]] = i;
-            next[agg] += 1;
+            members[ptr[agg]] = i;
+            ptr[agg] += 1;
         }
     }
+    ptr.copy_within(0..n_coarse, 1);
+    ptr[0] = 0;
 }
 
-/// Coarse rows summed by one task in [`galerkin`]: large enough that a task's marker array
-/// and buffers are amortised, small enough to balance two threads on a 10⁴-particle level.
+/// Coarse rows summed by one task in [`galerkin`]: large enough that a task's overhead is
+/// amortised, small enough to balance two threads on a 10⁴-particle level.
 const GALERKIN_ROWS: usize = 256;
 
 /// A_c = Pᵀ A P for the piecewise-constant P of `transfer`: (A_c)_IJ = Σ_{i∈I, j∈J} a_ij.
@@ -329,56 +390,147 @@ const GALERKIN_ROWS: usize = 256;
 /// sorting every coarse row was a visible part of it, and nothing downstream needs the order
 /// (the diagonal is found by a scan, see `jacobi_setup_unsorted`; the dense LU and the matching do
 /// not care).
-fn galerkin(a: CsrView<'_>, transfer: &Transfer, n_coarse: usize, out: &mut Csr) {
-    let blocks: Vec<(Vec<usize>, Vec<usize>, Vec<f64>)> = (0..n_coarse.div_ceil(GALERKIN_ROWS))
-        .into_par_iter()
-        .map_init(
-            || vec![NONE; n_coarse],
-            |marker, block| {
-                let rows = block * GALERKIN_ROWS..((block + 1) * GALERKIN_ROWS).min(n_coarse);
-                let mut lengths = Vec::with_capacity(rows.len());
-                let (mut indices, mut data) = (Vec::new(), Vec::new());
-                for coarse_row in rows {
-                    let row_start = indices.len();
-                    let members = &transfer.members
-                        [transfer.member_ptr[coarse_row]..transfer.member_ptr[coarse_row + 1]];
-                    for &i in members {
-                        let range = a.row_range(i);
-                        for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
-                            let col = transfer.aggregate[j];
-                            if col == NONE {
-                                continue;
-                            }
-                            if marker[col] == NONE {
-                                marker[col] = indices.len();
-                                indices.push(col);
-                                data.push(0.0);
-                            }
-                            data[marker[col]] += v;
-                        }
-                    }
-                    for &col in &indices[row_start..] {
-                        marker[col] = NONE;
-                    }
-                    lengths.push(indices.len() - row_start);
-                }
-                (lengths, indices, data)
-            },
-        )
-        .collect();
+///
+/// Each block writes into its own slot of `out`'s arrays, sized by an upper bound of its entries
+/// (a coarse row has at most as many as its members' rows together, and at most `n_coarse`), and
+/// the slots are then packed in order; so `out` and `scratch` are refilled in place, in parallel,
+/// and `out` keeps room for that bound (about nnz(A) entries for the finest level's pairs).
+fn galerkin(
+    a: CsrView<'_>,
+    transfer: &Transfer,
+    n_coarse: usize,
+    out: &mut Csr,
+    scratch: &mut GalerkinScratch,
+) {
+    let n_blocks = n_coarse.div_ceil(GALERKIN_ROWS);
+    let GalerkinScratch { slot_ptr, markers } = scratch;
+    slot_ptr.clear();
+    reserve_room(slot_ptr, n_blocks + 1);
+    slot_ptr.resize(n_blocks + 1, 0);
+    slot_ptr[1..].par_iter_mut().enumerate().for_each(|(block, room)| {
+        *room = block_rows(block, n_coarse)
+            .map(|row| {
+                let members = &transfer.members[transfer.member_ptr[row]..transfer.member_ptr[row + 1]];
+                members.iter().map(|&i| a.row_range(i).len()).sum::<usize>().min(n_coarse)
+            })
+            .sum();
+    });
+    for k in 0..n_blocks {
+        slot_ptr[k + 1] += slot_ptr[k];
+    }
+    let room = slot_ptr[n_blocks];
+    // Markers all NONE, long enough for this product: entries past `n_coarse` are never set.
+    let threads = rayon::current_num_threads();
+    if markers.len() < threads {
+        markers.resize_with(threads, Mutex::default);
+    }
+    for marker in markers.iter_mut() {
+        let marker = marker.get_mut().unwrap_or_else(PoisonError::into_inner);
+        if marker.len() < n_coarse {
+            reserve_room(marker, n_coarse);
+            marker.resize(n_coarse, NONE);
+        }
+    }
     out.n = n_coarse;
     out.indptr.clear();
-    out.indices.clear();
-    out.data.clear();
-    out.indptr.push(0);
-    for (lengths, indices, data) in blocks {
-        let base = out.indices.len();
-        out.indptr.extend(lengths.iter().scan(base, |end, len| {
-            *end += len;
-            Some(*end)
-        }));
-        out.indices.extend_from_slice(&indices);
-        out.data.extend_from_slice(&data);
+    reserve_room(&mut out.indptr, n_coarse + 1);
+    out.indptr.resize(n_coarse + 1, 0);
+    reserve_room(&mut out.indices, room);
+    out.indices.resize(room, 0);
+    reserve_room(&mut out.data, room);
+    out.data.resize(room, 0.0);
+    if n_blocks > 0 {
+        let product = Product { a, transfer, n_coarse, slot_ptr, markers };
+        sum_blocks(&product, 0..n_blocks, &mut out.indptr[1..], &mut out.indices, &mut out.data);
+    }
+    // Pack the slots in block order; `indptr[row + 1]` holds the row's length until then.
+    let mut end = 0;
+    for (block, &start) in slot_ptr[..n_blocks].iter().enumerate() {
+        let mut len = 0;
+        for row in block_rows(block, n_coarse) {
+            len += out.indptr[row + 1];
+            out.indptr[row + 1] = end + len;
+        }
+        out.indices.copy_within(start..start + len, end);
+        out.data.copy_within(start..start + len, end);
+        end += len;
+    }
+    out.indices.truncate(end);
+    out.data.truncate(end);
+}
+
+/// The coarse rows of block `block` of a product with `n_coarse` rows.
+fn block_rows(block: usize, n_coarse: usize) -> Range<usize> {
+    block * GALERKIN_ROWS..((block + 1) * GALERKIN_ROWS).min(n_coarse)
+}
+
+/// What every block of a [`galerkin`] product reads.
+struct Product<'a> {
+    /// The fine matrix.
+    a: CsrView<'a>,
+    /// Its aggregates.
+    transfer: &'a Transfer,
+    /// Rows of the product.
+    n_coarse: usize,
+    /// Where each block's slot starts.
+    slot_ptr: &'a [usize],
+    /// The marker arrays, one per thread.
+    markers: &'a [Mutex<Vec<usize>>],
+}
+
+/// Sums the blocks `blocks` into their slots `indices` and `data` (starting at the first block's
+/// slot) and their rows' lengths into `lengths`, halving the range with `rayon::join`.
+fn sum_blocks(
+    p: &Product<'_>,
+    blocks: Range<usize>,
+    lengths: &mut [usize],
+    indices: &mut [usize],
+    data: &mut [f64],
+) {
+    if blocks.len() == 1 {
+        sum_block(p, blocks.start, lengths, indices, data);
+        return;
+    }
+    let mid = blocks.start + blocks.len() / 2;
+    let (lengths_left, lengths_right) = lengths.split_at_mut((mid - blocks.start) * GALERKIN_ROWS);
+    let cut = p.slot_ptr[mid] - p.slot_ptr[blocks.start];
+    let (indices_left, indices_right) = indices.split_at_mut(cut);
+    let (data_left, data_right) = data.split_at_mut(cut);
+    rayon::join(
+        || sum_blocks(p, blocks.start..mid, lengths_left, indices_left, data_left),
+        || sum_blocks(p, mid..blocks.end, lengths_right, indices_right, data_right),
+    );
+}
+
+/// Sums the coarse rows of one block into its slot, with the marker array of the running thread.
+fn sum_block(p: &Product<'_>, block: usize, lengths: &mut [usize], indices: &mut [usize], data: &mut [f64]) {
+    let (a, transfer) = (p.a, p.transfer);
+    let slot = rayon::current_thread_index().unwrap_or(0) % p.markers.len();
+    let mut marker = p.markers[slot].lock().unwrap_or_else(PoisonError::into_inner);
+    let mut len = 0;
+    for (coarse_row, length) in block_rows(block, p.n_coarse).zip(lengths) {
+        let row_start = len;
+        let members = &transfer.members[transfer.member_ptr[coarse_row]..transfer.member_ptr[coarse_row + 1]];
+        for &i in members {
+            let range = a.row_range(i);
+            for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
+                let col = transfer.aggregate[j];
+                if col == NONE {
+                    continue;
+                }
+                if marker[col] == NONE {
+                    marker[col] = len;
+                    indices[len] = col;
+                    data[len] = 0.0;
+                    len += 1;
+                }
+                data[marker[col]] += v;
+            }
+        }
+        for &col in &indices[row_start..len] {
+            marker[col] = NONE;
+        }
+        *length = len - row_start;
     }
 }
 
@@ -391,14 +543,14 @@ struct Coarsest<'a> {
 
 /// x = B_k b for level k (`levels[0]`), recursing to the coarser levels.
 fn cycle(
-    levels: &[CsrView<'_, u32, f32>],
+    levels: &[CompactCsr],
     transfer: &[Transfer],
     work: &mut [Work],
     coarsest: Coarsest<'_>,
     b: &[f64],
     x: &mut [f64],
 ) {
-    let a = levels[0];
+    let a = levels[0].view();
     let Some((this, coarser)) = transfer.split_first() else {
         if coarsest.lu.is_empty() {
             // Stalled coarsening: a few Jacobi sweeps stand in for the coarse solve.
@@ -425,7 +577,7 @@ fn cycle(
         let next = &mut below[0];
         let mut r2 = std::mem::take(&mut next.r2);
         let mut d = std::mem::take(&mut next.d);
-        residual_view(levels[1], &bc, &xc, &mut r2);
+        residual_view(levels[1].view(), &bc, &xc, &mut r2);
         cycle(&levels[1..], coarser, below, coarsest, &r2, &mut d);
         xc.par_iter_mut().zip(d.par_iter()).with_min_len(CHUNK).for_each(|(xi, di)| *xi += di);
         let next = &mut below[0];
@@ -501,6 +653,7 @@ impl DenseLu {
         let n = a.n_rows;
         self.n = n;
         self.lu.clear();
+        reserve_room(&mut self.lu, n * n);
         self.lu.resize(n * n, 0.0);
         for i in 0..n {
             for p in a.row_range(i) {
@@ -508,6 +661,7 @@ impl DenseLu {
             }
         }
         self.perm.clear();
+        reserve_room(&mut self.perm, n);
         self.perm.extend(0..n);
         let scale = self.lu.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         for k in 0..n {
@@ -608,12 +762,11 @@ mod tests {
         let m = poisson(nx, 97);
         let a = view(n, &m);
         let mut transfer = Transfer::default();
-        let mut assigned = Vec::new();
-        let pairs = match_pairs(a, true, &mut transfer.aggregate, &mut assigned);
+        let pairs = match_pairs(a, true, &mut transfer.aggregate, &mut Matching::default());
         assert!(pairs > GALERKIN_ROWS, "{pairs} pairs fit one block");
         group_members(&transfer.aggregate, pairs, &mut transfer.member_ptr, &mut transfer.members);
         let mut coarse = Csr::default();
-        galerkin(a, &transfer, pairs, &mut coarse);
+        galerkin(a, &transfer, pairs, &mut coarse, &mut GalerkinScratch::default());
         let mut dense = vec![0.0; pairs * pairs];
         for i in 0..n {
             for p in a.row_range(i) {

@@ -13,7 +13,7 @@ use super::parallel::{
     spmv_view, waxpy_norm2, xpby,
 };
 use super::precond::{PreconditionerStorage, SetupError};
-use super::{Method, SolveError, SolveInfo, SolverParams};
+use super::{Method, SolveError, SolveInfo, SolverParams, reserve_room};
 
 /// A breakdown is declared when |u·w| ≤ ε ‖u‖ ‖w‖, i.e. the two vectors are orthogonal to
 /// working precision and the quotient that needs u·w carries no information.
@@ -100,6 +100,9 @@ impl<'a> Problem<'a> {
     }
 }
 
+/// Vectors of [`Workspace`] conjugate gradients uses: r, p, q = A p and z = M⁻¹ r.
+const CG_VECTORS: usize = 4;
+
 /// Scratch vectors for the iterations, kept between solves.
 #[derive(Debug, Default)]
 pub(crate) struct Workspace {
@@ -114,7 +117,12 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    /// Sizes the first `count` vectors to `n` (reallocating only when `n` grows).
+    /// Sizes the vectors conjugate gradients uses for a system of `n` unknowns.
+    pub(crate) fn ensure_cg(&mut self, n: usize) {
+        self.ensure(n, CG_VECTORS);
+    }
+
+    /// Sizes the first `count` vectors to `n` (reallocating only when `n` outgrows the room kept).
     fn ensure(&mut self, n: usize, count: usize) {
         let all = [
             &mut self.r,
@@ -127,6 +135,7 @@ impl Workspace {
             &mut self.t,
         ];
         for vector in all.into_iter().take(count) {
+            reserve_room(vector, n);
             vector.resize(n, 0.0);
         }
     }
@@ -221,7 +230,7 @@ impl<'p, 'a, 'x> Cg<'p, 'a, 'x> {
     const METHOD: Method = Method::ConjugateGradient;
 
     fn new(pb: &'p Problem<'a>, x: &'x mut [f64], ws: &'x mut Workspace) -> Self {
-        ws.ensure(pb.a.n_rows, 4);
+        ws.ensure_cg(pb.a.n_rows);
         let Workspace { r, p, v: q, p_hat: z, .. } = ws;
         Self { pb, x, r, p, q, z, rz: 0.0, iterations: 0 }
     }

@@ -5,7 +5,8 @@
 //! The shape follows faer: [`SolverParams`] say what to do, [`SolveInfo`] reports what was
 //! done (iterations, final residual), and every [`SolveError`] carries that report. A
 //! [`LinearSolver`] owns its scratch vectors, preconditioner and factor storage, so a
-//! time-stepping code keeps one per system and solves every step without reallocating.
+//! time-stepping code keeps one per system and solves every step without reallocating (see
+//! [`LinearSolver`] for what that covers).
 //!
 //! Methods:
 //! - [`Method::ConjugateGradient`] for symmetric positive definite matrices, with a symmetric
@@ -257,6 +258,19 @@ impl SolveError {
     }
 }
 
+/// Makes sure `v` can hold `len` entries without reallocating; when it has to grow, it grows to
+/// a quarter more than `len`.
+///
+/// Why: the solvers refill their storage from scratch at every setup, for matrices whose size
+/// and number of nonzeros drift by a few per cent from one rebuild to the next (coarse levels
+/// and their patterns follow the values). The spare quarter lets those rebuilds refill the same
+/// storage, so that the steady state of a time-stepping code never reallocates.
+pub(crate) fn reserve_room<T>(v: &mut Vec<T>, len: usize) {
+    if v.capacity() < len {
+        v.reserve_exact(len + len / 4 - v.len());
+    }
+}
+
 /// What a solve may keep of the preconditioner the previous one built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Reuse {
@@ -274,6 +288,14 @@ enum Reuse {
 /// Each call to [`solve`](Self::solve) rebuilds the preconditioner or factors from the matrix
 /// it is given (the values change every step); the direct solver additionally keeps its
 /// symbolic analysis while the sparsity pattern stays identical.
+///
+/// Once a first solve has sized the storage, every later solve of a matrix of the same size and
+/// about the same number of nonzeros (a few per cent more or fewer) allocates nothing, whichever
+/// of the solve methods is called: neither the iterations nor the rebuild of a Jacobi, ILU(0) or
+/// multigrid preconditioner. The direct solver allocates when the sparsity pattern changes (a
+/// new symbolic analysis). Called from outside a rayon pool, each parallel kernel is queued into
+/// the global pool, and rayon's queue allocates now and then; run the solver inside
+/// [`rayon::ThreadPool::install`] for no allocation at all.
 #[derive(Default)]
 pub struct LinearSolver {
     params: SolverParams,
@@ -282,7 +304,9 @@ pub struct LinearSolver {
     /// Rows of the matrix that preconditioner was built for.
     preconditioner_rows: usize,
     krylov: krylov::Workspace,
-    /// The second system's vectors in [`solve_pair`](Self::solve_pair).
+    /// The second system's vectors in [`solve_pair`](Self::solve_pair); sized by every
+    /// conjugate-gradient solve, so that a solver alternating single and paired solves does not
+    /// allocate at its first pair.
     krylov_second: krylov::Workspace,
     preconditioner: precond::PreconditionerStorage,
     direct: direct::DirectSolver,
@@ -473,6 +497,9 @@ impl LinearSolver {
         if b_norm == 0.0 {
             x.fill(0.0);
             return Ok(trivial(0.0, true));
+        }
+        if params.method == Method::ConjugateGradient {
+            self.krylov_second.ensure_cg(rows);
         }
         let result = parallel::with_csr_view(a, |view| {
             let problem = krylov::Problem::new(view, b, b_norm, params, reuse_preconditioner);
