@@ -192,92 +192,142 @@ impl Csf {
         h: f64,
         out: &mut InterfaceFields,
     ) {
+        self.compute_with(disc, corr, phase, h, out, &mut CsfWorkspace::default());
+    }
+
+    /// [`Csf::compute`] with the intermediate fields in `ws` and the outputs in `out` reusing
+    /// their storage: a run that keeps both allocates nothing once they have grown to size.
+    pub fn compute_with(
+        &self,
+        disc: &Discretisation<'_>,
+        corr: &GradientCorrection,
+        phase: &[u8],
+        h: f64,
+        out: &mut InterfaceFields,
+        ws: &mut CsfWorkspace,
+    ) {
         let nf = disc.n_updated;
         assert!(phase.len() >= nf, "one phase per fluid particle");
         out.force.clear();
         out.force.resize(nf, Vec2::zeros());
         out.phases.clear();
-        out.colour.clear();
-        out.gradient.clear();
-        out.curvature.clear();
-        let Plan::Colours(colours) = &self.plan else { return };
+        let Plan::Colours(colours) = &self.plan else {
+            out.colour.clear();
+            out.gradient.clear();
+            out.curvature.clear();
+            return;
+        };
         let threshold = self.params.normal_threshold / h;
-        for &(a, weight) in colours {
-            let c = colour_field(disc, phase, a);
-            let smooth = smoothed(disc, &c);
-            let grad = disc.map_rows(|i| corr.inverse[i] * gradient_sum(disc, i, &smooth));
-            let normal: Vec<Option<Vec2>> = if self.params.normal_smoothing == 0 {
-                grad.iter().map(|g| (g.norm() > threshold).then(|| g / g.norm())).collect()
+        for v in [&mut out.colour, &mut out.curvature] {
+            v.resize_with(colours.len(), Vec::new);
+        }
+        out.gradient.resize_with(colours.len(), Vec::new);
+        let CsfWorkspace { colour: c, walls, smooth, wide, wider, direction, normal, kappa } = ws;
+        for (slot, &(a, weight)) in colours.iter().enumerate() {
+            colour_field(disc, phase, a, c, walls);
+            smoothed(disc, c, smooth);
+            let grad = &mut out.gradient[slot];
+            disc.map_rows_into(grad, |i| corr.inverse[i] * gradient_sum(disc, i, smooth));
+            let grad = &out.gradient[slot];
+            normal.clear();
+            if self.params.normal_smoothing == 0 {
+                normal.extend(grad.iter().map(|g| (g.norm() > threshold).then(|| g / g.norm())));
             } else {
-                let mut wide = smoothed(disc, &smooth);
+                smoothed(disc, smooth, wide);
                 for _ in 1..self.params.normal_smoothing {
-                    wide = smoothed(disc, &wide);
+                    smoothed(disc, wide, wider);
+                    std::mem::swap(wide, wider);
                 }
-                let direction = disc.map_rows(|i| corr.inverse[i] * gradient_sum(disc, i, &wide));
-                grad.iter()
-                    .zip(&direction)
-                    .map(|(g, d)| (g.norm() > threshold && d.norm() > 0.0).then(|| d / d.norm()))
-                    .collect()
-            };
+                disc.map_rows_into(direction, |i| corr.inverse[i] * gradient_sum(disc, i, wide));
+                normal.extend(
+                    grad.iter()
+                        .zip(direction.iter())
+                        .map(|(g, d)| (g.norm() > threshold && d.norm() > 0.0).then(|| d / d.norm())),
+                );
+            }
             let form = self.params.curvature;
-            let mut kappa = disc.map_rows(|i| curvature(disc, &normal, i, form));
+            let normal = &normal[..];
+            let kappa_out = &mut out.curvature[slot];
+            disc.map_rows_into(kappa_out, |i| curvature(disc, normal, i, form));
+            // Each later pass reads the curvature of the one before from `kappa`.
             if self.params.interface_curvature {
-                kappa = disc.map_rows(|i| to_interface(kappa[i], smooth[i], grad[i].norm()));
+                std::mem::swap(kappa_out, kappa);
+                disc.map_rows_into(kappa_out, |i| to_interface(kappa[i], smooth[i], grad[i].norm()));
             }
             if self.params.smooth_curvature {
-                kappa = disc.map_rows(|i| {
-                    if normal[i].is_some() { reliable_mean(disc, &normal, &grad, &kappa, i) } else { 0.0 }
+                std::mem::swap(kappa_out, kappa);
+                disc.map_rows_into(kappa_out, |i| {
+                    if normal[i].is_some() { reliable_mean(disc, normal, grad, kappa, i) } else { 0.0 }
                 });
             }
             if self.params.extend_curvature {
-                kappa = disc.map_rows(|i| {
-                    if normal[i].is_some() {
-                        kappa[i]
-                    } else {
-                        reliable_mean(disc, &normal, &grad, &kappa, i)
-                    }
+                std::mem::swap(kappa_out, kappa);
+                disc.map_rows_into(kappa_out, |i| {
+                    if normal[i].is_some() { kappa[i] } else { reliable_mean(disc, normal, grad, kappa, i) }
                 });
             }
             for i in 0..nf {
-                out.force[i] += grad[i] * (weight * kappa[i]);
+                out.force[i] += grad[i] * (weight * kappa_out[i]);
             }
             out.phases.push(a);
-            out.colour.push(smooth[..nf].to_vec());
-            out.gradient.push(grad);
-            out.curvature.push(kappa);
+            let colour = &mut out.colour[slot];
+            colour.clear();
+            colour.extend_from_slice(&smooth[..nf]);
         }
     }
 }
 
-/// C^a on fluid particles, and on walls the Shepard average of their fluid neighbours' C^a.
-fn colour_field(disc: &Discretisation<'_>, phase: &[u8], a: usize) -> Vec<f64> {
-    let nf = disc.n_updated;
-    let n = disc.volumes.len();
-    let mut c: Vec<f64> = phase[..nf].iter().map(|&p| if p as usize == a { 1.0 } else { 0.0 }).collect();
-    let walls: Vec<f64> = (nf..n)
-        .into_par_iter()
-        .map(|w| {
-            let (mut acc, mut norm) = (0.0, 0.0);
-            for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
-                let j = j as usize;
-                if j < nf {
-                    let vw = disc.volumes[j] * disc.pairs.w[k];
-                    acc += c[j] * vw;
-                    norm += vw;
-                }
-            }
-            if norm > 0.0 { acc / norm } else { 0.0 }
-        })
-        .collect();
-    c.extend(walls);
-    c
+/// The intermediate fields of [`Csf::compute_with`], kept between calls for their storage.
+#[derive(Clone, Debug, Default)]
+pub struct CsfWorkspace {
+    /// C^a, fluid then walls.
+    colour: Vec<f64>,
+    /// The walls' part of C^a while it is computed.
+    walls: Vec<f64>,
+    /// C̃^a, fluid then walls.
+    smooth: Vec<f64>,
+    /// The wider smoothings of the normal's direction.
+    wide: Vec<f64>,
+    wider: Vec<f64>,
+    /// ∇ of the widest smoothing.
+    direction: Vec<Vec2>,
+    /// n̂ where |∇C̃| passes the threshold.
+    normal: Vec<Option<Vec2>>,
+    /// The curvature of the previous pass.
+    kappa: Vec<f64>,
 }
 
-/// Shepard smoothing at the fluid rows; walls keep their (already averaged) values.
-fn smoothed(disc: &Discretisation<'_>, c: &[f64]) -> Vec<f64> {
-    let mut s = tripsph_operators::interpolate_shepard(disc, c);
-    s.extend_from_slice(&c[disc.n_updated..]);
-    s
+/// C^a on fluid particles, and on walls the Shepard average of their fluid neighbours' C^a,
+/// into `c`; `walls` is scratch.
+fn colour_field(disc: &Discretisation<'_>, phase: &[u8], a: usize, c: &mut Vec<f64>, walls: &mut Vec<f64>) {
+    let nf = disc.n_updated;
+    let n = disc.volumes.len();
+    c.clear();
+    tripsph_operators::reserve_headroom(c, n);
+    c.extend(phase[..nf].iter().map(|&p| if p as usize == a { 1.0 } else { 0.0 }));
+    let fluid = &c[..];
+    walls.clear();
+    walls.par_extend((nf..n).into_par_iter().map(|w| {
+        let (mut acc, mut norm) = (0.0, 0.0);
+        for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
+            let j = j as usize;
+            if j < nf {
+                let vw = disc.volumes[j] * disc.pairs.w[k];
+                acc += fluid[j] * vw;
+                norm += vw;
+            }
+        }
+        if norm > 0.0 { acc / norm } else { 0.0 }
+    }));
+    c.extend_from_slice(walls);
+}
+
+/// Shepard smoothing of `c` at the fluid rows into `out`; walls keep their (already averaged)
+/// values.
+fn smoothed(disc: &Discretisation<'_>, c: &[f64], out: &mut Vec<f64>) {
+    tripsph_operators::interpolate_shepard_into(disc, c, out);
+    tripsph_operators::reserve_headroom(out, c.len());
+    out.extend_from_slice(&c[disc.n_updated..]);
 }
 
 /// Σ_j V_j (f_j − f_i) ∇_i W_ij.

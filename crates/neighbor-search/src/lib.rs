@@ -52,7 +52,9 @@ pub use brute::brute_force;
 pub use domain::Domain;
 pub use error::SearchError;
 pub use list::NeighborList;
-pub use order::{Ordering, invert_permutation, permute, spatial_order};
+pub use order::{
+    OrderScratch, Ordering, invert_permutation, permute, permute_in_place, spatial_order, spatial_order_into,
+};
 pub use search::{NeighborSearch, neighbor_list};
 
 /// Most points a search accepts: neighbour indices and per-cell counts are stored as `u32`.

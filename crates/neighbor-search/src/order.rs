@@ -38,8 +38,43 @@ pub fn spatial_order<P: Copy + Into<[f64; 2]> + Sync>(
     cell: f64,
     ordering: Ordering,
 ) -> Vec<u32> {
+    let mut perm = Vec::new();
+    spatial_order_into(points, domain, cell, ordering, &mut OrderScratch::default(), &mut perm);
+    perm
+}
+
+/// The intermediate arrays of [`spatial_order_into`], kept between calls for their storage.
+#[derive(Clone, Debug, Default)]
+pub struct OrderScratch {
+    wrapped: Vec<[f64; 2]>,
+    keys: Vec<(u64, u32)>,
+}
+
+impl OrderScratch {
+    /// Sizes the storage for `n` points up front.
+    pub fn reserve(&mut self, n: usize) {
+        self.wrapped.reserve(n);
+        self.keys.reserve(n);
+    }
+}
+
+/// [`spatial_order`] into `perm`, with its intermediate arrays in `scratch`: a solver that
+/// reorders every few steps allocates nothing once both have grown to size.
+///
+/// # Panics
+/// If there are more than `u32::MAX` points.
+pub fn spatial_order_into<P: Copy + Into<[f64; 2]> + Sync>(
+    points: &[P],
+    domain: &Domain,
+    cell: f64,
+    ordering: Ordering,
+    scratch: &mut OrderScratch,
+    perm: &mut Vec<u32>,
+) {
     assert!(points.len() <= MAX_POINTS, "spatial_order: {} points exceed u32 indices", points.len());
-    let wrapped: Vec<[f64; 2]> = points.par_iter().map(|&p| domain.wrap(p.into())).collect();
+    let OrderScratch { wrapped, keys } = scratch;
+    wrapped.clear();
+    wrapped.par_extend(points.par_iter().map(|&p| domain.wrap(p.into())));
     let (lo, hi) = wrapped
         .par_iter()
         .fold(
@@ -74,22 +109,22 @@ pub fn spatial_order<P: Copy + Into<[f64; 2]> + Sync>(
         dims[axis] = ((span * inv_cell) as u32).saturating_add(1);
     }
     let bits = 32 - (dims[0].max(dims[1]) - 1).leading_zeros();
-    let keys: Vec<u64> = wrapped
-        .par_iter()
-        .map(|p| {
-            let cx = (((p[0] - origin[0]) * inv_cell) as u32).min(dims[0] - 1);
-            let cy = (((p[1] - origin[1]) * inv_cell) as u32).min(dims[1] - 1);
-            match ordering {
-                Ordering::Cell => u64::from(cy) * u64::from(dims[0]) + u64::from(cx),
-                Ordering::Morton => morton_index(cx, cy),
-                Ordering::Hilbert => hilbert_index(bits, cx, cy),
-            }
-        })
-        .collect();
-    let mut perm: Vec<u32> = (0..points.len() as u32).collect();
-    // Stable, so ties keep input order and the result does not depend on the thread count.
-    perm.par_sort_by_key(|&k| keys[k as usize]);
-    perm
+    keys.clear();
+    keys.par_extend(wrapped.par_iter().enumerate().map(|(k, p)| {
+        let cx = (((p[0] - origin[0]) * inv_cell) as u32).min(dims[0] - 1);
+        let cy = (((p[1] - origin[1]) * inv_cell) as u32).min(dims[1] - 1);
+        let key = match ordering {
+            Ordering::Cell => u64::from(cy) * u64::from(dims[0]) + u64::from(cx),
+            Ordering::Morton => morton_index(cx, cy),
+            Ordering::Hilbert => hilbert_index(bits, cx, cy),
+        };
+        (key, k as u32)
+    }));
+    // The index breaks ties, so the in-place unstable sort gives the stable order (ties keep
+    // input order) and the result does not depend on the thread count.
+    keys.par_sort_unstable();
+    perm.clear();
+    perm.extend(keys.iter().map(|&(_, k)| k));
 }
 
 /// Applies such a permutation to any particle array: `out[k] = data[perm[k]]`.
@@ -98,6 +133,17 @@ pub fn spatial_order<P: Copy + Into<[f64; 2]> + Sync>(
 /// If an entry of `perm` is out of bounds for `data`, like slice indexing.
 pub fn permute<T: Clone>(data: &[T], perm: &[u32]) -> Vec<T> {
     perm.iter().map(|&k| data[k as usize].clone()).collect()
+}
+
+/// Applies such a permutation in place to the first `perm.len()` entries of `data`, through
+/// `scratch` (reused storage): `data[k] = old data[perm[k]]`.
+///
+/// # Panics
+/// If an entry of `perm` is out of bounds for `data`, like slice indexing.
+pub fn permute_in_place<T: Clone>(data: &mut [T], perm: &[u32], scratch: &mut Vec<T>) {
+    scratch.clear();
+    scratch.extend(perm.iter().map(|&k| data[k as usize].clone()));
+    data[..perm.len()].clone_from_slice(scratch);
 }
 
 /// The inverse permutation `inv`, with `inv[perm[k]] = k`: where each old index went.

@@ -69,6 +69,14 @@ impl Strips {
                 self.start.push(total);
             }
         }
+        // The padded total drifts as particles change cells: grow with a quarter to spare, so
+        // that the strips stop reallocating after the first builds of a run.
+        if self.id.capacity() < total {
+            let spare = total + total / 4;
+            self.x.reserve(spare - self.x.len());
+            self.y.reserve(spare - self.y.len());
+            self.id.reserve(spare - self.id.len());
+        }
         self.x.resize(total, 0.0);
         self.y.resize(total, 0.0);
         self.id.resize(total, 0);

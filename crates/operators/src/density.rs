@@ -36,6 +36,19 @@ pub fn number_density(neighbors: &NeighborList, pairs: &PairTable) -> Vec<Real> 
         .collect()
 }
 
+/// Particle volumes 1/ψ_i straight from the pairs (the number density is not kept), into
+/// `out`, reusing its storage: `volumes(&number_density(..))` without the two vectors.
+pub fn volumes_into(neighbors: &NeighborList, pairs: &PairTable, out: &mut Vec<Real>) {
+    let offsets = neighbors.offsets();
+    out.clear();
+    crate::pairs::reserve_headroom(out, neighbors.len());
+    out.par_extend(
+        (0..neighbors.len())
+            .into_par_iter()
+            .map(|i| 1.0 / (pairs.w_self + pairs.w[offsets[i]..offsets[i + 1]].iter().sum::<Real>())),
+    );
+}
+
 /// Particle volumes 1/ψ_i from number densities.
 pub fn volumes(number_density: &[Real]) -> Vec<Real> {
     number_density.par_iter().map(|psi| 1.0 / psi).collect()
@@ -57,8 +70,15 @@ pub fn interpolate<T: FieldValue>(disc: &Discretisation<'_>, field: &[T]) -> Vec
 /// Shepard-normalised interpolation Σ_j f_j W_ij V_j / Σ_j W_ij V_j: exact for constants even
 /// where the kernel support is truncated (free surfaces, walls without ghosts).
 pub fn interpolate_shepard<T: FieldValue>(disc: &Discretisation<'_>, field: &[T]) -> Vec<T> {
+    let mut out = Vec::new();
+    interpolate_shepard_into(disc, field, &mut out);
+    out
+}
+
+/// [`interpolate_shepard`] into `out`, reusing its storage.
+pub fn interpolate_shepard_into<T: FieldValue>(disc: &Discretisation<'_>, field: &[T], out: &mut Vec<T>) {
     assert_eq!(field.len(), disc.volumes.len());
-    disc.map_rows(|i| {
+    disc.map_rows_into(out, |i| {
         let w0 = disc.volumes[i] * disc.pairs.w_self;
         let (mut acc, mut norm) = (field[i] * w0, w0);
         for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
@@ -67,5 +87,5 @@ pub fn interpolate_shepard<T: FieldValue>(disc: &Discretisation<'_>, field: &[T]
             norm += vw;
         }
         acc * (1.0 / norm)
-    })
+    });
 }

@@ -41,15 +41,31 @@ pub struct GradientCorrection {
 impl GradientCorrection {
     /// Inverts a_i for every updated particle.
     pub fn new(disc: &Discretisation<'_>) -> Self {
-        let inverse: Vec<Option<Mat2>> = correction_tensor(disc)
-            .into_iter()
-            .map(|a| {
-                let det = a.determinant();
-                if det.is_finite() && det > SINGULAR_DETERMINANT { a.try_inverse() } else { None }
-            })
-            .collect();
-        let singular = inverse.iter().filter(|m| m.is_none()).count();
-        Self { inverse: inverse.into_iter().map(|m| m.unwrap_or_else(Mat2::identity)).collect(), singular }
+        let mut corr = Self::default();
+        corr.update(disc);
+        corr
+    }
+
+    /// Recomputes the inverses for `disc`, reusing the storage.
+    pub fn update(&mut self, disc: &Discretisation<'_>) {
+        disc.map_rows_into(&mut self.inverse, |i| {
+            let mut a = Mat2::zeros();
+            for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+                let r = disc.pairs.r_ij[k];
+                a -= (r * r.transpose()) * (disc.volumes[j as usize] * disc.pairs.f[k]);
+            }
+            let det = a.determinant();
+            let inverse = if det.is_finite() && det > SINGULAR_DETERMINANT { a.try_inverse() } else { None };
+            // NaN marks a singular tensor until it is counted below.
+            inverse.unwrap_or_else(|| Mat2::from_element(Real::NAN))
+        });
+        self.singular = 0;
+        for m in &mut self.inverse {
+            if m[(0, 0)].is_nan() {
+                *m = Mat2::identity();
+                self.singular += 1;
+            }
+        }
     }
 }
 
@@ -92,8 +108,20 @@ pub fn corrected_vector_gradient(
     corr: &GradientCorrection,
     field: &[Vec2],
 ) -> Vec<Mat2> {
+    let mut out = Vec::new();
+    corrected_vector_gradient_into(disc, corr, field, &mut out);
+    out
+}
+
+/// [`corrected_vector_gradient`] into `out`, reusing its storage.
+pub fn corrected_vector_gradient_into(
+    disc: &Discretisation<'_>,
+    corr: &GradientCorrection,
+    field: &[Vec2],
+    out: &mut Vec<Mat2>,
+) {
     // g a = b row by row, with a symmetric: G = B a^{-1}.
-    disc.map_rows(|i| vector_gradient_sum(disc, i, field) * corr.inverse[i])
+    disc.map_rows_into(out, |i| vector_gradient_sum(disc, i, field) * corr.inverse[i]);
 }
 
 /// Plain SPH divergence Σ_j V_j (v_j − v_i) · ∇_i W_ij.

@@ -17,7 +17,7 @@
 //!
 //! ```
 //! use tripsph_neighbor_search::{Domain, NeighborSearch};
-//! use tripsph_operators::{Discretisation, GradientCorrection, PairTable, Vec2, corrected_gradient, number_density, volumes};
+//! use tripsph_operators::{Discretisation, GradientCorrection, PairTable, Vec2, corrected_gradient, number_density, volumes, volumes_into};
 //! use tripsph_sph_kernels::{Kernel, KernelKind};
 //!
 //! let dx = 0.05;
@@ -43,14 +43,17 @@ mod laplacian;
 pub mod math;
 mod pairs;
 
-pub use density::{FieldValue, interpolate, interpolate_shepard, number_density, volumes};
+pub use density::{
+    FieldValue, interpolate, interpolate_shepard, interpolate_shepard_into, number_density, volumes,
+    volumes_into,
+};
 pub use gradient::{
     GradientCorrection, SINGULAR_DETERMINANT, corrected_divergence, corrected_gradient,
-    corrected_vector_gradient, correction_tensor, divergence, gradient,
+    corrected_vector_gradient, corrected_vector_gradient_into, correction_tensor, divergence, gradient,
 };
 pub use laplacian::{
     ALL_LAPLACIAN_FORMS, LaplacianForm, PressureLaplacianForm, Stencil, laplacian_stencil,
     pressure_laplacian_stencil,
 };
 pub use math::{Mat2, Real, Vec2};
-pub use pairs::{Discretisation, PairTable, split_rows_mut};
+pub use pairs::{Discretisation, PairTable, RowsIter, RowsMut, reserve_headroom, split_rows_mut};

@@ -7,6 +7,7 @@
 //! later operator the distance computation, the periodic wrap and the kernel branch.
 
 use crate::math::{Real, Vec2};
+use rayon::iter::plumbing::{Consumer, Producer, ProducerCallback, UnindexedConsumer, bridge};
 use rayon::prelude::*;
 use tripsph_neighbor_search::{Domain, NeighborList};
 use tripsph_sph_kernels::Kernel;
@@ -36,6 +37,10 @@ impl PairTable {
     pub fn update(&mut self, positions: &[Vec2], domain: &Domain, neighbors: &NeighborList, kernel: &Kernel) {
         assert_eq!(positions.len(), neighbors.len(), "one neighbour row per particle");
         let nnz = neighbors.num_pairs();
+        for v in [&mut self.w, &mut self.f] {
+            reserve_headroom(v, nnz);
+        }
+        reserve_headroom(&mut self.r_ij, nnz);
         self.r_ij.resize(nnz, Vec2::zeros());
         self.w.resize(nnz, 0.0);
         self.f.resize(nnz, 0.0);
@@ -70,17 +75,125 @@ impl PairTable {
     }
 }
 
-/// Splits `data` into one mutable slice per CSR row, so rows can be filled in parallel without
-/// sharing: each row is written by exactly one task (gather, never scatter).
-pub fn split_rows_mut<'a, T>(mut data: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [T]> {
-    let mut rows = Vec::with_capacity(offsets.len().saturating_sub(1));
-    for w in offsets.windows(2) {
-        let (row, rest) = data.split_at_mut(w[1] - w[0]);
-        rows.push(row);
-        data = rest;
+/// Makes room for `len` elements in `v`. Growth reserves a quarter more than asked, so that
+/// buffers sized by the pair count, which drifts a little from step to step, stop reallocating
+/// after the first steps of a run.
+pub fn reserve_headroom<T>(v: &mut Vec<T>, len: usize) {
+    if v.capacity() < len {
+        v.reserve(len + len / 4 - v.len());
     }
-    rows
 }
+
+/// Splits `data` into one mutable slice per CSR row, so rows can be filled in parallel without
+/// sharing: each row is written by exactly one task (gather, never scatter). `data` holds the
+/// entries `offsets[0]..offsets[last]`. The split is lazy (rayon splits the rows between tasks
+/// as it goes), so it costs no allocation.
+pub fn split_rows_mut<'a, T: Send>(data: &'a mut [T], offsets: &'a [usize]) -> RowsMut<'a, T> {
+    assert!(!offsets.is_empty(), "CSR offsets hold one more entry than rows");
+    assert_eq!(data.len(), offsets[offsets.len() - 1] - offsets[0], "one entry per CSR slot");
+    RowsMut { data, offsets }
+}
+
+/// The rows of a CSR array as an indexed parallel iterator of mutable slices (see
+/// [`split_rows_mut`]).
+#[derive(Debug)]
+pub struct RowsMut<'a, T> {
+    data: &'a mut [T],
+    offsets: &'a [usize],
+}
+
+impl<'a, T> RowsMut<'a, T> {
+    /// Splits before row `index`: data and offsets of rows `..index` and `index..`.
+    fn split(self, index: usize) -> (Self, Self) {
+        let (left, right) = self.data.split_at_mut(self.offsets[index] - self.offsets[0]);
+        (
+            Self { data: left, offsets: &self.offsets[..=index] },
+            Self { data: right, offsets: &self.offsets[index..] },
+        )
+    }
+}
+
+impl<'a, T: Send> ParallelIterator for RowsMut<'a, T> {
+    type Item = &'a mut [T];
+
+    fn drive_unindexed<C: UnindexedConsumer<Self::Item>>(self, consumer: C) -> C::Result {
+        bridge(self, consumer)
+    }
+
+    fn opt_len(&self) -> Option<usize> {
+        Some(self.offsets.len() - 1)
+    }
+}
+
+impl<T: Send> IndexedParallelIterator for RowsMut<'_, T> {
+    fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    fn drive<C: Consumer<Self::Item>>(self, consumer: C) -> C::Result {
+        bridge(self, consumer)
+    }
+
+    fn with_producer<CB: ProducerCallback<Self::Item>>(self, callback: CB) -> CB::Output {
+        callback.callback(self)
+    }
+}
+
+impl<'a, T: Send> Producer for RowsMut<'a, T> {
+    type Item = &'a mut [T];
+    type IntoIter = RowsIter<'a, T>;
+
+    fn into_iter(self) -> RowsIter<'a, T> {
+        RowsIter { data: self.data, offsets: self.offsets }
+    }
+
+    fn split_at(self, index: usize) -> (Self, Self) {
+        self.split(index)
+    }
+}
+
+/// The sequential side of [`RowsMut`]: one task's rows, in order.
+#[derive(Debug)]
+pub struct RowsIter<'a, T> {
+    data: &'a mut [T],
+    offsets: &'a [usize],
+}
+
+impl<'a, T> Iterator for RowsIter<'a, T> {
+    type Item = &'a mut [T];
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.offsets.len() < 2 {
+            return None;
+        }
+        let data = std::mem::take(&mut self.data);
+        let (row, rest) = data.split_at_mut(self.offsets[1] - self.offsets[0]);
+        self.data = rest;
+        self.offsets = &self.offsets[1..];
+        Some(row)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = self.offsets.len() - 1;
+        (n, Some(n))
+    }
+}
+
+impl<T> DoubleEndedIterator for RowsIter<'_, T> {
+    fn next_back(&mut self) -> Option<Self::Item> {
+        let n = self.offsets.len();
+        if n < 2 {
+            return None;
+        }
+        let data = std::mem::take(&mut self.data);
+        let (rest, row) = data.split_at_mut(data.len() - (self.offsets[n - 1] - self.offsets[n - 2]));
+        self.data = rest;
+        self.offsets = &self.offsets[..n - 1];
+        Some(row)
+    }
+}
+
+impl<T> ExactSizeIterator for RowsIter<'_, T> {}
 
 /// What the operators sum over: the neighbour lists, the pair table, the particle volumes
 /// 1/ψ_j, and how many particles are updated.
@@ -134,6 +247,16 @@ impl<'a> Discretisation<'a> {
 
     /// Evaluates `f(i)` for every updated particle in parallel, in index order.
     pub fn map_rows<T: Send>(&self, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
-        (0..self.n_updated).into_par_iter().map(f).collect()
+        let mut out = Vec::new();
+        self.map_rows_into(&mut out, f);
+        out
+    }
+
+    /// [`Discretisation::map_rows`] into `out`, reusing its storage: a step that keeps its
+    /// buffers allocates nothing once they have grown to size.
+    pub fn map_rows_into<T: Send>(&self, out: &mut Vec<T>, f: impl Fn(usize) -> T + Sync + Send) {
+        out.clear();
+        reserve_headroom(out, self.n_updated);
+        out.par_extend((0..self.n_updated).into_par_iter().map(f));
     }
 }

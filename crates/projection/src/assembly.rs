@@ -6,7 +6,7 @@
 
 use crate::linear::CsMat;
 use rayon::prelude::*;
-use tripsph_operators::{Discretisation, split_rows_mut};
+use tripsph_operators::{Discretisation, reserve_headroom, split_rows_mut};
 
 /// Writes the off-diagonal entries of one row in neighbour order and puts the diagonal in its
 /// sorted place. A pinned row keeps only its diagonal: its pushes are dropped.
@@ -42,28 +42,55 @@ impl RowWriter<'_> {
     }
 }
 
-/// Assembles the n_fluid × n_fluid matrix and one right-hand-side value of type `R` per row.
-/// `fill(i, writer)` pushes the fluid off-diagonals of row i and returns (diagonal, rhs); the
-/// `pinned` row becomes the identity (its `fill` still runs, so its right-hand side is computed).
-pub(crate) fn fluid_matrix<R: Send + Default + Clone>(
+/// The storage of an assembled matrix, kept between steps: [`fluid_matrix_into`] builds the
+/// matrix out of it and [`CsrStorage::recycle`] takes it back once the solve is done.
+#[derive(Debug, Default)]
+pub(crate) struct CsrStorage {
+    indptr: Vec<usize>,
+    indices: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl CsrStorage {
+    /// Takes back the storage of a matrix built by [`fluid_matrix_into`].
+    pub(crate) fn recycle(&mut self, matrix: CsMat<f64>) {
+        let (indptr, indices, values) = matrix.into_raw_storage();
+        *self = Self { indptr, indices, values };
+    }
+}
+
+/// Assembles the n_fluid × n_fluid matrix out of `storage` and one right-hand-side value of
+/// type `R` per row into `rhs`, reusing both: the matrix takes the storage's vectors (give them
+/// back with [`CsrStorage::recycle`]). `fill(i, writer)` pushes the fluid off-diagonals of row
+/// i and returns (diagonal, rhs); the `pinned` row becomes the identity (its `fill` still runs,
+/// so its right-hand side is computed).
+pub(crate) fn fluid_matrix_into<R: Send + Default + Clone>(
     disc: &Discretisation<'_>,
     pinned: Option<usize>,
     fill: impl Fn(usize, &mut RowWriter<'_>) -> (f64, R) + Sync,
-) -> (CsMat<f64>, Vec<R>) {
+    storage: &mut CsrStorage,
+    rhs: &mut Vec<R>,
+) -> CsMat<f64> {
     let n = disc.n_updated;
     let lists = disc.neighbors;
-    let mut indptr = Vec::with_capacity(n + 1);
+    let CsrStorage { indptr, indices, values } = storage;
+    let (mut indptr, mut indices, mut values) =
+        (std::mem::take(indptr), std::mem::take(indices), std::mem::take(values));
+    indptr.clear();
+    reserve_headroom(&mut indptr, n + 1);
     indptr.push(0usize);
     for i in 0..n {
         let fluid = lists.neighbors(i).partition_point(|&j| (j as usize) < n);
         indptr.push(indptr[i] + if Some(i) == pinned { 1 } else { fluid + 1 });
     }
     let nnz = indptr[n];
-    let mut indices = vec![0usize; nnz];
-    let mut values = vec![0.0; nnz];
-    let mut rhs = vec![R::default(); n];
+    reserve_headroom(&mut indices, nnz);
+    reserve_headroom(&mut values, nnz);
+    indices.resize(nnz, 0);
+    values.resize(nnz, 0.0);
+    rhs.clear();
+    rhs.resize(n, R::default());
     split_rows_mut(&mut indices, &indptr)
-        .into_par_iter()
         .zip(split_rows_mut(&mut values, &indptr))
         .zip(rhs.par_iter_mut())
         .enumerate()
@@ -74,5 +101,5 @@ pub(crate) fn fluid_matrix<R: Send + Default + Clone>(
             writer.finish(diagonal);
             *r = value;
         });
-    (CsMat::new((n, n), indptr, indices, values), rhs)
+    CsMat::new((n, n), indptr, indices, values)
 }

@@ -43,7 +43,7 @@ pub use diagnostics::Integrals;
 pub use pair_density::PairDensity;
 pub use pressure::{PressureSystem, WallPressure, assemble as assemble_pressure_system, pressure_gradient};
 pub use shifting::{MAX_SHIFT_OVER_DX, displacement as shifting_displacement};
-pub use state::{ParticleState, PhaseId, PhaseProperties};
+pub use state::{ParticleState, PhaseId, PhaseProperties, ReorderScratch};
 pub use step::{ForceContext, InterfaceForce, SetupError, Simulation, StepError, StepInfo, StepTimings};
 pub use tension::SurfaceTension;
 pub use timestep::{Limit, TimeStepLimits};

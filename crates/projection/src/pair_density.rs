@@ -43,8 +43,21 @@ pub enum PairDensity {
 /// Distance from every fluid particle to the nearest fluid neighbour of each phase, within the
 /// kernel support (infinite beyond it, and for the particle's own phase): `out[i * n_phases + a]`.
 pub fn nearest_of_each_phase(disc: &Discretisation<'_>, phase: &[PhaseId], n_phases: usize) -> Vec<f64> {
+    let mut out = Vec::new();
+    nearest_of_each_phase_into(disc, phase, n_phases, &mut out);
+    out
+}
+
+/// [`nearest_of_each_phase`] into `out`, reusing its storage.
+pub fn nearest_of_each_phase_into(
+    disc: &Discretisation<'_>,
+    phase: &[PhaseId],
+    n_phases: usize,
+    out: &mut Vec<f64>,
+) {
     let n = disc.n_updated;
-    let mut out = vec![f64::INFINITY; n * n_phases];
+    out.clear();
+    out.resize(n * n_phases, f64::INFINITY);
     out.par_chunks_mut(n_phases).enumerate().for_each(|(i, d)| {
         for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
             let j = j as usize;
@@ -54,14 +67,26 @@ pub fn nearest_of_each_phase(disc: &Discretisation<'_>, phase: &[PhaseId], n_pha
             }
         }
     });
-    out
 }
 
 /// Shepard-smoothed colour of every phase at every fluid particle, fluid neighbours only:
 /// `out[i * n_phases + a]` = Σ_j V_j W_ij [phase_j = a] / Σ_j V_j W_ij, self included.
 pub fn smoothed_colours(disc: &Discretisation<'_>, phase: &[PhaseId], n_phases: usize) -> Vec<f64> {
+    let mut out = Vec::new();
+    smoothed_colours_into(disc, phase, n_phases, &mut out);
+    out
+}
+
+/// [`smoothed_colours`] into `out`, reusing its storage.
+pub fn smoothed_colours_into(
+    disc: &Discretisation<'_>,
+    phase: &[PhaseId],
+    n_phases: usize,
+    out: &mut Vec<f64>,
+) {
     let n = disc.n_updated;
-    let mut out = vec![0.0; n * n_phases];
+    out.clear();
+    out.resize(n * n_phases, 0.0);
     out.par_chunks_mut(n_phases).enumerate().for_each(|(i, c)| {
         let w0 = disc.volumes[i] * disc.pairs.w_self;
         c[phase[i] as usize] += w0;
@@ -76,7 +101,6 @@ pub fn smoothed_colours(disc: &Discretisation<'_>, phase: &[PhaseId], n_phases: 
         }
         c.iter_mut().for_each(|x| *x /= norm);
     });
-    out
 }
 
 /// 1/ρ̄_ij for every CSR entry of the fluid rows (walls: 1/ρ_i). `density` covers the fluid.
@@ -89,18 +113,51 @@ pub fn inverse_pair_density(
     pair: PairDensity,
     spacing: f64,
 ) -> Vec<f64> {
+    let mut out = Vec::new();
+    let settings = PairDensitySettings { n_phases, form, pair, spacing };
+    inverse_pair_density_into(disc, phase, density, settings, &mut out, &mut Vec::new());
+    out
+}
+
+/// What [`inverse_pair_density_into`] needs besides the fields.
+#[derive(Clone, Copy, Debug)]
+pub struct PairDensitySettings {
+    /// Number of phases.
+    pub n_phases: usize,
+    /// The pressure Laplacian's form.
+    pub form: PressureLaplacianForm,
+    /// How a pair across an interface is weighed.
+    pub pair: PairDensity,
+    /// The particle spacing Δx.
+    pub spacing: f64,
+}
+
+/// [`inverse_pair_density`] into `out`, reusing its storage; `scratch` holds the colours or
+/// the nearest distances the pair weighting reads.
+pub fn inverse_pair_density_into(
+    disc: &Discretisation<'_>,
+    phase: &[PhaseId],
+    density: &[f64],
+    settings: PairDensitySettings,
+    out: &mut Vec<f64>,
+    scratch: &mut Vec<f64>,
+) {
+    let PairDensitySettings { n_phases, form, pair, spacing } = settings;
     let n = disc.n_updated;
-    let colours = match pair {
-        PairDensity::ColourCrossing if n_phases > 1 => Some(smoothed_colours(disc, phase, n_phases)),
-        _ => None,
-    };
-    let nearest = match pair {
-        PairDensity::NearestDistance if n_phases > 1 => Some(nearest_of_each_phase(disc, phase, n_phases)),
-        _ => None,
-    };
+    match pair {
+        PairDensity::ColourCrossing if n_phases > 1 => smoothed_colours_into(disc, phase, n_phases, scratch),
+        PairDensity::NearestDistance if n_phases > 1 => {
+            nearest_of_each_phase_into(disc, phase, n_phases, scratch)
+        }
+        _ => {}
+    }
+    let colours = (pair == PairDensity::ColourCrossing && n_phases > 1).then_some(&scratch[..]);
+    let nearest = (pair == PairDensity::NearestDistance && n_phases > 1).then_some(&scratch[..]);
     let offsets = &disc.neighbors.offsets()[..=n];
-    let mut inv = vec![0.0; offsets[n]];
-    split_rows_mut(&mut inv, offsets).into_par_iter().enumerate().for_each(|(i, row)| {
+    out.clear();
+    tripsph_operators::reserve_headroom(out, offsets[n]);
+    out.resize(offsets[n], 0.0);
+    split_rows_mut(out, offsets).enumerate().for_each(|(i, row)| {
         let rho_i = density[i];
         for (out, &j) in row.iter_mut().zip(disc.neighbors_of(i)) {
             let j = j as usize;
@@ -110,12 +167,12 @@ pub fn inverse_pair_density(
                 // Different phases of equal density (the paper's lens): nothing to weigh, and
                 // the exact 1/ρ keeps the matrix symmetric where the fraction would not be.
                 1.0 / rho_i
-            } else if let Some(c) = &colours {
+            } else if let Some(c) = colours {
                 let a = phase[i] as usize;
                 let (ci, cj) = (c[i * n_phases + a], c[j * n_phases + a]);
                 let f = if ci > cj { ((ci - 0.5) / (ci - cj)).clamp(0.0, 1.0) } else { 0.5 };
                 1.0 / (rho_i * f + density[j] * (1.0 - f))
-            } else if let Some(d) = &nearest {
+            } else if let Some(d) = nearest {
                 let phi_i = (d[i * n_phases + phase[j] as usize] - 0.5 * spacing).max(0.0);
                 let phi_j = (d[j * n_phases + phase[i] as usize] - 0.5 * spacing).max(0.0);
                 // Both within half a spacing of the other phase (a compressed, disordered
@@ -127,7 +184,6 @@ pub fn inverse_pair_density(
             };
         }
     });
-    inv
 }
 
 /// The pair factor of the chosen form: w_ij = −2 V_j F_ij × this.

@@ -24,7 +24,7 @@
 //! M symmetric. Because the right-hand side is compatible, the pinned particle's own equation
 //! still holds: the pin fixes the constant and nothing else.
 
-use crate::assembly::fluid_matrix;
+use crate::assembly::{CsrStorage, fluid_matrix_into};
 use crate::config::PressureGradient;
 use crate::linear::CsMat;
 use crate::walls::PressureCondition;
@@ -65,15 +65,16 @@ impl WallPressure<'_> {
 
 /// ∇·v* at every fluid particle with the corrected divergence, walls seen as the pressure
 /// condition requires (see the module docs): at rest under Dirichlet, moving with v*_i under
-/// Neumann (so they drop out of the sum). `velocity` covers all particles.
+/// Neumann (so they drop out of the sum), into `out`. `velocity` covers all particles.
 pub fn divergence(
     disc: &Discretisation<'_>,
     corr: &GradientCorrection,
     velocity: &[Vec2],
     condition: PressureCondition,
-) -> Vec<f64> {
+    out: &mut Vec<f64>,
+) {
     let n = disc.n_updated;
-    disc.map_rows(|i| {
+    disc.map_rows_into(out, |i| {
         let mut b = tripsph_operators::Mat2::zeros();
         for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
             let j = j as usize;
@@ -88,7 +89,7 @@ pub fn divergence(
             b += (v_j - velocity[i]) * (disc.volumes[j] * disc.pairs.f[k]) * disc.pairs.r_ij[k].transpose();
         }
         (b * corr.inverse[i]).trace()
-    })
+    });
 }
 
 /// The assembled pressure system M p = r over the fluid particles.
@@ -113,35 +114,68 @@ pub fn assemble(
     dt: f64,
     walls: WallPressure<'_>,
 ) -> PressureSystem {
+    assemble_with(
+        disc,
+        positions,
+        inv_pair_density,
+        density,
+        divergence,
+        dt,
+        walls,
+        &mut CsrStorage::default(),
+        Vec::new(),
+    )
+}
+
+/// [`assemble`] out of reused storage: the matrix takes `storage`'s vectors and the
+/// right-hand side is written into `rhs` (hand both back after the solve).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn assemble_with(
+    disc: &Discretisation<'_>,
+    positions: &[Vec2],
+    inv_pair_density: &[f64],
+    density: &[f64],
+    divergence: &[f64],
+    dt: f64,
+    walls: WallPressure<'_>,
+    storage: &mut CsrStorage,
+    mut rhs: Vec<f64>,
+) -> PressureSystem {
     let n = disc.n_updated;
     let has_dirichlet =
         walls.condition == PressureCondition::Dirichlet && disc.volumes.len() > n && any_wall_neighbour(disc);
     let pinned = (!has_dirichlet).then(|| highest(&positions[..n]));
-    let (matrix, mut rhs) = fluid_matrix(disc, pinned, |i, row| {
-        let v_i = disc.volumes[i];
-        let rho_i = density[i];
-        let mut diag = 0.0;
-        let mut known = 0.0; // Σ_w w_iw (p_w − p_i) for the pressure-independent part
-        for (&j, k) in disc.neighbors_of(i).iter().zip(disc.row(i)) {
-            let j = j as usize;
-            let w = -2.0 * disc.volumes[j] * disc.pairs.f[k] * inv_pair_density[k];
-            if j >= n {
-                // Wall, seen with the fluid particle's own density (1/ρ̄ = 1/ρ_i).
-                match walls.condition {
-                    PressureCondition::Dirichlet => diag += w,
-                    PressureCondition::Neumann => {
-                        // p_w − p_i does not depend on p_i under Neumann: a known term.
-                        known += w * walls.difference(i, j, 0.0, rho_i, disc.pairs.r_ij[k]);
+    let matrix = fluid_matrix_into(
+        disc,
+        pinned,
+        |i, row| {
+            let v_i = disc.volumes[i];
+            let rho_i = density[i];
+            let mut diag = 0.0;
+            let mut known = 0.0; // Σ_w w_iw (p_w − p_i) for the pressure-independent part
+            for (&j, k) in disc.neighbors_of(i).iter().zip(disc.row(i)) {
+                let j = j as usize;
+                let w = -2.0 * disc.volumes[j] * disc.pairs.f[k] * inv_pair_density[k];
+                if j >= n {
+                    // Wall, seen with the fluid particle's own density (1/ρ̄ = 1/ρ_i).
+                    match walls.condition {
+                        PressureCondition::Dirichlet => diag += w,
+                        PressureCondition::Neumann => {
+                            // p_w − p_i does not depend on p_i under Neumann: a known term.
+                            known += w * walls.difference(i, j, 0.0, rho_i, disc.pairs.r_ij[k]);
+                        }
                     }
+                    continue;
                 }
-                continue;
+                diag += w;
+                // A pinned neighbour is known (zero): drop its column to keep M symmetric.
+                row.push(j, if Some(j) == pinned { 0.0 } else { -v_i * w });
             }
-            diag += w;
-            // A pinned neighbour is known (zero): drop its column to keep M symmetric.
-            row.push(j, if Some(j) == pinned { 0.0 } else { -v_i * w });
-        }
-        (v_i * diag, -v_i * (divergence[i] / dt - known))
-    });
+            (v_i * diag, -v_i * (divergence[i] / dt - known))
+        },
+        storage,
+        &mut rhs,
+    );
     if let Some(k) = pinned {
         // Compatibility: the columns of M sum to zero (M is symmetric with zero row sums), so the
         // full right-hand side must sum to zero too. Removing its mean spreads the discrete
@@ -187,8 +221,36 @@ pub fn pressure_gradient(
     reference_volume: &[f64],
     walls: WallPressure<'_>,
 ) -> Vec<Vec2> {
+    let mut out = Vec::new();
+    pressure_gradient_into(
+        disc,
+        corr,
+        form,
+        inv_pair_density,
+        density,
+        pressure,
+        reference_volume,
+        walls,
+        &mut out,
+    );
+    out
+}
+
+/// [`pressure_gradient`] into `out`, reusing its storage.
+#[allow(clippy::too_many_arguments)]
+pub fn pressure_gradient_into(
+    disc: &Discretisation<'_>,
+    corr: &GradientCorrection,
+    form: PressureGradient,
+    inv_pair_density: &[f64],
+    density: &[f64],
+    pressure: &[f64],
+    reference_volume: &[f64],
+    walls: WallPressure<'_>,
+    out: &mut Vec<Vec2>,
+) {
     let n = disc.n_updated;
-    disc.map_rows(|i| {
+    disc.map_rows_into(out, |i| {
         let (rho_i, p_i) = (density[i], pressure[i]);
         // Pressure and density of neighbour j as particle i sees it.
         let seen = |j: usize, k: usize| -> (f64, f64) {
@@ -217,5 +279,5 @@ pub fn pressure_gradient(
                 acc * (2.0 * disc.volumes[i] / (rho_i * reference_volume[i]))
             }
         }
-    })
+    });
 }

@@ -29,9 +29,40 @@ pub fn displacement(
     h: f64,
     dx: f64,
 ) -> Vec<Vec2> {
+    let mut out = Vec::new();
+    let motion = Motion { velocity, v_max, dt, h, dx };
+    displacement_into(disc, corr, settings, phase, motion, &mut out);
+    out
+}
+
+/// The flow a shift is scaled by: velocities, the fastest speed, Δt, h and Δx.
+#[derive(Clone, Copy, Debug)]
+pub struct Motion<'a> {
+    /// Velocity of every particle.
+    pub velocity: &'a [Vec2],
+    /// The fastest fluid speed.
+    pub v_max: f64,
+    /// The step.
+    pub dt: f64,
+    /// Smoothing length.
+    pub h: f64,
+    /// Particle spacing.
+    pub dx: f64,
+}
+
+/// [`displacement`] into `out`, reusing its storage.
+pub fn displacement_into(
+    disc: &Discretisation<'_>,
+    corr: &GradientCorrection,
+    settings: &ShiftingSettings,
+    phase: &[PhaseId],
+    motion: Motion<'_>,
+    out: &mut Vec<Vec2>,
+) {
+    let Motion { velocity, v_max, dt, h, dx } = motion;
     let n_fluid = disc.n_updated;
     let cap = MAX_SHIFT_OVER_DX * dx;
-    disc.map_rows(|i| {
+    disc.map_rows_into(out, |i| {
         let mut shift = match settings.kind {
             ShiftingKind::Xu { beta } => {
                 let (mut sum, mut mean, mut count) = (Vec2::zeros(), 0.0, 0usize);
@@ -79,5 +110,5 @@ pub fn displacement(
         }
         let len = shift.norm();
         if len > cap { shift * (cap / len) } else { shift }
-    })
+    });
 }

@@ -5,7 +5,7 @@
 //! contribute to sums.
 
 use serde::{Deserialize, Serialize};
-use tripsph_neighbor_search::{Domain, Ordering, permute, spatial_order};
+use tripsph_neighbor_search::{Domain, OrderScratch, Ordering, permute_in_place, spatial_order_into};
 use tripsph_operators::Vec2;
 
 /// Density and dynamic viscosity of one fluid phase.
@@ -90,19 +90,21 @@ impl ParticleState {
     /// a better preconditioner in that order (45 against 55 CG iterations on the Taylor–Green
     /// vortex at 10⁴ particles). Walls stay as they are; `id` follows the particles.
     pub fn reorder_fluid(&mut self, domain: &Domain, cell: f64) {
+        self.reorder_fluid_with(domain, cell, &mut ReorderScratch::default());
+    }
+
+    /// [`ParticleState::reorder_fluid`] through reused storage.
+    pub fn reorder_fluid_with(&mut self, domain: &Domain, cell: f64, scratch: &mut ReorderScratch) {
         let nf = self.n_fluid;
-        let perm = spatial_order(&self.position[..nf], domain, cell, Ordering::Cell);
-        fn apply<T: Clone>(v: &mut [T], perm: &[u32]) {
-            let p = permute(&v[..perm.len()], perm);
-            v[..perm.len()].clone_from_slice(&p);
-        }
-        apply(&mut self.position, &perm);
-        apply(&mut self.velocity, &perm);
-        apply(&mut self.pressure, &perm);
-        apply(&mut self.phase, &perm);
-        apply(&mut self.reference_volume, &perm);
+        let ReorderScratch { order, perm, vectors, reals, phases, ids } = scratch;
+        spatial_order_into(&self.position[..nf], domain, cell, Ordering::Cell, order, perm);
+        permute_in_place(&mut self.position, perm, vectors);
+        permute_in_place(&mut self.velocity, perm, vectors);
+        permute_in_place(&mut self.pressure, perm, reals);
+        permute_in_place(&mut self.phase, perm, phases);
+        permute_in_place(&mut self.reference_volume, perm, reals);
         if self.id.len() == nf {
-            apply(&mut self.id, &perm);
+            permute_in_place(&mut self.id, perm, ids);
         }
     }
 
@@ -113,5 +115,30 @@ impl ParticleState {
         self.pressure.extend(std::iter::repeat_n(0.0, walls.position.len()));
         self.wall_normal.extend_from_slice(&walls.normal);
         self.reference_volume.extend(std::iter::repeat_n(walls.cell_area, walls.position.len()));
+    }
+}
+
+/// The storage [`ParticleState::reorder_fluid_with`] works in, kept between reorders.
+#[derive(Clone, Debug, Default)]
+pub struct ReorderScratch {
+    order: OrderScratch,
+    perm: Vec<u32>,
+    vectors: Vec<Vec2>,
+    reals: Vec<f64>,
+    phases: Vec<PhaseId>,
+    ids: Vec<u32>,
+}
+
+impl ReorderScratch {
+    /// Sizes the storage for `n` fluid particles up front, so that the first reorder of a run
+    /// allocates nothing either.
+    pub fn reserve(&mut self, n: usize) {
+        self.order.reserve(n);
+        for v in [&mut self.perm, &mut self.ids] {
+            v.reserve(n);
+        }
+        self.vectors.reserve(n);
+        self.reals.reserve(n);
+        self.phases.reserve(n);
     }
 }

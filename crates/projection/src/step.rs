@@ -16,13 +16,14 @@
 //! viscous pass for inviscid phases, no interface force unless a model is handed in, no
 //! shifting unless asked for.
 
+use crate::assembly::CsrStorage;
 use crate::config::{DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ReferenceLattice, ViscosityMode};
 use crate::diagnostics::{Integrals, integrals};
 use crate::linear::{LinearSolver, Method, SolveError, SolveInfo};
-use crate::pair_density::{PairDensity, inverse_pair_density};
+use crate::pair_density::{PairDensity, PairDensitySettings, inverse_pair_density_into};
 use crate::pressure::{self, WallPressure};
 use crate::shifting;
-use crate::state::ParticleState;
+use crate::state::{ParticleState, ReorderScratch};
 use crate::timestep::{self, Limit, TimeStepLimits};
 use crate::viscosity;
 use crate::wall_passes;
@@ -30,8 +31,8 @@ use crate::walls::{PressureCondition, WallStencils, box_walls, layers_for_suppor
 use std::time::{Duration, Instant};
 use tripsph_neighbor_search::{NeighborList, NeighborSearch, SearchError};
 use tripsph_operators::{
-    Discretisation, GradientCorrection, PairTable, PressureLaplacianForm, Vec2, corrected_vector_gradient,
-    number_density,
+    Discretisation, GradientCorrection, Mat2, PairTable, PressureLaplacianForm, Vec2,
+    corrected_vector_gradient_into, number_density, reserve_headroom, volumes_into,
 };
 use tripsph_sph_kernels::{Kernel, KernelError};
 
@@ -241,6 +242,76 @@ pub struct Simulation {
     refresh_preconditioners: bool,
     /// Δt the viscous preconditioner was built for: its matrix's diagonal holds m/Δt.
     viscous_preconditioner_dt: f64,
+    /// Every other buffer a step writes.
+    workspace: StepWorkspace,
+}
+
+/// The buffers of one step, kept by the [`Simulation`] so that a step reuses the storage of the
+/// one before and, once they have grown to size, allocates nothing (page faults and the zeroing
+/// of fresh memory were a tenth of a step). Their contents mean nothing between steps.
+#[derive(Debug, Default)]
+struct StepWorkspace {
+    /// rⁿ and vⁿ of the fluid.
+    r_n: Vec<Vec2>,
+    v_n: Vec<Vec2>,
+    /// Correction tensors at r*.
+    corr: GradientCorrection,
+    /// The walls' fluid stencils at r*.
+    walls: WallStencils,
+    /// ρ and μ of every particle (walls: Shepard averages of the fluid next to them).
+    density: Vec<f64>,
+    viscosity_field: Vec<f64>,
+    /// Fluid masses ρV₀.
+    mass: Vec<f64>,
+    /// 1/ρ̄_ij per CSR entry, and the colours or distances it is weighed from.
+    inv_pair: Vec<f64>,
+    pair_scratch: Vec<f64>,
+    /// v = gΔt of the start in hydrostatic equilibrium.
+    at_rest: Vec<Vec2>,
+    /// Body and interface acceleration, and the interface force per volume.
+    acc: Vec<Vec2>,
+    force: Vec<Vec2>,
+    /// gΔt, the v* the old pressure's wall condition sees.
+    hydrostatic: Vec<Vec2>,
+    /// ∇pⁿ/ρ.
+    grad_old: Vec<Vec2>,
+    /// c_ij of the viscous term, the explicit viscous acceleration, and what the implicit solve
+    /// acts on.
+    viscous_coefficients: Vec<f64>,
+    viscous_acceleration: Vec<Vec2>,
+    acc_total: Vec<Vec2>,
+    /// The implicit solve's x and y velocities.
+    v_xy: [Vec<f64>; 2],
+    /// The implicit solve's own buffers.
+    viscous: wall_passes::ViscousWorkspace,
+    /// v* of the fluid, and the wall normals the PPE's wall condition reads.
+    v_star: Vec<Vec2>,
+    wall_normal: Vec<Vec2>,
+    /// ∇·v* (and the divergence of each pressure correction).
+    div: Vec<f64>,
+    /// The PPE's matrix storage and right-hand side.
+    pressure_storage: CsrStorage,
+    rhs: Vec<f64>,
+    /// The old pressure and the solution.
+    p_old: Vec<f64>,
+    p: Vec<f64>,
+    /// The velocity, right-hand side and increment of a pressure correction.
+    correction_velocity: Vec<Vec2>,
+    correction_rhs: Vec<f64>,
+    dp: Vec<f64>,
+    /// ∇p/ρ of the corrector.
+    grad_p: Vec<Vec2>,
+    /// Shifting displacements and the velocity gradient that corrects for them.
+    shift: Vec<Vec2>,
+    grad_v: Vec<Mat2>,
+    /// The reorder's permutation and copies.
+    reorder: ReorderScratch,
+}
+
+/// Copies `src` into `dst`, reusing `dst`'s storage.
+fn copy_into<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
+    dst.clear();
+    dst.extend_from_slice(src);
 }
 
 /// The viscous preconditioner is rebuilt when Δt has changed by more than this factor since it
@@ -378,6 +449,10 @@ impl Simulation {
                 ));
             }
         }
+        let mut workspace = StepWorkspace::default();
+        if numerics.reorder_every.is_some() {
+            workspace.reorder.reserve(state.n_fluid);
+        }
         Ok(Self {
             pressure_solver: LinearSolver::new(numerics.pressure.solver),
             viscosity_solver: LinearSolver::new(numerics.viscosity.solver),
@@ -395,6 +470,7 @@ impl Simulation {
             first_dt: None,
             refresh_preconditioners: true,
             viscous_preconditioner_dt: f64::NAN,
+            workspace,
         })
     }
 
@@ -521,6 +597,9 @@ impl Simulation {
     }
 
     /// One step whose Δt is at most `dt_cap` (to land exactly on an output or end time).
+    ///
+    /// Every buffer the step writes lives in the simulation's [`StepWorkspace`] and is reused, so
+    /// that a step after the first allocates nothing.
     pub fn step_capped(
         &mut self,
         force: Option<&mut dyn InterfaceForce>,
@@ -555,9 +634,45 @@ impl Simulation {
         let rebuild_viscous = rebuild
             || !(1.0 / VISCOUS_PRECONDITIONER_DT_RATIO..=VISCOUS_PRECONDITIONER_DT_RATIO).contains(&ratio);
 
+        let StepWorkspace {
+            r_n,
+            v_n,
+            corr,
+            walls,
+            density,
+            viscosity_field,
+            mass,
+            inv_pair,
+            pair_scratch,
+            at_rest,
+            acc,
+            force: interface_force,
+            hydrostatic,
+            grad_old,
+            viscous_coefficients,
+            viscous_acceleration,
+            acc_total,
+            v_xy: [vx, vy],
+            viscous,
+            v_star,
+            wall_normal,
+            div,
+            pressure_storage,
+            rhs,
+            p_old,
+            p,
+            correction_velocity,
+            correction_rhs,
+            dp,
+            grad_p,
+            shift,
+            grad_v,
+            reorder: _,
+        } = &mut self.workspace;
+
         // Predictor positions.
-        let r_n: Vec<Vec2> = self.state.position[..nf].to_vec();
-        let v_n: Vec<Vec2> = self.state.velocity[..nf].to_vec();
+        copy_into(r_n, &self.state.position[..nf]);
+        copy_into(v_n, &self.state.velocity[..nf]);
         for i in 0..nf {
             self.state.position[i] = wrap(&domain, r_n[i] + v_n[i] * dt);
         }
@@ -570,7 +685,7 @@ impl Simulation {
         timings.neighbor_search = t.elapsed();
         let t = Instant::now();
         self.pairs.update(&self.state.position, &domain, &self.lists, &self.kernel);
-        self.volumes = tripsph_operators::volumes(&number_density(&self.lists, &self.pairs));
+        volumes_into(&self.lists, &self.pairs, &mut self.volumes);
         // Wall particles keep the volume a full lattice would give them: the outer wall layers
         // have a cut support, and 1/ψ there would unbalance the sums of the fluid particles next
         // to the wall (a hydrostatic pressure would no longer be an exact solution of the PPE).
@@ -581,11 +696,15 @@ impl Simulation {
             *v = v0 * self.lattice_volume_factor;
         }
         let disc = Discretisation::with_boundary(&self.lists, &self.pairs, &self.volumes, nf);
-        let corr = GradientCorrection::new(&disc);
-        let walls = WallStencils::new(&self.state, &self.lists, &self.pairs);
+        corr.update(&disc);
+        let corr = &*corr;
+        walls.update(&self.state, &self.lists, &self.pairs);
+        let walls = &*walls;
         let phases = &self.physics.phases;
-        let mut density = Vec::with_capacity(n_all);
-        let mut viscosity_field = Vec::with_capacity(n_all);
+        density.clear();
+        viscosity_field.clear();
+        reserve_headroom(density, n_all);
+        reserve_headroom(viscosity_field, n_all);
         for &p in &self.state.phase[..nf] {
             density.push(phases[p as usize].density);
             viscosity_field.push(phases[p as usize].viscosity);
@@ -600,29 +719,32 @@ impl Simulation {
             density.push(if rho > 0.0 { rho } else { 1.0 });
             viscosity_field.push(mu);
         }
-        let mass: Vec<f64> = (0..nf).map(|i| density[i] * self.state.reference_volume[i]).collect();
-        let inv_pair = inverse_pair_density(
-            &disc,
-            &self.state.phase,
-            &density,
-            phases.len(),
-            self.numerics.pressure.laplacian,
-            self.numerics.pressure.pair_density,
-            self.numerics.dx,
-        );
-        let gradient_form = self.numerics.pressure.gradient;
-        let pressure_gradient = |pressure: &[f64], walls: WallPressure<'_>, reference_volume: &[f64]| {
-            pressure::pressure_gradient(
-                &disc,
-                &corr,
-                gradient_form,
-                &inv_pair,
-                &density,
-                pressure,
-                reference_volume,
-                walls,
-            )
+        let density = &density[..];
+        mass.clear();
+        mass.extend((0..nf).map(|i| density[i] * self.state.reference_volume[i]));
+        let pair_settings = PairDensitySettings {
+            n_phases: phases.len(),
+            form: self.numerics.pressure.laplacian,
+            pair: self.numerics.pressure.pair_density,
+            spacing: self.numerics.dx,
         };
+        inverse_pair_density_into(&disc, &self.state.phase, density, pair_settings, inv_pair, pair_scratch);
+        let inv_pair = &inv_pair[..];
+        let gradient_form = self.numerics.pressure.gradient;
+        let pressure_gradient =
+            |pressure: &[f64], walls: WallPressure<'_>, reference_volume: &[f64], out: &mut Vec<Vec2>| {
+                pressure::pressure_gradient_into(
+                    &disc,
+                    corr,
+                    gradient_form,
+                    inv_pair,
+                    density,
+                    pressure,
+                    reference_volume,
+                    walls,
+                    out,
+                )
+            };
         walls.apply_velocity(&mut self.state, self.physics.slip);
         timings.operators = t.elapsed();
 
@@ -639,7 +761,8 @@ impl Simulation {
             && self.state.pressure[..nf].iter().all(|&p| p == 0.0)
         {
             let t = Instant::now();
-            let mut at_rest = vec![Vec2::zeros(); n_all];
+            at_rest.clear();
+            at_rest.resize(n_all, Vec2::zeros());
             at_rest[..nf].iter_mut().for_each(|v| *v = g * dt);
             let walls_at_rest = WallPressure {
                 condition: self.physics.wall_pressure,
@@ -649,35 +772,41 @@ impl Simulation {
                 n_fluid: nf,
                 dt,
             };
-            let div = pressure::divergence(&disc, &corr, &at_rest, walls_at_rest.condition);
-            let system =
-                pressure::assemble(&disc, &self.state.position, &inv_pair, &density, &div, dt, walls_at_rest);
-            let mut p = vec![0.0; system.rhs.len()];
-            let info = self
-                .pressure_solver
-                .solve(&system.matrix, &system.rhs, &mut p)
-                .map_err(|source| StepError::PressureSolve { step, source })?;
+            pressure::divergence(&disc, corr, at_rest, walls_at_rest.condition, div);
+            let system = pressure::assemble_with(
+                &disc,
+                &self.state.position,
+                inv_pair,
+                density,
+                div,
+                dt,
+                walls_at_rest,
+                pressure_storage,
+                std::mem::take(rhs),
+            );
+            p.clear();
+            p.resize(system.rhs.len(), 0.0);
+            let solved = self.pressure_solver.solve(&system.matrix, &system.rhs, p);
+            pressure_storage.recycle(system.matrix);
+            *rhs = system.rhs;
+            let info = solved.map_err(|source| StepError::PressureSolve { step, source })?;
             start_iterations = info.iterations;
-            self.state.pressure[..p.len()].copy_from_slice(&p);
-            set_wall_pressures(&mut self.state, &self.physics, &walls);
+            self.state.pressure[..p.len()].copy_from_slice(p);
+            set_wall_pressures(&mut self.state, &self.physics, walls);
             timings.pressure_solve += t.elapsed();
         }
 
         // Forces and the intermediate velocity.
         let t = Instant::now();
-        let mut acc = vec![self.plan.gravity.unwrap_or_else(Vec2::zeros); nf];
+        acc.clear();
+        acc.resize(nf, self.plan.gravity.unwrap_or_else(Vec2::zeros));
         if let Some(model) = force {
-            let mut f = vec![Vec2::zeros(); nf];
-            let ctx = ForceContext {
-                state: &self.state,
-                disc: &disc,
-                corr: &corr,
-                kernel: &self.kernel,
-                density: &density,
-            };
-            model.force(&ctx, &mut f);
+            interface_force.clear();
+            interface_force.resize(nf, Vec2::zeros());
+            let ctx = ForceContext { state: &self.state, disc: &disc, corr, kernel: &self.kernel, density };
+            model.force(&ctx, interface_force);
             for i in 0..nf {
-                acc[i] += f[i] / density[i];
+                acc[i] += interface_force[i] / density[i];
             }
         }
         timings.interface_force = t.elapsed();
@@ -686,32 +815,41 @@ impl Simulation {
         // incremental projection carries it in v*, so that the PPE solves for the change only.
         let incremental = self.numerics.pressure.incremental;
         let implicit = self.plan.viscous && self.numerics.viscosity.mode == ViscosityMode::Implicit;
-        let grad_old = if incremental || implicit {
+        grad_old.clear();
+        if incremental || implicit {
             let g = balanced_gravity(&self.physics, &self.plan);
-            let hydrostatic_only = vec![g * dt; nf];
+            hydrostatic.clear();
+            hydrostatic.resize(nf, g * dt);
             let old_walls = WallPressure {
                 condition: self.physics.wall_pressure,
                 gravity: g,
-                v_star: &hydrostatic_only,
+                v_star: hydrostatic,
                 normals: &self.state.wall_normal,
                 n_fluid: nf,
                 dt,
             };
-            pressure_gradient(&self.state.pressure, old_walls, &self.state.reference_volume)
-        } else {
-            Vec::new()
-        };
+            pressure_gradient(&self.state.pressure, old_walls, &self.state.reference_volume, grad_old);
+        }
+        let grad_old = &grad_old[..];
         // β < 1 lets the old pressure's undamped modes decay (see `incremental_weight`).
         let beta = if incremental { self.numerics.pressure.incremental_weight } else { 0.0 };
         let old_in_v_star = |i: usize| if incremental { -grad_old[i] * (dt * beta) } else { Vec2::zeros() };
         let mut viscous_info = None;
         if self.plan.viscous {
-            let c = viscosity::coefficients(&disc, &viscosity_field);
+            viscosity::coefficients(&disc, viscosity_field, viscous_coefficients);
+            let c = &viscous_coefficients[..];
             match self.numerics.viscosity.mode {
                 ViscosityMode::Explicit => {
-                    let a_v = viscosity::explicit_acceleration(&disc, &c, &mass, &self.state.velocity);
+                    viscosity::explicit_acceleration(
+                        &disc,
+                        c,
+                        mass,
+                        &self.state.velocity,
+                        viscous_acceleration,
+                    );
                     for i in 0..nf {
-                        self.state.velocity[i] = v_n[i] + (acc[i] + a_v[i]) * dt + old_in_v_star(i);
+                        self.state.velocity[i] =
+                            v_n[i] + (acc[i] + viscous_acceleration[i]) * dt + old_in_v_star(i);
                     }
                 }
                 ViscosityMode::Implicit => {
@@ -719,28 +857,37 @@ impl Simulation {
                     // gradient included, which is added back before the projection. Without it
                     // the viscous solve would diffuse the gravity increment near no-slip walls
                     // and a fluid at rest would not stay at rest (a splitting error of order gΔt).
-                    let acc_total: Vec<Vec2> = (0..nf).map(|i| acc[i] - grad_old[i]).collect();
-                    let mut x: Vec<f64> = (0..nf).map(|i| v_n[i].x + acc_total[i].x * dt).collect();
-                    let mut y: Vec<f64> = (0..nf).map(|i| v_n[i].y + acc_total[i].y * dt).collect();
+                    acc_total.clear();
+                    acc_total.extend((0..nf).map(|i| acc[i] - grad_old[i]));
+                    vx.clear();
+                    vx.extend((0..nf).map(|i| v_n[i].x + acc_total[i].x * dt));
+                    vy.clear();
+                    vy.extend((0..nf).map(|i| v_n[i].y + acc_total[i].y * dt));
                     let system = wall_passes::ImplicitViscosity {
                         disc: &disc,
-                        coefficients: &c,
-                        mass: &mass,
+                        coefficients: c,
+                        mass,
                         dt,
-                        acceleration: &acc_total,
-                        v_n: &v_n,
-                        walls: &walls,
+                        acceleration: acc_total,
+                        v_n,
+                        walls,
                         slip: self.physics.slip,
                     };
                     let [ix, iy] = system
-                        .solve(&mut self.viscosity_solver, &mut self.state, [&mut x, &mut y], rebuild_viscous)
+                        .solve(
+                            &mut self.viscosity_solver,
+                            &mut self.state,
+                            [vx, vy],
+                            rebuild_viscous,
+                            viscous,
+                        )
                         .map_err(|source| StepError::ViscositySolve { step, source })?;
                     if rebuild_viscous {
                         self.viscous_preconditioner_dt = dt;
                     }
                     for i in 0..nf {
                         let added_back = grad_old[i] * (dt * (1.0 - beta));
-                        self.state.velocity[i] = Vec2::new(x[i], y[i]) + added_back;
+                        self.state.velocity[i] = Vec2::new(vx[i], vy[i]) + added_back;
                     }
                     viscous_info = Some([ix, iy]);
                 }
@@ -757,19 +904,19 @@ impl Simulation {
 
         // Pressure Poisson equation.
         let t = Instant::now();
-        let v_star: Vec<Vec2> = self.state.velocity[..nf].to_vec();
-        let wall_normal = self.state.wall_normal.clone();
+        copy_into(v_star, &self.state.velocity[..nf]);
+        copy_into(wall_normal, &self.state.wall_normal);
         // The increment of an incremental projection carries only the hydrostatic part that the
         // old pressure, in v* with weight β, does not hold up already.
         let wall_pressure = WallPressure {
             condition: self.physics.wall_pressure,
             gravity: balanced_gravity(&self.physics, &self.plan) * (1.0 - beta),
-            v_star: &v_star,
-            normals: &wall_normal,
+            v_star,
+            normals: wall_normal,
             n_fluid: nf,
             dt,
         };
-        let mut div = pressure::divergence(&disc, &corr, &self.state.velocity, wall_pressure.condition);
+        pressure::divergence(&disc, corr, &self.state.velocity, wall_pressure.condition, div);
         let alpha = self.numerics.pressure.density_invariance;
         if alpha > 0.0 {
             // As a divergence source: D v*/Δt + α(ψ₀ − ψ)/(ψ₀Δt²) = (D v* + α(1 − V₀/V)/Δt)/Δt.
@@ -780,25 +927,39 @@ impl Simulation {
                 *d += alpha * (1.0 - v0 / self.volumes[i]) / dt;
             }
         }
-        let system =
-            pressure::assemble(&disc, &self.state.position, &inv_pair, &density, &div, dt, wall_pressure);
+        let system = pressure::assemble_with(
+            &disc,
+            &self.state.position,
+            inv_pair,
+            density,
+            div,
+            dt,
+            wall_pressure,
+            pressure_storage,
+            std::mem::take(rhs),
+        );
         timings.assembly = t.elapsed();
         let t = Instant::now();
         let n_unknown = system.rhs.len();
         // The unknown is the pressure, warm-started from the old one, or (incremental) its change,
         // started from zero.
-        let p_old: Vec<f64> = self.state.pressure[..n_unknown].to_vec();
-        let mut p: Vec<f64> = if incremental { vec![0.0; n_unknown] } else { p_old.clone() };
+        copy_into(p_old, &self.state.pressure[..n_unknown]);
+        if incremental {
+            p.clear();
+            p.resize(n_unknown, 0.0);
+        } else {
+            copy_into(p, p_old);
+        }
         if let Some(k) = system.pinned {
             p[k] = 0.0;
         }
         let time = self.state.time;
         let solved = if rebuild {
-            self.pressure_solver.solve(&system.matrix, &system.rhs, &mut p)
+            self.pressure_solver.solve(&system.matrix, &system.rhs, p)
         } else {
-            self.pressure_solver.solve_keeping(&system.matrix, &system.rhs, &mut p)
+            self.pressure_solver.solve_keeping(&system.matrix, &system.rhs, p)
         };
-        let pressure_info = solved.map_err(|source| {
+        let solved = solved.map_err(|source| {
             if matches!(source, SolveError::NonFinite { .. }) {
                 // Non-finite data in the PPE means v* already blew up: say so, not "solver failed".
                 StepError::Diverged {
@@ -811,37 +972,44 @@ impl Simulation {
             } else {
                 StepError::PressureSolve { step, source }
             }
-        })?;
-        let mut pressure_info = pressure_info;
-        pressure_info.iterations += start_iterations;
+        });
         let corrections = if system.pinned.is_none() { self.numerics.pressure.corrections } else { 0 };
-        for _ in 0..corrections {
-            let grad = pressure_gradient(&p, wall_pressure, &self.state.reference_volume);
-            let mut v_tmp = self.state.velocity.clone();
-            for i in 0..nf {
-                v_tmp[i] = v_star[i] - grad[i] * dt;
+        let solved = solved.and_then(|mut info| {
+            info.iterations += start_iterations;
+            for _ in 0..corrections {
+                pressure_gradient(p, wall_pressure, &self.state.reference_volume, grad_p);
+                copy_into(correction_velocity, &self.state.velocity);
+                for i in 0..nf {
+                    correction_velocity[i] = v_star[i] - grad_p[i] * dt;
+                }
+                pressure::divergence(&disc, corr, correction_velocity, wall_pressure.condition, div);
+                correction_rhs.clear();
+                correction_rhs.extend((0..n_unknown).map(|i| -self.volumes[i] * div[i] / dt));
+                dp.clear();
+                dp.resize(n_unknown, 0.0);
+                let more = self
+                    .pressure_solver
+                    .resolve(&system.matrix, correction_rhs, dp)
+                    .map_err(|source| StepError::PressureSolve { step, source })?;
+                info.iterations += more.iterations;
+                for (p, d) in p.iter_mut().zip(dp.iter()) {
+                    *p += d;
+                }
             }
-            let residual = pressure::divergence(&disc, &corr, &v_tmp, wall_pressure.condition);
-            let rhs: Vec<f64> = (0..n_unknown).map(|i| -self.volumes[i] * residual[i] / dt).collect();
-            let mut dp = vec![0.0; n_unknown];
-            let info = self
-                .pressure_solver
-                .resolve(&system.matrix, &rhs, &mut dp)
-                .map_err(|source| StepError::PressureSolve { step, source })?;
-            pressure_info.iterations += info.iterations;
-            for (p, d) in p.iter_mut().zip(&dp) {
-                *p += d;
-            }
-        }
+            Ok(info)
+        });
+        pressure_storage.recycle(system.matrix);
+        *rhs = system.rhs;
+        let pressure_info = solved?;
         for k in 0..n_unknown {
             self.state.pressure[k] = if incremental { beta * p_old[k] + p[k] } else { p[k] };
         }
-        set_wall_pressures(&mut self.state, &self.physics, &walls);
+        set_wall_pressures(&mut self.state, &self.physics, walls);
         timings.pressure_solve += t.elapsed();
 
         // Corrector and positions.
         let t = Instant::now();
-        let grad_p = pressure_gradient(&p, wall_pressure, &self.state.reference_volume);
+        pressure_gradient(p, wall_pressure, &self.state.reference_volume, grad_p);
         for i in 0..nf {
             let v_new = self.state.velocity[i] - grad_p[i] * dt;
             self.state.velocity[i] = v_new;
@@ -853,19 +1021,11 @@ impl Simulation {
         let t = Instant::now();
         if let Some(settings) = &self.numerics.shifting {
             let v_max = self.state.velocity[..nf].iter().map(|v| v.norm()).fold(0.0, f64::max);
-            let shift = shifting::displacement(
-                &disc,
-                &corr,
-                settings,
-                &self.state.phase,
-                &self.state.velocity,
-                v_max,
-                dt,
-                h,
-                self.numerics.dx,
-            );
+            let motion =
+                shifting::Motion { velocity: &self.state.velocity, v_max, dt, h, dx: self.numerics.dx };
+            shifting::displacement_into(&disc, corr, settings, &self.state.phase, motion, shift);
             if settings.correct_velocity {
-                let grad_v = corrected_vector_gradient(&disc, &corr, &self.state.velocity);
+                corrected_vector_gradient_into(&disc, corr, &self.state.velocity, grad_v);
                 for i in 0..nf {
                     self.state.velocity[i] += grad_v[i] * shift[i];
                 }
@@ -879,7 +1039,7 @@ impl Simulation {
         self.state.time += dt;
         self.state.step += 1;
         if self.numerics.reorder_every.is_some_and(|k| k > 0 && self.state.step.is_multiple_of(k)) {
-            self.state.reorder_fluid(&domain, self.kernel.support_radius());
+            self.state.reorder_fluid_with(&domain, self.kernel.support_radius(), &mut self.workspace.reorder);
             self.refresh_preconditioners = true;
         }
         let max_speed = self.check_health(dt, h)?;

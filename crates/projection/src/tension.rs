@@ -3,7 +3,7 @@
 //! correction tensors, and the capillary time-step scale of the most restrictive pair.
 
 use crate::step::{ForceContext, InterfaceForce};
-use tripsph_multiphase_tension::{Csf, CsfParams, InterfaceFields, TensionError, TensionTable};
+use tripsph_multiphase_tension::{Csf, CsfParams, CsfWorkspace, InterfaceFields, TensionError, TensionTable};
 use tripsph_operators::Vec2;
 
 /// Phase-specific CSF surface tension as an interface force.
@@ -12,6 +12,8 @@ pub struct SurfaceTension {
     csf: Csf,
     capillary: f64,
     fields: InterfaceFields,
+    /// The colour model's intermediate fields, kept for their storage.
+    workspace: CsfWorkspace,
 }
 
 impl SurfaceTension {
@@ -29,7 +31,7 @@ impl SurfaceTension {
     /// A prepared force model (e.g. [`Csf::general`], the literal Σ_a path, for comparisons).
     pub fn from_csf(csf: Csf, densities: &[f64], dx: f64) -> Self {
         let capillary = csf.table().capillary_time_scale(densities, dx);
-        Self { csf, capillary, fields: InterfaceFields::default() }
+        Self { csf, capillary, fields: InterfaceFields::default(), workspace: CsfWorkspace::default() }
     }
 
     /// The force model.
@@ -45,7 +47,14 @@ impl SurfaceTension {
 
 impl InterfaceForce for SurfaceTension {
     fn force(&mut self, ctx: &ForceContext<'_>, out: &mut [Vec2]) {
-        self.csf.compute(ctx.disc, ctx.corr, &ctx.state.phase, ctx.kernel.h(), &mut self.fields);
+        self.csf.compute_with(
+            ctx.disc,
+            ctx.corr,
+            &ctx.state.phase,
+            ctx.kernel.h(),
+            &mut self.fields,
+            &mut self.workspace,
+        );
         out.copy_from_slice(&self.fields.force);
     }
 

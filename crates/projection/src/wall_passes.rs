@@ -11,6 +11,7 @@
 //! the walls unconverged at large viscous diffusion numbers, and at eight times the capillary
 //! step the flow in the box corners went unstable (docs/decisions.md).
 
+use crate::assembly::CsrStorage;
 use crate::linear::{LinearSolver, SolveError, SolveInfo};
 use crate::state::ParticleState;
 use crate::viscosity;
@@ -66,23 +67,31 @@ impl ImplicitViscosity<'_> {
         state: &mut ParticleState,
         xy: [&mut Vec<f64>; 2],
         rebuild: bool,
+        ws: &mut ViscousWorkspace,
     ) -> Result<[SolveInfo; 2], SolveError> {
         let [x, y] = xy;
         let nf = state.n_fluid;
         let n_wall = state.n_wall();
         let final_tolerance = solver.params().rel_tol;
         let mut inner_tolerance = final_tolerance.max(FIRST_INNER_TOLERANCE);
-        let mut used: Vec<Vec2> = Vec::with_capacity(n_wall);
-        let mut anderson = Anderson::default();
+        let ViscousWorkspace { matrix: storage, unit_rows, rhs, b: [bx, by], used, anderson } = ws;
+        anderson.reset();
         let mut infos: Option<[SolveInfo; 2]> = None;
         // The matrix is the same for both components and every pass (the walls enter the
         // right-hand side only): one assembly, one preconditioner. At no-slip walls it carries
         // the mirror's own share, and the right-hand side then lags only the remainder.
         let mirrored_walls = self.slip == SlipCondition::NoSlip;
-        let matrix =
-            viscosity::implicit_matrix(self.disc, self.coefficients, self.mass, self.dt, mirrored_walls);
-        let rhs = viscosity::ImplicitRhs::new(self.disc, self.mass, self.dt, self.v_n, self.acceleration);
-        let [mut bx, mut by] = rhs.wall_free();
+        let matrix = viscosity::implicit_matrix(
+            self.disc,
+            self.coefficients,
+            self.mass,
+            self.dt,
+            mirrored_walls,
+            storage,
+            unit_rows,
+        );
+        rhs.update(self.disc, self.mass, self.dt, self.v_n, self.acceleration);
+        rhs.wall_free([&mut *bx, &mut *by]);
         let mut last = n_wall == 0;
         let mut pass = 0;
         let result = loop {
@@ -92,27 +101,36 @@ impl ImplicitViscosity<'_> {
             self.walls.apply_velocity(state, self.slip);
             if pass > 0 && !last {
                 let scale = state.velocity[..nf].iter().map(|v| v.norm()).fold(0.0, f64::max);
-                let change =
-                    state.velocity[nf..].iter().zip(&used).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+                let change = state.velocity[nf..]
+                    .iter()
+                    .zip(used.iter())
+                    .map(|(a, b)| (a - b).norm())
+                    .fold(0.0, f64::max);
                 last =
                     (pass >= MIN_INNER_PASSES && change <= WALL_TOLERANCE * scale) || pass + 1 >= MAX_PASSES;
                 let relative = change / scale.max(f64::MIN_POSITIVE);
                 inner_tolerance = final_tolerance.max((INNER_TOLERANCE_PER_CHANGE * relative).min(1e-2));
-                anderson.extrapolate(&mut state.velocity[nf..], &used);
+                anderson.extrapolate(&mut state.velocity[nf..], used);
             }
             used.clear();
             used.extend_from_slice(&state.velocity[nf..]);
             let mirrored = mirrored_walls.then_some([&x[..], &y[..]]);
-            rhs.update_wall_rows(self.disc, self.coefficients, &state.velocity, mirrored, [&mut bx, &mut by]);
+            rhs.update_wall_rows(
+                self.disc,
+                self.coefficients,
+                &state.velocity,
+                mirrored,
+                [&mut *bx, &mut *by],
+            );
             solver.params_mut().rel_tol = if last { final_tolerance } else { inner_tolerance };
             // Both components in one lockstep solve, which reads the matrix once an iteration
             // for the two (bit-identical to solving them in turn).
             let solved = if pass == 0 && rebuild {
-                solver.solve_pair(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+                solver.solve_pair(&matrix, [bx, by], [&mut x[..], &mut y[..]])
             } else if pass == 0 {
-                solver.solve_pair_keeping(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+                solver.solve_pair_keeping(&matrix, [bx, by], [&mut x[..], &mut y[..]])
             } else {
-                solver.resolve_pair(&matrix, [&bx, &by], [&mut x[..], &mut y[..]])
+                solver.resolve_pair(&matrix, [bx, by], [&mut x[..], &mut y[..]])
             };
             let [ix, iy] = match solved {
                 Ok(i) => i,
@@ -131,24 +149,57 @@ impl ImplicitViscosity<'_> {
             pass += 1;
         };
         solver.params_mut().rel_tol = final_tolerance;
+        storage.recycle(matrix);
         result
     }
+}
+
+/// The buffers of the implicit viscous solve, kept between steps for their storage.
+#[derive(Debug, Default)]
+pub(crate) struct ViscousWorkspace {
+    /// The matrix's storage.
+    matrix: CsrStorage,
+    /// The assembler's (empty) per-row right-hand sides.
+    unit_rows: Vec<()>,
+    /// The wall-free right-hand side and the rows next to walls.
+    rhs: viscosity::ImplicitRhs,
+    /// The x and y right-hand sides of a pass.
+    b: [Vec<f64>; 2],
+    /// The wall velocities a pass saw.
+    used: Vec<Vec2>,
+    /// The wall passes' acceleration.
+    anderson: Anderson,
 }
 
 /// Anderson acceleration of depth 1 for w = g(w): w_{k+1} = g_k − γ(g_k − g_{k−1}) with
 /// γ = f_k·(f_k − f_{k−1}) / |f_k − f_{k−1}|², f = g(w) − w. Sums run in index order, so the
 /// result does not depend on the thread count.
-#[derive(Default)]
+#[derive(Debug, Default)]
 struct Anderson {
-    previous: Option<(Vec<Vec2>, Vec<Vec2>)>,
+    /// Whether `g_prev` and `f_prev` hold the previous iterate.
+    has_previous: bool,
+    /// g(w_{k−1}) and f_{k−1}.
+    g_prev: Vec<Vec2>,
+    f_prev: Vec<Vec2>,
+    /// g(w_k) and f_k while the step is formed.
+    g_now: Vec<Vec2>,
+    f_now: Vec<Vec2>,
 }
 
 impl Anderson {
+    /// Forgets the previous iterate (a new fixed-point problem starts).
+    fn reset(&mut self) {
+        self.has_previous = false;
+    }
+
     /// Replaces g = g(w_k) in `g` by w_{k+1}, given the w_k that produced it.
     fn extrapolate(&mut self, g: &mut [Vec2], w: &[Vec2]) {
-        let f: Vec<Vec2> = g.iter().zip(w).map(|(g, w)| g - w).collect();
-        let current = g.to_vec();
-        if let Some((g_prev, f_prev)) = &self.previous {
+        self.f_now.clear();
+        self.f_now.extend(g.iter().zip(w).map(|(g, w)| g - w));
+        self.g_now.clear();
+        self.g_now.extend_from_slice(g);
+        if self.has_previous {
+            let (f, g_prev, f_prev) = (&self.f_now, &self.g_prev, &self.f_prev);
             let (mut num, mut den) = (0.0, 0.0);
             for (fk, fp) in f.iter().zip(f_prev) {
                 let df = fk - fp;
@@ -162,7 +213,9 @@ impl Anderson {
                 }
             }
         }
-        self.previous = Some((current, f));
+        std::mem::swap(&mut self.g_prev, &mut self.g_now);
+        std::mem::swap(&mut self.f_prev, &mut self.f_now);
+        self.has_previous = true;
     }
 }
 

@@ -184,8 +184,20 @@ pub struct WallStencils {
 impl WallStencils {
     /// Gathers the fluid neighbours of every wall particle from the full neighbour lists.
     pub fn new(state: &ParticleState, lists: &NeighborList, pairs: &PairTable) -> Self {
+        let mut s = Self::default();
+        s.update(state, lists, pairs);
+        s
+    }
+
+    /// [`WallStencils::new`] into `self`, reusing its storage.
+    pub fn update(&mut self, state: &ParticleState, lists: &NeighborList, pairs: &PairTable) {
         let n_fluid = state.n_fluid;
-        let mut s = Self { offsets: vec![0], ..Default::default() };
+        let s = self;
+        s.offsets.clear();
+        s.offsets.push(0);
+        s.fluid.clear();
+        s.weight.clear();
+        s.r_wf.clear();
         for w in n_fluid..state.len() {
             let o = lists.offsets();
             let start = s.fluid.len();
@@ -203,7 +215,6 @@ impl WallStencils {
             }
             s.offsets.push(s.fluid.len());
         }
-        s
     }
 
     /// Range of wall particle `w` (counted from the first wall particle).
