@@ -3,8 +3,9 @@
 //!
 //! - `validate`: the long accuracy studies that do not belong in `cargo test` (finer
 //!   resolutions), each printing measured against expected.
-//! - `bench`: every crate's criterion benchmarks, then a summary table of medians written to
-//!   `target/bench-summary.md`.
+//! - `bench`: every crate's criterion benchmarks, then a summary of medians and of the
+//!   projection step's split by stage (beside an earlier revision's with `--before REV`) written
+//!   to `target/bench-summary.md` and `docs/benchmarks.md`.
 //! - `time-to-answer`: the wall time per simulated time unit of every scene, beside a baseline
 //!   build, into `docs/time-to-answer.md`.
 //! - `tidy`: repository rules that rustfmt and clippy cannot check (every `.rs` file opens with a
@@ -30,8 +31,12 @@ commands:
              lens, asymmetric, oscillation, resolution, figures, --fast for the coarse
              versions, --resume to reuse finished runs and continue interrupted ones; the
              projection parts: taylor-green, poiseuille, rest, trade-offs)
-  bench      run all criterion benchmarks and write target/bench-summary.md
-             (extra arguments go to criterion, e.g. `cargo xtask bench -- neighbors`)
+  bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]
+             run all criterion benchmarks and write target/bench-summary.md and
+             docs/benchmarks.md: medians and the projection step's split by stage; with
+             --before REV the same benchmarks of git revision REV run first (in a temporary
+             worktree) and the summary sets each figure beside its value before
+             (e.g. `cargo xtask bench --before main~1 -- step`)
   time-to-answer [SCENE...] [--baseline BIN --baseline-cases DIR]
              wall time per simulated time unit of every scene in cases/ at two resolutions,
              beside a baseline build if given; writes docs/time-to-answer.md

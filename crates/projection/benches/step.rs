@@ -42,7 +42,15 @@ fn ms(d: std::time::Duration, steps: u32) -> f64 {
     d.as_secs_f64() * 1e3 / f64::from(steps)
 }
 
+/// The benchmark filter given on the command line (`cargo bench --bench step -- FILTER`), if any:
+/// configurations it does not select skip their split too, which at 1.6·10⁵ particles and with
+/// the slow solvers takes minutes.
+fn filter() -> Option<String> {
+    std::env::args().skip(1).find(|a| !a.starts_with('-'))
+}
+
 fn bench_step(c: &mut Criterion) {
+    let filter = filter();
     let pool = rayon::ThreadPoolBuilder::new().build().expect("a thread pool");
     let mut group = c.benchmark_group("step");
     group.sample_size(10);
@@ -52,6 +60,9 @@ fn bench_step(c: &mut Criterion) {
         for (name, method, pre) in configs() {
             if method == Method::Direct && n > 200 {
                 continue; // the LU fill at 1.6e5 particles takes seconds per step; see the note
+            }
+            if filter.as_ref().is_some_and(|f| !format!("step/{name}/{particles}").contains(f.as_str())) {
+                continue;
             }
             let mut sim = pool.install(|| simulation(n, method, pre));
             // The split, averaged over a few steps outside criterion's timing loop.
