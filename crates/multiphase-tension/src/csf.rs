@@ -303,7 +303,7 @@ fn colour_field(disc: &Discretisation<'_>, phase: &[u8], a: usize, c: &mut Vec<f
     let nf = disc.n_updated;
     let n = disc.volumes.len();
     c.clear();
-    tripsph_operators::reserve_headroom(c, n);
+    c.reserve(n);
     c.extend(phase[..nf].iter().map(|&p| if p as usize == a { 1.0 } else { 0.0 }));
     let fluid = &c[..];
     walls.clear();
@@ -326,7 +326,6 @@ fn colour_field(disc: &Discretisation<'_>, phase: &[u8], a: usize, c: &mut Vec<f
 /// values.
 fn smoothed(disc: &Discretisation<'_>, c: &[f64], out: &mut Vec<f64>) {
     tripsph_operators::interpolate_shepard_into(disc, c, out);
-    tripsph_operators::reserve_headroom(out, c.len());
     out.extend_from_slice(&c[disc.n_updated..]);
 }
 

@@ -41,7 +41,6 @@ pub fn number_density(neighbors: &NeighborList, pairs: &PairTable) -> Vec<Real> 
 pub fn volumes_into(neighbors: &NeighborList, pairs: &PairTable, out: &mut Vec<Real>) {
     let offsets = neighbors.offsets();
     out.clear();
-    crate::pairs::reserve_headroom(out, neighbors.len());
     out.par_extend(
         (0..neighbors.len())
             .into_par_iter()

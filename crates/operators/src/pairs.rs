@@ -76,11 +76,11 @@ impl PairTable {
 }
 
 /// Makes room for `len` elements in `v`. Growth reserves a quarter more than asked, so that
-/// buffers sized by the pair count, which drifts a little from step to step, stop reallocating
-/// after the first steps of a run.
+/// buffers whose size drifts a little from step to step (those sized by the pair count, the
+/// coarse levels of a multigrid hierarchy) stop reallocating after the first steps of a run.
 pub fn reserve_headroom<T>(v: &mut Vec<T>, len: usize) {
     if v.capacity() < len {
-        v.reserve(len + len / 4 - v.len());
+        v.reserve_exact(len + len / 4 - v.len());
     }
 }
 
@@ -247,16 +247,13 @@ impl<'a> Discretisation<'a> {
 
     /// Evaluates `f(i)` for every updated particle in parallel, in index order.
     pub fn map_rows<T: Send>(&self, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
-        let mut out = Vec::new();
-        self.map_rows_into(&mut out, f);
-        out
+        (0..self.n_updated).into_par_iter().map(f).collect()
     }
 
     /// [`Discretisation::map_rows`] into `out`, reusing its storage: a step that keeps its
     /// buffers allocates nothing once they have grown to size.
     pub fn map_rows_into<T: Send>(&self, out: &mut Vec<T>, f: impl Fn(usize) -> T + Sync + Send) {
         out.clear();
-        reserve_headroom(out, self.n_updated);
         out.par_extend((0..self.n_updated).into_par_iter().map(f));
     }
 }

@@ -77,7 +77,7 @@ pub(crate) fn fluid_matrix_into<R: Send + Default + Clone>(
     let (mut indptr, mut indices, mut values) =
         (std::mem::take(indptr), std::mem::take(indices), std::mem::take(values));
     indptr.clear();
-    reserve_headroom(&mut indptr, n + 1);
+    indptr.reserve(n + 1);
     indptr.push(0usize);
     for i in 0..n {
         let fluid = lists.neighbors(i).partition_point(|&j| (j as usize) < n);

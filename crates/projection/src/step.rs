@@ -32,7 +32,7 @@ use std::time::{Duration, Instant};
 use tripsph_neighbor_search::{NeighborList, NeighborSearch, SearchError};
 use tripsph_operators::{
     Discretisation, GradientCorrection, Mat2, PairTable, PressureLaplacianForm, Vec2,
-    corrected_vector_gradient_into, number_density, reserve_headroom, volumes_into,
+    corrected_vector_gradient_into, number_density, volumes_into,
 };
 use tripsph_sph_kernels::{Kernel, KernelError};
 
@@ -703,8 +703,8 @@ impl Simulation {
         let phases = &self.physics.phases;
         density.clear();
         viscosity_field.clear();
-        reserve_headroom(density, n_all);
-        reserve_headroom(viscosity_field, n_all);
+        density.reserve(n_all);
+        viscosity_field.reserve(n_all);
         for &p in &self.state.phase[..nf] {
             density.push(phases[p as usize].density);
             viscosity_field.push(phases[p as usize].viscosity);

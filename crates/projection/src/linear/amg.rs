@@ -33,7 +33,7 @@ use rayon::prelude::*;
 
 use super::parallel::{CHUNK, Column, CsrView, residual_view};
 use super::precond::{SetupError, jacobi_setup, jacobi_setup_unsorted};
-use super::reserve_room;
+use super::reserve_headroom;
 
 /// A coupling −a_ij counts as strong when it is at least this fraction of the row's strongest.
 const STRENGTH: f64 = 0.25;
@@ -97,13 +97,13 @@ impl CompactCsr {
         }
         self.n = a.n_rows;
         self.indptr.clear();
-        reserve_room(&mut self.indptr, a.indptr.len());
+        reserve_headroom(&mut self.indptr, a.indptr.len());
         self.indptr.extend_from_slice(a.indptr);
         self.indices.clear();
-        reserve_room(&mut self.indices, a.indices.len());
+        reserve_headroom(&mut self.indices, a.indices.len());
         self.indices.extend(a.indices.iter().map(|&j| j.at() as u32));
         self.data.clear();
-        reserve_room(&mut self.data, a.data.len());
+        reserve_headroom(&mut self.data, a.data.len());
         self.data.extend(a.data.iter().map(|&v| v as f32));
         Ok(())
     }
@@ -263,7 +263,7 @@ impl Amg {
             self.compact[k].copy_from(matrix)?;
             let work = &mut self.work[k];
             for v in [&mut work.b, &mut work.x, &mut work.r, &mut work.r2, &mut work.d] {
-                reserve_room(v, matrix.n_rows);
+                reserve_headroom(v, matrix.n_rows);
                 v.resize(matrix.n_rows, 0.0);
             }
         }
@@ -298,12 +298,12 @@ fn match_pairs(
     let n = a.n_rows;
     let Matching { assigned, strongest } = scratch;
     aggregate.clear();
-    reserve_room(aggregate, n);
+    reserve_headroom(aggregate, n);
     aggregate.resize(n, NONE);
     // Every entry of these two is written below.
-    reserve_room(assigned, n);
+    reserve_headroom(assigned, n);
     assigned.resize(n, false);
-    reserve_room(strongest, n);
+    reserve_headroom(strongest, n);
     strongest.resize(n, 0.0);
     // Strongest coupling of each row, max_j −a_ij; rows without off-diagonal coupling, or
     // dominant enough for the smoother alone, get no aggregate. Row by row and independent, so
@@ -353,7 +353,7 @@ fn match_pairs(
 /// Members of each coarse unknown, ascending, as a CSR-like list (counting sort).
 fn group_members(aggregate: &[usize], n_coarse: usize, ptr: &mut Vec<usize>, members: &mut Vec<usize>) {
     ptr.clear();
-    reserve_room(ptr, n_coarse + 1);
+    reserve_headroom(ptr, n_coarse + 1);
     ptr.resize(n_coarse + 1, 0);
     for &agg in aggregate {
         if agg != NONE {
@@ -364,7 +364,7 @@ fn group_members(aggregate: &[usize], n_coarse: usize, ptr: &mut Vec<usize>, mem
         ptr[k + 1] += ptr[k];
     }
     members.clear();
-    reserve_room(members, ptr[n_coarse]);
+    reserve_headroom(members, ptr[n_coarse]);
     members.resize(ptr[n_coarse], 0);
     // ptr[I] is the fill position of unknown I, which leaves it at the start of I + 1; shifting
     // the pointers up by one afterwards restores the starts.
@@ -405,7 +405,7 @@ fn galerkin(
     let n_blocks = n_coarse.div_ceil(GALERKIN_ROWS);
     let GalerkinScratch { slot_ptr, markers } = scratch;
     slot_ptr.clear();
-    reserve_room(slot_ptr, n_blocks + 1);
+    reserve_headroom(slot_ptr, n_blocks + 1);
     slot_ptr.resize(n_blocks + 1, 0);
     slot_ptr[1..].par_iter_mut().enumerate().for_each(|(block, room)| {
         *room = block_rows(block, n_coarse)
@@ -427,17 +427,17 @@ fn galerkin(
     for marker in markers.iter_mut() {
         let marker = marker.get_mut().unwrap_or_else(PoisonError::into_inner);
         if marker.len() < n_coarse {
-            reserve_room(marker, n_coarse);
+            reserve_headroom(marker, n_coarse);
             marker.resize(n_coarse, NONE);
         }
     }
     out.n = n_coarse;
     out.indptr.clear();
-    reserve_room(&mut out.indptr, n_coarse + 1);
+    reserve_headroom(&mut out.indptr, n_coarse + 1);
     out.indptr.resize(n_coarse + 1, 0);
-    reserve_room(&mut out.indices, room);
+    reserve_headroom(&mut out.indices, room);
     out.indices.resize(room, 0);
-    reserve_room(&mut out.data, room);
+    reserve_headroom(&mut out.data, room);
     out.data.resize(room, 0.0);
     if n_blocks > 0 {
         let product = Product { a, transfer, n_coarse, slot_ptr, markers };
@@ -653,7 +653,7 @@ impl DenseLu {
         let n = a.n_rows;
         self.n = n;
         self.lu.clear();
-        reserve_room(&mut self.lu, n * n);
+        reserve_headroom(&mut self.lu, n * n);
         self.lu.resize(n * n, 0.0);
         for i in 0..n {
             for p in a.row_range(i) {
@@ -661,7 +661,7 @@ impl DenseLu {
             }
         }
         self.perm.clear();
-        reserve_room(&mut self.perm, n);
+        reserve_headroom(&mut self.perm, n);
         self.perm.extend(0..n);
         let scale = self.lu.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         for k in 0..n {

@@ -13,7 +13,7 @@ use super::parallel::{
     spmv_view, waxpy_norm2, xpby,
 };
 use super::precond::{PreconditionerStorage, SetupError};
-use super::{Method, SolveError, SolveInfo, SolverParams, reserve_room};
+use super::{Method, SolveError, SolveInfo, SolverParams, reserve_headroom};
 
 /// A breakdown is declared when |u·w| ≤ ε ‖u‖ ‖w‖, i.e. the two vectors are orthogonal to
 /// working precision and the quotient that needs u·w carries no information.
@@ -135,7 +135,7 @@ impl Workspace {
             &mut self.t,
         ];
         for vector in all.into_iter().take(count) {
-            reserve_room(vector, n);
+            reserve_headroom(vector, n);
             vector.resize(n, 0.0);
         }
     }

@@ -49,6 +49,7 @@ mod parallel;
 mod precond;
 
 use std::fmt;
+use tripsph_operators::reserve_headroom;
 
 pub use parallel::{dot, norm2, spmv};
 pub use sprs::CsMat;
@@ -255,19 +256,6 @@ impl SolveError {
             | SolveError::NonFinite { info } => Some(info),
             SolveError::DimensionMismatch { .. } => None,
         }
-    }
-}
-
-/// Makes sure `v` can hold `len` entries without reallocating; when it has to grow, it grows to
-/// a quarter more than `len`.
-///
-/// Why: the solvers refill their storage from scratch at every setup, for matrices whose size
-/// and number of nonzeros drift by a few per cent from one rebuild to the next (coarse levels
-/// and their patterns follow the values). The spare quarter lets those rebuilds refill the same
-/// storage, so that the steady state of a time-stepping code never reallocates.
-pub(crate) fn reserve_room<T>(v: &mut Vec<T>, len: usize) {
-    if v.capacity() < len {
-        v.reserve_exact(len + len / 4 - v.len());
     }
 }
 

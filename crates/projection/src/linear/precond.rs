@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 
 use super::parallel::{CHUNK, CsrView};
-use super::{Preconditioner, reserve_room};
+use super::{Preconditioner, reserve_headroom};
 
 /// Why a preconditioner could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -113,7 +113,7 @@ fn jacobi_condition_bound(a: CsrView<'_>) -> f64 {
 /// Position of the diagonal entry in each row, found by binary search in the sorted columns.
 fn find_diagonals(a: CsrView<'_>, diag: &mut Vec<usize>) -> Result<(), SetupError> {
     diag.clear();
-    reserve_room(diag, a.n_rows);
+    reserve_headroom(diag, a.n_rows);
     for i in 0..a.n_rows {
         let range = a.row_range(i);
         match a.indices[range.clone()].binary_search(&i) {
@@ -151,7 +151,7 @@ fn weighted_inverse_diagonal(
     find: impl Fn(&[usize], usize) -> Option<usize>,
 ) -> Result<(), SetupError> {
     out.clear();
-    reserve_room(out, a.n_rows);
+    reserve_headroom(out, a.n_rows);
     for i in 0..a.n_rows {
         let range = a.row_range(i);
         let aii = find(&a.indices[range.clone()], i).map_or(0.0, |k| a.data[range.start + k]);
@@ -187,13 +187,13 @@ impl Ilu0 {
         let n = a.n_rows;
         find_diagonals(a, &mut self.diag)?;
         self.values.clear();
-        reserve_room(&mut self.values, a.data.len());
+        reserve_headroom(&mut self.values, a.data.len());
         self.values.extend_from_slice(a.data);
         self.inverse_pivot.clear();
-        reserve_room(&mut self.inverse_pivot, n);
+        reserve_headroom(&mut self.inverse_pivot, n);
         self.inverse_pivot.resize(n, 0.0);
         self.marker.clear();
-        reserve_room(&mut self.marker, a.n_cols);
+        reserve_headroom(&mut self.marker, a.n_cols);
         self.marker.resize(a.n_cols, usize::MAX);
 
         let values = &mut self.values;
