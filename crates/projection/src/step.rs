@@ -266,8 +266,6 @@ struct StepWorkspace {
     /// 1/ρ̄_ij per CSR entry, and the colours or distances it is weighed from.
     inv_pair: Vec<f64>,
     pair_scratch: Vec<f64>,
-    /// v = gΔt of the start in hydrostatic equilibrium.
-    at_rest: Vec<Vec2>,
     /// Body and interface acceleration, and the interface force per volume.
     acc: Vec<Vec2>,
     force: Vec<Vec2>,
@@ -644,7 +642,6 @@ impl Simulation {
             mass,
             inv_pair,
             pair_scratch,
-            at_rest,
             acc,
             force: interface_force,
             hydrostatic,
@@ -761,8 +758,8 @@ impl Simulation {
             && self.state.pressure[..nf].iter().all(|&p| p == 0.0)
         {
             let t = Instant::now();
-            at_rest.clear();
-            at_rest.resize(n_all, Vec2::zeros());
+            // Once, at the first step: a buffer of its own.
+            let mut at_rest = vec![Vec2::zeros(); n_all];
             at_rest[..nf].iter_mut().for_each(|v| *v = g * dt);
             let walls_at_rest = WallPressure {
                 condition: self.physics.wall_pressure,
@@ -772,7 +769,7 @@ impl Simulation {
                 n_fluid: nf,
                 dt,
             };
-            pressure::divergence(&disc, corr, at_rest, walls_at_rest.condition, div);
+            pressure::divergence(&disc, corr, &at_rest, walls_at_rest.condition, div);
             let system = pressure::assemble_with(
                 &disc,
                 &self.state.position,
