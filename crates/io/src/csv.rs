@@ -30,7 +30,8 @@ pub struct CsvWriter {
 }
 
 impl CsvWriter {
-    /// Creates (or truncates) `path` and writes the header line.
+    /// Creates (or truncates) `path` and writes the header line. A symbolic link at `path` is
+    /// refused ([`Error::Link`]), never followed.
     ///
     /// Column names must be non-empty, distinct, and free of commas, quotes and line breaks, so
     /// the file needs no quoting and any CSV reader splits it the same way.
@@ -42,7 +43,11 @@ impl CsvWriter {
                 return Err(Error::ColumnName { path, name: (*name).to_owned() });
             }
         }
-        let mut file = File::create(&path).map_err(|e| Error::io(&path, e))?;
+        // A link at the file's name is refused, not followed: it would overwrite its target.
+        let mut file = crate::folder::open_for_writing(
+            std::fs::OpenOptions::new().write(true).create(true).truncate(true),
+            &path,
+        )?;
         let header = columns.join(",") + "\n";
         file.write_all(header.as_bytes()).map_err(|e| Error::io(&path, e))?;
         Ok(Self { path, file: Some(file), pending: None, columns: columns.len(), line: String::new() })
@@ -136,10 +141,7 @@ impl CsvWriter {
         // atomic write.
         let text = self.pending.as_deref().unwrap_or_default().to_owned() + &self.line;
         crate::write_atomic(&self.path, text.as_bytes())?;
-        let file = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&self.path)
-            .map_err(|e| Error::io(&self.path, e))?;
+        let file = crate::folder::open_for_writing(std::fs::OpenOptions::new().append(true), &self.path)?;
         self.file = Some(file);
         self.pending = None;
         Ok(())

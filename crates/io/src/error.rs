@@ -33,6 +33,17 @@ pub enum Error {
         source: std::io::Error,
     },
 
+    /// A symbolic link sits where an output file goes; writing through it would overwrite a file
+    /// elsewhere that tripsph did not write.
+    #[error(
+        "{} is a symbolic link; tripsph does not write through links: remove the link, or choose another --out",
+        path.display()
+    )]
+    Link {
+        /// The link.
+        path: PathBuf,
+    },
+
     /// A file's contents are not what they should be.
     #[error("{0}")]
     Format(String),

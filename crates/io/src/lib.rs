@@ -4,9 +4,9 @@
 //! It depends on `tripsph-projection` (for the state it serialises) and below. It must never hold
 //! physics: it turns files into solver inputs and solver state into files, atomically.
 //!
-//! Status: outputs are built — atomic file replacement ([`write_atomic`]), format-neutral
-//! [`Snapshot`]s, VTU files and PVD collections ([`VtuSeries`]) and CSV time series
-//! ([`CsvWriter`]). Scenes, PNG pictures and checkpoints are not built yet.
+//! It holds atomic file replacement ([`write_atomic`]), format-neutral [`Snapshot`]s, VTU files
+//! and PVD collections ([`VtuSeries`]), CSV time series ([`CsvWriter`]), PNG pictures, state
+//! files, scenes ([`Scene`]) and the run folder with its checkpoints and lock ([`run`]).
 //!
 //! A run's outputs, in short:
 //!
@@ -33,6 +33,7 @@
 pub mod atomic;
 pub mod csv;
 mod error;
+mod folder;
 pub mod picture;
 pub mod run;
 pub mod scene;

@@ -12,6 +12,7 @@
 //! left by the approximate projection, and the pressure of that step with it.
 
 use crate::error::Error;
+use crate::folder::{self, LockError};
 use crate::picture::{self, Colouring};
 use crate::scene::{DiagnosticPlan, Scene, SceneError, SceneSetup, Source, Until};
 use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, StateFile, VtuSeries};
@@ -39,7 +40,7 @@ pub mod files {
     pub const SERIES: &str = "particles";
     /// Pictures.
     pub const PNG: &str = "png";
-    /// Held by the one process that writes the folder; holds its process id.
+    /// Locked by the one process that writes the folder; holds its process id.
     pub const LOCK: &str = "run.lock";
 }
 
@@ -51,6 +52,14 @@ pub enum RunError {
     Exists {
         /// The folder.
         dir: PathBuf,
+    },
+    /// The output folder holds something tripsph did not write; nothing in it is touched.
+    #[error("{} {reason}; tripsph writes only into a new or empty folder or one of its own runs, so nothing there was changed: choose another --out", dir.display())]
+    NotARun {
+        /// The folder.
+        dir: PathBuf,
+        /// What was found.
+        reason: String,
     },
     /// A file could not be written or read.
     #[error(transparent)]
@@ -82,12 +91,12 @@ pub enum RunError {
         time: f64,
     },
     /// Another process is writing the folder.
-    #[error("{} is in use by process {pid} (its {}); wait for that run to end or stop it first. If no such process runs on this machine, delete the lock file", dir.display(), files::LOCK)]
+    #[error("{} is in use by {} (it holds the folder's {}); wait for that run to end or stop it first: the lock goes when that process ends", dir.display(), pid.map_or("another process".to_string(), |p| format!("process {p}")), files::LOCK)]
     Locked {
         /// The folder.
         dir: PathBuf,
-        /// The process id in the lock file.
-        pid: u32,
+        /// The process id in the lock file, if it could be read.
+        pid: Option<u32>,
     },
     /// A read-only view ([`Runner::inspect`]) was asked to run.
     #[error("{} was opened read-only (Runner::inspect); resume it to continue the run", dir.display())]
@@ -149,11 +158,40 @@ struct Schedule {
     next_output: f64,
     next_diagnostics: f64,
     next_checkpoint: f64,
-    last_dt: f64,
-    last_pressure: (f64, f64),
+    /// The last step's Δt; `None` before the first step (JSON has no infinity).
+    last_dt: Option<f64>,
+    /// The last step's PPE iterations and residual; `None` before the first step.
+    last_pressure: Option<(f64, f64)>,
     snapshots: Vec<PvdEntry>,
     diagnostics_rows: usize,
     wall_seconds: f64,
+}
+
+/// The checkpoint's `format` tag.
+const CHECKPOINT_FORMAT: &str = "tripsph-checkpoint";
+
+impl Schedule {
+    /// What a resumed run relies on: finite, ordered times and a positive last step.
+    fn check(&self) -> Result<(), String> {
+        let times = [
+            ("next_output", self.next_output),
+            ("next_diagnostics", self.next_diagnostics),
+            ("next_checkpoint", self.next_checkpoint),
+            ("wall_seconds", self.wall_seconds),
+        ];
+        if let Some((name, t)) = times.iter().find(|(_, t)| !(t.is_finite() && *t >= 0.0)) {
+            return Err(format!("`schedule.{name}` is {t}, not a time"));
+        }
+        if let Some(dt) = self.last_dt.filter(|dt| !(dt.is_finite() && *dt > 0.0)) {
+            return Err(format!("`schedule.last_dt` is {dt}, not a step"));
+        }
+        if let Some(k) =
+            self.snapshots.iter().position(|e| !e.time.is_finite() || !folder::is_own_snapshot(&e.file))
+        {
+            return Err(format!("`schedule.snapshots[{k}]` is not a snapshot of this run"));
+        }
+        Ok(())
+    }
 }
 
 /// `checkpoint.json`.
@@ -168,6 +206,8 @@ struct Checkpoint {
 /// `manifest.json`.
 #[derive(Serialize)]
 struct Manifest<'a> {
+    /// Always [`folder::RUN_FORMAT`]: how a later `--force` knows the folder is a run's.
+    format: &'static str,
     tripsph: &'a BuildInfo,
     scene_file: &'a str,
     /// The scene as run, every default resolved (also in scene.ron).
@@ -181,6 +221,8 @@ struct Manifest<'a> {
     wall_seconds: f64,
     wall_seconds_by_part: Vec<(&'static str, f64)>,
     warnings: &'a [String],
+    /// Every file the run wrote, relative to the folder: what `--force` may remove.
+    files: Vec<String>,
 }
 
 /// The end-of-run summary: the last diagnostics row by column name.
@@ -252,65 +294,14 @@ pub struct Runner {
     schedule: Schedule,
     timings: StepTimings,
     /// `None` for a read-only view; released when the runner is dropped.
-    lock: Option<RunLock>,
+    lock: Option<folder::RunLock>,
 }
 
-/// Exclusive use of a run folder by one writing process.
-///
-/// Why: two processes writing one folder (a `tripsph resume` started while the run still
-/// goes on, or a script that opens the run to read its state) would truncate each other's
-/// `diagnostics.csv` and checkpoint: the atomic replacement of a file leaves the other process
-/// appending to a file no longer in the folder, and its rows are lost. The lock is a file created
-/// exclusively, holding the process id; it goes when the runner is dropped. A lock left by a
-/// process that no longer exists (killed, crashed) is taken over; whether it exists is read
-/// from /proc, so elsewhere a stale lock has to be deleted by hand (the error says so).
-#[derive(Debug)]
-struct RunLock {
-    path: PathBuf,
-}
-
-impl RunLock {
-    fn acquire(dir: &Path) -> Result<Self, RunError> {
-        let path = dir.join(files::LOCK);
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut file) => {
-                    use std::io::Write;
-                    file.write_all(std::process::id().to_string().as_bytes())
-                        .map_err(|e| Error::io(&path, e))?;
-                    return Ok(Self { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let holder =
-                        std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse::<u32>().ok());
-                    match holder {
-                        Some(pid) if process_may_exist(pid) => {
-                            return Err(RunError::Locked { dir: dir.to_path_buf(), pid });
-                        }
-                        // A stale lock (its process is gone) or an unreadable one.
-                        _ => {
-                            let _ = std::fs::remove_file(&path);
-                        }
-                    }
-                }
-                Err(e) => return Err(Error::io(&path, e).into()),
-            }
-        }
-        Err(RunError::Locked { dir: dir.to_path_buf(), pid: 0 })
+fn locked(dir: &Path, e: LockError) -> RunError {
+    match e {
+        LockError::Held(pid) => RunError::Locked { dir: dir.to_path_buf(), pid },
+        LockError::Io(e) => RunError::Io(e),
     }
-}
-
-impl Drop for RunLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
-    }
-}
-
-/// Whether process `pid` may still run: this process, or one listed in /proc; without /proc it
-/// cannot be told, and the lock is respected.
-fn process_may_exist(pid: u32) -> bool {
-    let proc = Path::new("/proc");
-    pid == std::process::id() || !proc.join("self").exists() || proc.join(pid.to_string()).exists()
 }
 
 fn boxed(e: SceneError) -> RunError {
@@ -318,8 +309,10 @@ fn boxed(e: SceneError) -> RunError {
 }
 
 impl Runner {
-    /// Starts a run of `setup` in `dir`, refusing a folder that already holds a run unless
-    /// `force`. `scene_file` is recorded in the manifest.
+    /// Starts a run of `setup` in `dir`: a new or empty folder, or one that holds an earlier
+    /// run, which is replaced only with `force` (its files go, and only its files). A folder
+    /// holding anything tripsph did not write is refused and left untouched. `scene_file` is
+    /// recorded in the manifest.
     pub fn start(
         setup: SceneSetup,
         scene_file: &str,
@@ -327,27 +320,28 @@ impl Runner {
         force: bool,
         build: BuildInfo,
     ) -> Result<Self, RunError> {
-        if dir.join(files::MANIFEST).exists() && !force {
-            return Err(RunError::Exists { dir: dir.to_path_buf() });
+        let refuse = |existing: &folder::Existing| match existing {
+            folder::Existing::Foreign { reason } => {
+                Some(RunError::NotARun { dir: dir.to_path_buf(), reason: reason.clone() })
+            }
+            folder::Existing::Run { .. } if !force => Some(RunError::Exists { dir: dir.to_path_buf() }),
+            _ => None,
+        };
+        // Refused before the folder is created or locked...
+        if let Some(e) = refuse(&folder::survey(dir)?) {
+            return Err(e);
         }
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        // Before anything is removed: a run still writing the folder keeps it.
-        let lock = RunLock::acquire(dir)?;
-        if dir.join(files::MANIFEST).exists() {
+        folder::create_folder(dir)?;
+        let lock = folder::RunLock::acquire(dir).map_err(|e| locked(dir, e))?;
+        // ...and looked at again under the lock, which no other tripsph process can hold now.
+        let existing = folder::survey(dir)?;
+        if let Some(e) = refuse(&existing) {
+            return Err(e);
+        }
+        if let folder::Existing::Run { files } = &existing {
             // The earlier run's files go, so that nothing in the folder belongs to it: its
             // snapshots (other step numbers than this run's) and pictures included.
-            for f in [files::CHECKPOINT, files::STATE, files::DIAGNOSTICS] {
-                let _ = std::fs::remove_file(dir.join(f));
-            }
-            let _ = std::fs::remove_dir_all(dir.join(files::PNG));
-            if let Ok(entries) = std::fs::read_dir(dir) {
-                for e in entries.flatten() {
-                    let name = e.file_name().to_string_lossy().into_owned();
-                    if name.starts_with(files::SERIES) && name.ends_with(".vtu") {
-                        let _ = std::fs::remove_file(e.path());
-                    }
-                }
-            }
+            folder::remove_run_files(dir, files)?;
         }
         crate::write_atomic(dir.join(files::SCENE), setup.scene.to_ron().as_bytes())?;
         let columns = columns(&setup);
@@ -362,13 +356,13 @@ impl Runner {
             next_output: 0.0,
             next_diagnostics: 0.0,
             next_checkpoint: setup.checkpoint_every,
-            last_dt: f64::INFINITY,
-            last_pressure: (f64::NAN, f64::NAN),
+            last_dt: None,
+            last_pressure: None,
             snapshots: Vec::new(),
             diagnostics_rows: 0,
             wall_seconds: 0.0,
         };
-        Ok(Self {
+        let runner = Self {
             setup,
             scene_file: scene_file.to_string(),
             dir: dir.to_path_buf(),
@@ -380,7 +374,10 @@ impl Runner {
             schedule,
             timings: StepTimings::default(),
             lock: Some(lock),
-        })
+        };
+        // At once, so that the folder is recognisably a run's from now on.
+        runner.write_manifest("created")?;
+        Ok(runner)
     }
 
     /// Continues the run in `dir` from its checkpoint; the result is bit-identical to a run that
@@ -416,7 +413,7 @@ impl Runner {
         schedule: Schedule,
         source: Source,
     ) -> Result<Self, RunError> {
-        let lock = RunLock::acquire(dir)?;
+        let lock = folder::RunLock::acquire(dir).map_err(|e| locked(dir, e))?;
         let columns = columns(&setup);
         let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
         let (csv, rows) = CsvWriter::resume(dir.join(files::DIAGNOSTICS), &refs, schedule.diagnostics_rows)?;
@@ -450,11 +447,22 @@ impl Runner {
         &self.setup
     }
 
-    /// Runs to the end time (or until the observer asks to stop).
+    /// Runs to the end time (or until the observer asks to stop). However the run stops, the
+    /// manifest says how: finished, interrupted, or failed with the error.
     pub fn run(&mut self, observer: &mut dyn Observer) -> Result<Summary, RunError> {
         if self.lock.is_none() {
             return Err(RunError::ReadOnly { dir: self.dir.clone() });
         }
+        let result = self.run_steps(observer);
+        if let Err(e) = &result
+            && !matches!(e, RunError::Interrupted { .. })
+        {
+            self.mark_failed(e);
+        }
+        result
+    }
+
+    fn run_steps(&mut self, observer: &mut dyn Observer) -> Result<Summary, RunError> {
         // Marked running only now: a runner built and dropped without running (a script that
         // changed its mind) leaves a finished run's manifest as it was.
         self.write_manifest("running")?;
@@ -505,15 +513,9 @@ impl Runner {
                 None => remaining,
             };
             let force = self.setup.tension.as_mut().map(|f| f as &mut dyn InterfaceForce);
-            let info = match self.setup.simulation.step_capped(force, cap) {
-                Ok(info) => info,
-                Err(e) => {
-                    let _ = self.write_manifest(&format!("failed: {e}"));
-                    return Err(e.into());
-                }
-            };
-            self.schedule.last_dt = info.dt;
-            self.schedule.last_pressure = (info.pressure.iterations as f64, info.pressure.residual);
+            let info = self.setup.simulation.step_capped(force, cap)?;
+            self.schedule.last_dt = Some(info.dt);
+            self.schedule.last_pressure = Some((info.pressure.iterations as f64, info.pressure.residual));
             self.timings += info.timings;
             let steps = self.setup.simulation.state().step - start_step;
             observer.progress(&Progress {
@@ -526,10 +528,11 @@ impl Runner {
         }
         let s = self.setup.simulation.state();
         StateFile::new(self.setup.phase_names.clone(), s.clone()).write(self.dir.join(files::STATE))?;
-        self.write_checkpoint("finished")?;
         if self.setup.scene.output.png {
             self.write_plots()?;
         }
+        // Last, so that the manifest lists every file the run wrote.
+        self.write_checkpoint("finished")?;
         let mut summary = self.summary(start.elapsed().as_secs_f64());
         summary.settled = settled;
         Ok(summary)
@@ -608,7 +611,67 @@ impl Runner {
         Some(last / before - 1.0)
     }
 
+    /// Every file this run wrote, relative to the folder (the lock included): the manifest's
+    /// list, which a later `--force` removes and nothing else.
+    fn written_files(&self) -> Vec<String> {
+        let exists = |name: &str| std::fs::symlink_metadata(self.dir.join(name)).is_ok();
+        let mut list: Vec<String> = [files::LOCK, files::MANIFEST, files::SCENE].map(String::from).to_vec();
+        for f in [files::DIAGNOSTICS, files::CHECKPOINT, files::STATE] {
+            if exists(f) {
+                list.push(f.to_string());
+            }
+        }
+        if self.series.is_some() {
+            list.push(format!("{}.pvd", files::SERIES));
+        }
+        list.extend(self.schedule.snapshots.iter().map(|e| e.file.clone()));
+        if self.setup.scene.output.png {
+            let png = |name: String| format!("{}/{name}", files::PNG);
+            for e in &self.schedule.snapshots {
+                // The picture of a snapshot carries the step number its VTU file carries.
+                if let Some(step) =
+                    e.file.strip_prefix(&format!("{}_", files::SERIES)).and_then(|r| r.strip_suffix(".vtu"))
+                {
+                    list.push(png(format!("particles_{step}.png")));
+                }
+            }
+            list.extend(folder::PLOTS.iter().map(|p| png(format!("{p}.png"))).filter(|f| exists(f)));
+        }
+        list.sort();
+        list.dedup();
+        list
+    }
+
+    /// Records in the manifest that the run stopped on `error`. When the manifest cannot be
+    /// replaced (a full disk has no room for the new file), it is overwritten in place, in its
+    /// compact form padded to the old length, which needs no new space; so the manifest never
+    /// goes on saying "running" after the run has stopped.
+    fn mark_failed(&self, error: &RunError) {
+        let status = format!("failed: {error}");
+        if self.write_manifest(&status).is_ok() {
+            return;
+        }
+        let Ok(text) = serde_json::to_vec(&self.manifest(&status)) else { return };
+        let path = self.dir.join(files::MANIFEST);
+        let Ok(old) = std::fs::symlink_metadata(&path).map(|m| m.len()) else { return };
+        let Ok(mut file) = folder::open_for_writing(std::fs::OpenOptions::new().write(true), &path) else {
+            return;
+        };
+        use std::io::Write;
+        let pad = usize::try_from(old).unwrap_or(0).saturating_sub(text.len());
+        let _ = file.write_all(&text).and_then(|()| file.write_all(&vec![b' '; pad]));
+        let _ = file.set_len((text.len() + pad) as u64);
+        let _ = file.sync_all();
+    }
+
     fn write_manifest(&self, status: &str) -> Result<(), RunError> {
+        let manifest = self.manifest(status);
+        let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Format(e.to_string()))?;
+        crate::write_atomic(self.dir.join(files::MANIFEST), text.as_bytes())?;
+        Ok(())
+    }
+
+    fn manifest<'a>(&'a self, status: &'a str) -> Manifest<'a> {
         let s = self.setup.simulation.state();
         let t = &self.timings;
         let parts = vec![
@@ -622,7 +685,8 @@ impl Runner {
             ("shifting", t.shifting.as_secs_f64()),
             ("steps_total", t.total.as_secs_f64()),
         ];
-        let manifest = Manifest {
+        Manifest {
+            format: folder::RUN_FORMAT,
             tripsph: &self.build,
             scene_file: &self.scene_file,
             scene: self.setup.scene.to_ron(),
@@ -641,17 +705,15 @@ impl Runner {
             wall_seconds: self.schedule.wall_seconds,
             wall_seconds_by_part: parts,
             warnings: &self.setup.warnings,
-        };
-        let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Format(e.to_string()))?;
-        crate::write_atomic(self.dir.join(files::MANIFEST), text.as_bytes())?;
-        Ok(())
+            files: self.written_files(),
+        }
     }
 
     fn write_checkpoint(&mut self, status: &str) -> Result<(), RunError> {
         // A run resumed from this checkpoint starts with fresh preconditioners; so does this one.
         self.setup.simulation.refresh_preconditioners();
         let cp = Checkpoint {
-            format: "tripsph-checkpoint".into(),
+            format: CHECKPOINT_FORMAT.into(),
             state: StateFile::new(self.setup.phase_names.clone(), self.setup.simulation.state().clone()),
             first_dt: self.setup.simulation.first_dt(),
             schedule: self.schedule.clone(),
@@ -662,7 +724,11 @@ impl Runner {
     }
 
     fn record_diagnostics(&mut self) -> Result<(), RunError> {
-        let row = diagnostics_row(&self.setup, self.schedule.last_dt, self.schedule.last_pressure);
+        let row = diagnostics_row(
+            &self.setup,
+            self.schedule.last_dt.unwrap_or(f64::NAN),
+            self.schedule.last_pressure.unwrap_or((f64::NAN, f64::NAN)),
+        );
         if let Some(csv) = &mut self.csv {
             csv.write_row(&row)?;
         }
@@ -683,7 +749,7 @@ impl Runner {
         }
         if self.setup.scene.output.png {
             let dir = self.dir.join(files::PNG);
-            std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+            folder::create_folder(&dir)?;
             let canvas = particle_picture(&self.setup, &snapshot);
             canvas.write(dir.join(format!("particles_{:08}.png", snapshot.step)))?;
         }
@@ -692,7 +758,7 @@ impl Runner {
 
     fn write_plots(&self) -> Result<(), RunError> {
         let dir = self.dir.join(files::PNG);
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        folder::create_folder(&dir)?;
         let col = |name: &str| -> Option<Vec<f64>> {
             let k = self.columns.iter().position(|c| c == name)?;
             Some(self.rows.iter().map(|r| r[k]).collect())
@@ -1133,10 +1199,26 @@ fn load_checkpoint(dir: &Path) -> Result<(SceneSetup, Schedule, Source), RunErro
         .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: e.to_string() })?;
     let cp: Checkpoint = serde_json::from_slice(&bytes)
         .map_err(|e| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason: format!("unreadable: {e}") })?;
+    let damaged = |reason: String| RunError::NoCheckpoint { dir: dir.to_path_buf(), reason };
+    if cp.format != CHECKPOINT_FORMAT {
+        return Err(damaged(format!("its format is `{}`, not `{CHECKPOINT_FORMAT}`", cp.format)));
+    }
+    cp.state.check(&path).map_err(|e| damaged(e.to_string()))?;
+    cp.schedule.check().map_err(|what| damaged(format!("{}: {what}", path.display())))?;
     let scene_path = dir.join(files::SCENE);
     let (scene, text) = Scene::read(&scene_path).map_err(boxed)?;
     let source = Source { file: scene_path.display().to_string(), text };
+    let phase_names = cp.state.phase_names.clone();
     let setup = scene.build_with(Some(&source), Some((cp.state.state, cp.first_dt))).map_err(boxed)?;
+    if setup.phase_names != phase_names {
+        return Err(damaged(format!(
+            "{} names the phases {}, but {} names {}; the scene was edited after the run started, restore it",
+            path.display(),
+            phase_names.join(", "),
+            scene_path.display(),
+            setup.phase_names.join(", ")
+        )));
+    }
     Ok((setup, cp.schedule, source))
 }
 
@@ -1156,12 +1238,12 @@ pub fn render(dir: &Path, field: &str) -> Result<Vec<PathBuf>, RunError> {
     runner.setup.scene.output.png_field = field.to_string();
     let snap = snapshot(&runner.setup)?;
     let out = dir.join(files::PNG);
-    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    folder::create_folder(&out)?;
     let path = out.join(format!("render_{field}_{:08}.png", snap.step));
     particle_picture(&runner.setup, &snap).write(&path)?;
     runner.write_plots()?;
     let mut written = vec![path];
-    for f in ["energy", "lens_diameter", "drop", "pressure_solver"] {
+    for f in folder::PLOTS {
         let p = out.join(format!("{f}.png"));
         if p.exists() {
             written.push(p);

@@ -36,7 +36,18 @@ impl StateFile {
         crate::write_atomic(path, &bytes)
     }
 
-    /// Reads and checks the format tag and the array lengths.
+    /// Checks the particles against each other and against the phase names
+    /// ([`ParticleState::check_consistent`]); `path` is named in the error.
+    pub fn check(&self, path: &Path) -> Result<()> {
+        self.state.check_consistent(self.phase_names.len()).map_err(|what| {
+            Error::Format(format!(
+                "{}: {what}, so the file is damaged or was not written by tripsph; use another file, or rerun the scene that wrote it",
+                path.display()
+            ))
+        })
+    }
+
+    /// Reads and checks the format tag and the particles ([`StateFile::check`]).
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let bytes = std::fs::read(path).map_err(|source| Error::Read { path: path.to_path_buf(), source })?;
@@ -49,21 +60,7 @@ impl StateFile {
                 file.format
             )));
         }
-        let s = &file.state;
-        let n = s.position.len();
-        let ok = s.velocity.len() == n
-            && s.pressure.len() == n
-            && s.reference_volume.len() == n
-            && s.phase.len() == s.n_fluid
-            && s.id.len() == s.n_fluid
-            && s.n_fluid <= n
-            && s.phase.iter().all(|&p| (p as usize) < file.phase_names.len());
-        if !ok {
-            return Err(Error::Format(format!(
-                "{}: the particle arrays are inconsistent (a damaged file?)",
-                path.display()
-            )));
-        }
+        file.check(path)?;
         Ok(file)
     }
 }

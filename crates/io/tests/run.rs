@@ -183,7 +183,11 @@ fn one_writer_per_folder_and_a_read_only_view_that_writes_nothing() {
     let dir = tmp.path().join("lens");
     let err = start(&dir, false).unwrap().run(&mut Quiet { stop_after: Some(13), steps: 0 }).unwrap_err();
     assert!(matches!(err, RunError::Interrupted { .. }), "{err}");
-    assert!(!dir.join("run.lock").exists(), "the lock goes with the runner");
+    let lock_free = || {
+        let f = std::fs::File::open(dir.join("run.lock")).unwrap();
+        f.try_lock().is_ok()
+    };
+    assert!(lock_free(), "the lock goes with the runner");
     let listing = |d: &Path| {
         let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(d)
             .unwrap()
@@ -199,7 +203,7 @@ fn one_writer_per_folder_and_a_read_only_view_that_writes_nothing() {
     // While one runner holds the folder, a second writer is refused before it touches a file.
     let writer = Runner::resume(&dir, BuildInfo::default()).unwrap();
     let err = Runner::resume(&dir, BuildInfo::default()).err().expect("the folder is in use");
-    assert!(matches!(err, RunError::Locked { pid, .. } if pid == std::process::id()), "{err}");
+    assert!(matches!(err, RunError::Locked { pid, .. } if pid == Some(std::process::id())), "{err}");
     assert!(err.to_string().contains("run.lock"), "{err}");
     assert!(matches!(start(&dir, true).err(), Some(RunError::Locked { .. })), "--force does not break in");
     // A read-only view works alongside and cannot run.
@@ -217,13 +221,13 @@ fn one_writer_per_folder_and_a_read_only_view_that_writes_nothing() {
     );
     assert!(after == before, "files changed without a run");
 
-    // A lock left by a process that no longer exists is taken over.
+    // A lock file left by a process that no longer exists holds no lock: the folder is free.
     std::fs::write(dir.join("run.lock"), "4294967294").unwrap();
     Runner::resume(&dir, BuildInfo::default())
         .unwrap()
         .run(&mut Quiet { stop_after: None, steps: 0 })
         .unwrap();
-    assert!(!dir.join("run.lock").exists());
+    assert!(lock_free());
 }
 
 const SETTLING_DROP: &str = r#"(

@@ -50,6 +50,63 @@ pub struct ParticleState {
 }
 
 impl ParticleState {
+    /// Checks what the step relies on and a file read from disk may break: every array as long
+    /// as it must be (`phase`, `id` per fluid particle, `wall_normal` per wall particle, the rest
+    /// per particle), phases below `n_phases`, ids distinct, and every number finite (volumes
+    /// positive, normals of unit length). The error names the first field that fails.
+    pub fn check_consistent(&self, n_phases: usize) -> Result<(), String> {
+        let n = self.position.len();
+        let nf = self.n_fluid;
+        if nf > n {
+            return Err(format!("n_fluid is {nf}, more than the {n} particles in `position`"));
+        }
+        let per_particle = "one per entry of `position`";
+        let per_fluid = "one per fluid particle (n_fluid)";
+        let per_wall = "one per wall particle (`position` less n_fluid)";
+        for (field, len, expected, why) in [
+            ("velocity", self.velocity.len(), n, per_particle),
+            ("pressure", self.pressure.len(), n, per_particle),
+            ("reference_volume", self.reference_volume.len(), n, per_particle),
+            ("phase", self.phase.len(), nf, per_fluid),
+            ("id", self.id.len(), nf, per_fluid),
+            ("wall_normal", self.wall_normal.len(), n - nf, per_wall),
+        ] {
+            if len != expected {
+                return Err(format!("`{field}` has {len} entries where {expected} are expected, {why}"));
+            }
+        }
+        if let Some(k) = self.phase.iter().position(|&p| usize::from(p) >= n_phases) {
+            return Err(format!("`phase[{k}]` is {}, but there are {n_phases} phases", self.phase[k]));
+        }
+        let mut ids = self.id.clone();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(format!("`id` holds {} twice", w[0]));
+        }
+        let finite = |v: &Vec2| v.x.is_finite() && v.y.is_finite();
+        for (field, values) in [("position", &self.position), ("velocity", &self.velocity)] {
+            if let Some(k) = values.iter().position(|v| !finite(v)) {
+                return Err(format!("`{field}[{k}]` is not finite"));
+            }
+        }
+        if let Some(k) = self.pressure.iter().position(|p| !p.is_finite()) {
+            return Err(format!("`pressure[{k}]` is not finite"));
+        }
+        if let Some(k) = self.reference_volume.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(format!(
+                "`reference_volume[{k}]` is {}, not a positive number",
+                self.reference_volume[k]
+            ));
+        }
+        if let Some(k) = self.wall_normal.iter().position(|v| !(finite(v) && (v.norm() - 1.0).abs() < 1e-6)) {
+            return Err(format!("`wall_normal[{k}]` is not a unit vector"));
+        }
+        if !(self.time.is_finite() && self.time >= 0.0) {
+            return Err(format!("`time` is {}, not a time from the start", self.time));
+        }
+        Ok(())
+    }
+
     /// Total number of particles, fluid and wall.
     pub fn len(&self) -> usize {
         self.position.len()
