@@ -11,10 +11,12 @@ mod check;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 use tripsph_io::run::{BuildInfo, Observer, Progress, RunError, Runner, Summary};
 use tripsph_io::scene::{Scene, SceneError, Source};
 
@@ -45,6 +47,41 @@ struct OutputFlags {
     json: bool,
 }
 
+/// The worker threads of a run.
+#[derive(Args, Clone, Copy, Default)]
+struct Threads {
+    /// Worker threads [default: all cores]; results do not depend on it. More than the machine's
+    /// cores only slow the run down, so a larger count is capped at the cores (with a warning)
+    /// unless --oversubscribe is given.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Use the --threads count even when it exceeds the machine's cores.
+    #[arg(long)]
+    oversubscribe: bool,
+}
+
+impl Threads {
+    /// The count to use, capped at the cores unless oversubscribing; `None` for the default.
+    fn count(self, flags: OutputFlags) -> Result<Option<usize>, Failure> {
+        match self.threads {
+            None => Ok(None),
+            Some(0) => Err(fail(2, "--threads must be at least 1")),
+            Some(n) => {
+                let cores = std::thread::available_parallelism().map_or(n, std::num::NonZeroUsize::get);
+                if n > cores && !self.oversubscribe {
+                    if !flags.quiet && !flags.json {
+                        eprintln!(
+                            "warning: --threads {n} is more than the {cores} cores here; using {cores} (pass --oversubscribe to use {n})"
+                        );
+                    }
+                    return Ok(Some(cores));
+                }
+                Ok(Some(n))
+            }
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scene into a folder of results.
@@ -57,12 +94,12 @@ enum Command {
         /// Override a scene value, e.g. --set resolution=200 --set tension.top.lens=0.8.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
-        /// Overwrite a folder that already holds a run.
+        /// Replace the run this folder holds (its files only; a folder tripsph did not write
+        /// is never touched).
         #[arg(long)]
         force: bool,
-        /// Worker threads [default: all cores]; results do not depend on it.
-        #[arg(long)]
-        threads: Option<usize>,
+        #[command(flatten)]
+        threads: Threads,
     },
     /// Validate a scene and print what the run will be, every default filled in.
     Check {
@@ -71,10 +108,10 @@ enum Command {
         /// Override a scene value.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
-        /// Worker threads of the trial steps that time the cost [default: all cores]; give the
-        /// count the run will use
-        #[arg(long)]
-        threads: Option<usize>,
+        /// The worker threads of the trial steps that time the cost: give the count the run
+        /// will use.
+        #[command(flatten)]
+        threads: Threads,
     },
     /// Continue an interrupted run from its last checkpoint, or a finished one to a later end.
     Resume {
@@ -84,9 +121,8 @@ enum Command {
         /// a relaxation that has not settled; the folder's scene.ron records it.
         #[arg(long)]
         end_time: Option<f64>,
-        /// Worker threads [default: all cores].
-        #[arg(long)]
-        threads: Option<usize>,
+        #[command(flatten)]
+        threads: Threads,
     },
     /// Draw the last state of a run coloured by a field, and the plots of its diagnostics.
     Render {
@@ -123,9 +159,10 @@ impl From<RunError> for Failure {
         match e {
             RunError::Scene(s) => Self::from(*s),
             RunError::Interrupted { .. } => Self { code: 130, report: miette::miette!("{e}") },
-            RunError::Exists { .. } | RunError::EndNotAfter { .. } => {
-                Self { code: 2, report: miette::miette!("{e}") }
-            }
+            RunError::Exists { .. }
+            | RunError::EndNotAfter { .. }
+            | RunError::NotARun { .. }
+            | RunError::UnknownField { .. } => Self { code: 2, report: miette::miette!("{e}") },
             other => Self { code: 1, report: miette::miette!("{other}") },
         }
     }
@@ -140,13 +177,17 @@ fn main() -> ExitCode {
     let flags = cli.output;
     let result = match cli.command {
         None => default_lens(flags),
-        Some(Command::Run { scene, out, set, force, threads }) => {
-            with_threads(threads, || run(&scene, out, &set, force, flags)).and_then(|r| r)
+        Some(Command::Run { scene, out, set, force, threads }) => threads
+            .count(flags)
+            .and_then(|n| with_threads(n, || run(&scene, out, &set, force, flags)))
+            .and_then(|r| r),
+        Some(Command::Check { scene, set, threads }) => {
+            threads.count(flags).and_then(|n| check(&scene, &set, n, flags))
         }
-        Some(Command::Check { scene, set, threads }) => check(&scene, &set, threads, flags),
-        Some(Command::Resume { dir, end_time, threads }) => {
-            with_threads(threads, || resume(&dir, end_time, flags)).and_then(|r| r)
-        }
+        Some(Command::Resume { dir, end_time, threads }) => threads
+            .count(flags)
+            .and_then(|n| with_threads(n, || resume(&dir, end_time, flags)))
+            .and_then(|r| r),
         Some(Command::Render { dir, field }) => render(&dir, &field, flags),
     };
     match result {
@@ -164,7 +205,6 @@ fn main() -> ExitCode {
 fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T, Failure> {
     match threads {
         None => Ok(f()),
-        Some(0) => Err(fail(2, "--threads must be at least 1")),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| fail(1, e))?;
             Ok(pool.install(f))
@@ -180,11 +220,17 @@ fn load(path: &Path, set: &[String]) -> Result<(Scene, Source), Failure> {
     Ok((scene, Source { file: path.display().to_string(), text }))
 }
 
-/// Progress bar, Ctrl-C and messages.
+/// Progress (a bar on a terminal, a plain line every few seconds otherwise, as in a batch
+/// job's log), Ctrl-C and messages.
 struct Watch {
     bar: Option<ProgressBar>,
+    /// When stderr is not a terminal: when the last plain line was printed.
+    plain: Option<Instant>,
     stop: Arc<AtomicBool>,
 }
+
+/// Seconds between two plain progress lines.
+const PLAIN_EVERY: f64 = 10.0;
 
 impl Watch {
     fn new(flags: OutputFlags, end_time: f64) -> Self {
@@ -192,7 +238,13 @@ impl Watch {
         let flag = stop.clone();
         // A second handler cannot be installed (resume after run in one process): keep the first.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-        let bar = (!flags.quiet && !flags.json).then(|| {
+        let shown = !flags.quiet && !flags.json;
+        let terminal = std::io::stderr().is_terminal();
+        // The first line comes with the first step, then one every PLAIN_EVERY seconds.
+        let plain = (shown && !terminal)
+            .then(|| Instant::now().checked_sub(std::time::Duration::from_secs_f64(PLAIN_EVERY)))
+            .flatten();
+        let bar = (shown && terminal).then(|| {
             let bar = ProgressBar::new(1000);
             bar.set_style(
                 ProgressStyle::with_template("{bar:40.cyan/blue} {msg}  ETA {eta}")
@@ -201,12 +253,23 @@ impl Watch {
             bar.set_message(format!("t = 0 / {end_time}"));
             bar
         });
-        Self { bar, stop }
+        Self { bar, plain, stop }
     }
 }
 
 impl Observer for Watch {
     fn progress(&mut self, p: &Progress) {
+        if let Some(last) = &mut self.plain
+            && last.elapsed().as_secs_f64() >= PLAIN_EVERY
+        {
+            *last = Instant::now();
+            let left =
+                (p.end_time - p.time).max(0.0) / p.dt.max(f64::MIN_POSITIVE) / p.steps_per_second.max(1e-9);
+            eprintln!(
+                "t = {:.4} / {}  step {}  Δt {:.2e}  {:.1} steps/s  about {:.0} s left",
+                p.time, p.end_time, p.step, p.dt, p.steps_per_second, left
+            );
+        }
         if let Some(bar) = &self.bar {
             bar.set_position((p.time / p.end_time * 1000.0).round() as u64);
             bar.set_message(format!(
@@ -351,9 +414,6 @@ fn resume(dir: &Path, end_time: Option<f64>, flags: OutputFlags) -> Result<(), F
 }
 
 fn check(scene: &Path, set: &[String], threads: Option<usize>, flags: OutputFlags) -> Result<(), Failure> {
-    if threads == Some(0) {
-        return Err(fail(2, "--threads must be at least 1"));
-    }
     let (scene_v, source) = load(scene, set)?;
     let setup = scene_v.build(Some(&source))?;
     // The trial steps a copy: the report describes the scene as it starts.

@@ -126,8 +126,18 @@ fn run_writes_a_folder_refuses_to_overwrite_and_renders() {
     let first = v["written"][0].as_str().unwrap();
     assert!(first.contains("render_pressure"), "{first}");
     let bad = tripsph(&["render", "drop", "--field", "presure"], tmp.path());
-    assert_ne!(bad.status.code(), Some(0));
+    assert_eq!(bad.status.code(), Some(2), "a bad argument");
     assert!(text(&bad.stderr).contains("pressure"));
+
+    // A folder of someone else's is refused, --force or not, with exit 2 and nothing touched.
+    std::fs::create_dir_all(tmp.path().join("mine")).unwrap();
+    std::fs::write(tmp.path().join("mine/notes.txt"), "mine").unwrap();
+    let mut elsewhere = forced.clone();
+    elsewhere[7] = "mine";
+    let refused = tripsph(&elsewhere, tmp.path());
+    assert_eq!(refused.status.code(), Some(2), "{}", text(&refused.stderr));
+    assert!(text(&refused.stderr).contains("choose another --out"), "{}", text(&refused.stderr));
+    assert_eq!(std::fs::read_dir(tmp.path().join("mine")).unwrap().count(), 1);
 
     // A finished run goes on to a later end; an end it has reached is refused with the fix.
     let early = tripsph(&["resume", "drop", "--end-time", "0.01", "--quiet"], tmp.path());
@@ -139,4 +149,32 @@ fn run_writes_a_folder_refuses_to_overwrite_and_renders() {
         serde_json::from_slice(&std::fs::read(tmp.path().join("drop/checkpoint.json")).unwrap()).unwrap();
     let t = state["state"]["state"]["time"].as_f64().unwrap();
     assert!((t - 0.03).abs() < 1e-12, "the run went on to t = 0.03, not {t}");
+}
+
+#[test]
+fn threads_beyond_the_cores_are_capped_and_a_batch_job_sees_progress_lines() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = case("static-drop.ron");
+    let base = ["run", scene.to_str().unwrap(), "--set", "resolution=20", "--set", "end_time=0.02"];
+    let cores = std::thread::available_parallelism().unwrap().get();
+    let many = (cores + 3).to_string();
+    let mut args = base.to_vec();
+    args.extend(["--out", "capped", "--threads", &many]);
+    let out = tripsph(&args, tmp.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(err.contains(&format!("using {cores}")) && err.contains("--oversubscribe"), "{err}");
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("capped/manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["threads"].as_u64(), Some(cores as u64));
+    // stderr is a pipe here, as in a batch job: plain progress lines instead of a bar.
+    assert!(err.lines().any(|l| l.starts_with("t = ") && l.contains("steps/s")), "{err}");
+
+    let mut args = base.to_vec();
+    args.extend(["--out", "over", "--threads", &many, "--oversubscribe", "--quiet"]);
+    let out = tripsph(&args, tmp.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("over/manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["threads"].as_u64(), Some(cores as u64 + 3));
 }

@@ -61,6 +61,14 @@ pub enum RunError {
         /// What was found.
         reason: String,
     },
+    /// A field to draw that a run does not have.
+    #[error("unknown field `{field}`{hint}")]
+    UnknownField {
+        /// The field asked for.
+        field: String,
+        /// A suggestion and the fields there are.
+        hint: String,
+    },
     /// A file could not be written or read.
     #[error(transparent)]
     Io(#[from] Error),
@@ -471,27 +479,36 @@ impl Runner {
         let wall_before = self.schedule.wall_seconds;
         let end = self.setup.scene.end_time;
         let eps = 1e-9 * end;
+        // A fixed step is kept: every step is Δt long and each output lands on the step nearest
+        // its time (within Δt/2). Otherwise the stretch to the next output is split into equal
+        // steps that end on it.
+        let fixed = fixed_step(&self.setup);
+        let slack = fixed.map_or(eps, |dt| 0.5 * dt);
         let mut settled = None;
         loop {
             let t = self.setup.simulation.state().time;
-            if t >= self.schedule.next_diagnostics - eps {
+            // The last state is always in the outputs (row, snapshot, picture), also where the
+            // end time is off the output grid.
+            let at_end = t >= end - slack;
+            let last_row = self.rows.last().map_or(f64::NEG_INFINITY, |r| r[0]);
+            if t >= self.schedule.next_diagnostics - slack || (at_end && last_row < t - eps) {
                 self.record_diagnostics()?;
-                self.schedule.next_diagnostics = next_after(t, self.setup.diagnostics_every, eps);
+                self.schedule.next_diagnostics = next_after(t, self.setup.diagnostics_every, slack);
                 settled = self.settled();
             }
             // A settled run ends with its last state in the outputs, as at the end time.
             let last_snapshot = self.schedule.snapshots.last().map_or(f64::NEG_INFINITY, |e| e.time);
-            let final_snapshot = settled.is_some() && last_snapshot < t - eps;
-            if t >= self.schedule.next_output - eps || final_snapshot {
+            let final_snapshot = (settled.is_some() || at_end) && last_snapshot < t - eps;
+            if t >= self.schedule.next_output - slack || final_snapshot {
                 self.write_snapshot(observer)?;
-                self.schedule.next_output = next_after(t, self.setup.output_every, eps);
+                self.schedule.next_output = next_after(t, self.setup.output_every, slack);
             }
             self.schedule.wall_seconds = wall_before + start.elapsed().as_secs_f64();
-            if t >= self.schedule.next_checkpoint - eps || settled.is_some() {
-                self.schedule.next_checkpoint = next_after(t, self.setup.checkpoint_every, eps);
+            if t >= self.schedule.next_checkpoint - slack || settled.is_some() {
+                self.schedule.next_checkpoint = next_after(t, self.setup.checkpoint_every, slack);
                 self.write_checkpoint("running")?;
             }
-            if t >= end - eps || settled.is_some() {
+            if t >= end - slack || settled.is_some() {
                 break;
             }
             if observer.stop_requested() && self.setup.simulation.rebuilds_preconditioners() {
@@ -508,9 +525,10 @@ impl Runner {
             let remaining = (target - t).max(eps);
             let next =
                 self.setup.simulation.next_dt(self.setup.tension.as_ref().map(|f| f as &dyn InterfaceForce));
-            let cap = match next {
-                Some(dt) => remaining / (remaining / (dt * (1.0 + 1e-9))).ceil().max(1.0),
-                None => remaining,
+            let cap = match (fixed, next) {
+                (Some(dt), _) => dt,
+                (None, Some(dt)) => remaining / (remaining / (dt * (1.0 + 1e-9))).ceil().max(1.0),
+                (None, None) => remaining,
             };
             let force = self.setup.tension.as_mut().map(|f| f as &mut dyn InterfaceForce);
             let info = self.setup.simulation.step_capped(force, cap)?;
@@ -812,6 +830,31 @@ pub struct RunPlan {
 pub fn plan(setup: &SceneSetup, dt: f64) -> RunPlan {
     let end = setup.scene.end_time;
     let eps = 1e-9 * end;
+    if let Some(dt) = fixed_step(setup) {
+        // Every step Δt; each output at the step nearest its time, as the runner does.
+        let slack = 0.5 * dt;
+        let (mut output, mut diagnostics, mut checkpoint) =
+            (setup.output_every, setup.diagnostics_every, setup.checkpoint_every);
+        let mut plan =
+            RunPlan { snapshots: 1.0, diagnostics_rows: 1.0, checkpoints: 1.0, ..RunPlan::default() };
+        let mut k = 0.0;
+        while k * dt < end - slack {
+            k += 1.0;
+            plan.steps += 1.0;
+            let t = k * dt;
+            for (next, every, count) in [
+                (&mut output, setup.output_every, &mut plan.snapshots),
+                (&mut diagnostics, setup.diagnostics_every, &mut plan.diagnostics_rows),
+                (&mut checkpoint, setup.checkpoint_every, &mut plan.checkpoints),
+            ] {
+                if t >= *next - slack {
+                    *next = next_after(t, every, slack);
+                    *count += 1.0;
+                }
+            }
+        }
+        return plan;
+    }
     let (mut output, mut diagnostics, mut checkpoint) =
         (setup.output_every, setup.diagnostics_every, setup.checkpoint_every);
     let mut t = 0.0;
@@ -896,6 +939,14 @@ pub fn output_costs(setup: &SceneSetup) -> Result<OutputCosts, Error> {
     }
     let _ = std::fs::remove_dir(&dir);
     timed
+}
+
+/// The scene's fixed Δt, if it has one.
+fn fixed_step(setup: &SceneSetup) -> Option<f64> {
+    match setup.scene.solver.time_step {
+        crate::scene::TimeStep::Fixed { dt } => Some(dt),
+        _ => None,
+    }
 }
 
 fn next_after(t: f64, every: f64, eps: f64) -> f64 {
@@ -1129,14 +1180,28 @@ fn snapshot(setup: &SceneSetup) -> Result<Snapshot, Error> {
         .map_err(|e| Error::Format(e.to_string()))?;
     snap.push(Field::scalar("number_density", psi))?;
     snap.push(Field::scalar("speed", s.velocity.iter().map(|v| v.norm()).collect()))?;
+    // Density and mass of each fluid particle (m = ρV₀, what momentum is counted in); walls
+    // carry no phase, so NaN.
+    let phases = &sim.physics().phases;
+    let density: Vec<f64> =
+        (0..n).map(|i| if i < nf { phases[usize::from(s.phase[i])].density } else { f64::NAN }).collect();
+    let mass = density.iter().zip(&s.reference_volume).map(|(rho, v)| rho * v).collect();
+    snap.push(Field::scalar("density", density))?;
+    snap.push(Field::scalar("mass", mass))?;
     snap.push(Field::integer(
         "id",
         s.id.iter().map(|&i| i as i32).chain(std::iter::repeat_n(-1, n - nf)).collect(),
     ))?;
     if let Some(t) = &setup.tension {
-        let f = t.fields();
-        // The tension fields are from the last step's r*; before the first step there are none.
-        if f.force.len() == nf {
+        // The tension fields are from the last step's r*; before the first step they are
+        // evaluated on the state as it is, so every snapshot carries the same arrays.
+        let now;
+        let mut f = t.fields();
+        if f.force.len() != nf {
+            now = t.fields_now(sim).map_err(|e| Error::Format(e.to_string()))?;
+            f = &now;
+        }
+        {
             let pad =
                 |v: &[f64]| v.iter().copied().chain(std::iter::repeat_n(0.0, n - nf)).collect::<Vec<_>>();
             snap.push(Field::vector(
@@ -1229,10 +1294,10 @@ pub fn render(dir: &Path, field: &str) -> Result<Vec<PathBuf>, RunError> {
     if !fields.contains(&field) {
         let hint =
             crate::scene::suggest(field, fields).map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
-        return Err(RunError::Io(Error::Format(format!(
-            "unknown field `{field}`{hint}; choose one of {}",
-            fields.join(", ")
-        ))));
+        return Err(RunError::UnknownField {
+            field: field.to_string(),
+            hint: format!("{hint}; choose one of {}", fields.join(", ")),
+        });
     }
     let mut runner = Runner::inspect(dir)?;
     runner.setup.scene.output.png_field = field.to_string();

@@ -273,13 +273,19 @@ impl Pvd {
         for e in &self.entries {
             xml.push_str(&format!(
                 "<DataSet timestep=\"{:?}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
-                e.time,
+                without_noise(e.time),
                 escape(&e.file)
             ));
         }
         xml.push_str("</Collection>\n</VTKFile>\n");
         write_atomic(&self.path, xml.as_bytes())
     }
+}
+
+/// `t` rounded to 12 significant digits: a time reached by summing steps (0.30000000000000004)
+/// is listed as the time it stands for (0.3); the VTU file keeps the exact value.
+fn without_noise(t: f64) -> f64 {
+    format!("{t:.11e}").parse().unwrap_or(t)
 }
 
 /// A run's ParaView output: `dir/stem_SSSSSSSS.vtu` per snapshot (S the step number) and

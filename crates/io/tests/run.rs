@@ -53,6 +53,30 @@ fn a_run_leaves_a_folder_of_valid_results() {
     let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
     let files: Vec<&str> = pvd.split("file=\"").skip(1).map(|s| s.split('"').next().unwrap()).collect();
     assert_eq!(files.len(), 4, "t = 0, 0.02, 0.04, 0.06: {pvd}");
+    let times: Vec<&str> = pvd.split("timestep=\"").skip(1).map(|s| s.split('"').next().unwrap()).collect();
+    assert_eq!(times, ["0.0", "0.02", "0.04", "0.06"], "times without float noise: {pvd}");
+    // Every snapshot has the same arrays, the first (before any step) included.
+    let arrays = |file: &str| -> Vec<String> {
+        let vtk = vtkio::Vtk::import(dir.join(file)).unwrap();
+        let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else { panic!("not an unstructured grid") };
+        let Piece::Inline(piece) = &pieces[0] else { panic!("not inline") };
+        piece
+            .data
+            .point
+            .iter()
+            .filter_map(|a| match a {
+                Attribute::DataArray(d) => Some(d.name.clone()),
+                _ => None,
+            })
+            .collect()
+    };
+    let first = arrays(files[0]);
+    for f in &files[1..] {
+        assert_eq!(arrays(f), first, "{f} has other arrays than {}", files[0]);
+    }
+    for want in ["tension_force", "colour_lens", "curvature", "density", "mass"] {
+        assert!(first.iter().any(|n| n == want), "{want} missing at t = 0: {first:?}");
+    }
     let last = dir.join(files[3]);
     let vtk = vtkio::Vtk::import(&last).unwrap();
     let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else { panic!("not an unstructured grid") };
@@ -313,4 +337,26 @@ fn an_end_condition_on_a_column_the_scene_does_not_record_is_refused() {
     let scene = Scene::parse("drop.ron", &short).unwrap();
     let err = scene.build(Some(&Source { file: "drop.ron".into(), text: short.clone() })).err().unwrap();
     assert!(format!("{err:?}").contains("until.over"), "{err:?}");
+}
+
+#[test]
+fn the_last_state_is_in_the_outputs_when_the_end_is_off_the_output_grid() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("lens");
+    let text = LENS.replace("end_time: 0.06,", "end_time: 0.05,");
+    let scene = Scene::parse("lens.ron", &text).unwrap();
+    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: text.clone() })).unwrap();
+    Runner::start(setup, "lens.ron", &dir, false, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    assert!(pvd.contains("timestep=\"0.05\""), "a snapshot at the end, t = 0.05: {pvd}");
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let last: f64 = csv.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    assert!((last - 0.05).abs() < 1e-12, "the last row is at the end: {last}");
+    let state: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("state.json")).unwrap()).unwrap();
+    let step = state["state"]["step"].as_u64().unwrap();
+    assert!(dir.join("png").join(format!("particles_{step:08}.png")).exists(), "and its picture");
 }

@@ -368,3 +368,113 @@ fn a_hexagonal_scene_measures_its_fluid_against_the_hexagonal_lattice() {
     assert!((s.n_fluid as f64 * dx * dy - 1.0).abs() < 1e-9);
     assert!((dy / dx - 3f64.sqrt() / 2.0).abs() < 0.02, "nearly regular: {dx} {dy}");
 }
+
+#[test]
+fn non_finite_numbers_are_refused_naming_the_field() {
+    let lens = |extra: &str| DROP.replace("end_time: 0.1,", &format!("end_time: 0.1, {extra}"));
+    for (extra, field) in [
+        ("gravity: Some((NaN, 0.0)),", "gravity"),
+        ("gravity: Some((0.0, -inf)),", "gravity"),
+        ("velocity: Some(uniform(velocity: (NaN, 0.0))),", "velocity.velocity"),
+        ("velocity: Some(uniform(velocity: (1e400, 0.0))),", "velocity.velocity"),
+    ] {
+        let (f, rule, located) = invalid(&lens(extra));
+        assert_eq!(f, field, "{extra}: {rule}");
+        assert!(rule.contains("not a number a scene can hold"), "{extra}: {rule}");
+        assert!(located, "{extra}: the error points at the line");
+    }
+    let polygon = DROP.replace(
+        "shape: circle(centre: (0.5, 0.5), radius: 0.25)",
+        "shape: polygon(vertices: [(0.2, 0.2), (0.8, NaN), (0.5, 0.8)])",
+    );
+    let (f, _, _) = invalid(&polygon);
+    assert_eq!(f, "regions[0].shape.vertices[1]");
+    // Through --set, which would carry them into the scene as "unset".
+    let scene = Scene::parse("test.ron", DROP).unwrap();
+    for arg in ["resolution=1e400", "end_time=inf", "gravity=Some((NaN, 0.0))"] {
+        let err = scene.set(arg).unwrap_err().to_string();
+        assert!(err.contains("not a finite number"), "{arg}: {err}");
+    }
+}
+
+#[test]
+fn values_whose_derived_scales_overflow_are_refused() {
+    let three = |g: &str| {
+        format!(
+            r#"(
+    domain: (max: (1.0, 1.0)), resolution: 20,
+    phases: [(name: "a"), (name: "b"), (name: "c")],
+    tension: {{"a": {{"b": {g}, "c": 0.05}}, "b": {{"c": 0.05}}}},
+    regions: [(phase: "c", shape: circle(centre: (0.5, 0.5), radius: 0.2))],
+    end_time: 0.1,
+)"#
+        )
+    };
+    // Ill-posed at any scale: the products overflowed to NaN at 1e160 and passed.
+    for g in ["1.0", "1e150", "1e160"] {
+        let text = three(g).replace("0.05", &format!("{}", g.parse::<f64>().unwrap() * 0.05));
+        let (field, rule, _) = invalid(&text);
+        assert_eq!(field, "tension", "{g}: {rule}");
+        assert!(rule.contains("ill-posed"), "{g}: {rule}");
+    }
+    let heavy = DROP.replace("density: 2.0", "density: 1e308");
+    let (field, rule, _) = invalid(&heavy);
+    assert_eq!(field, "phases[drop].density", "{rule}");
+    assert!(rule.contains("beyond what f64"), "{rule}");
+    let stiff = DROP.replace(r#"{"outer": {"drop": 1.0}}"#, r#"{"outer": {"drop": 1e306}}"#);
+    let (field, rule, _) = invalid(&stiff);
+    assert_eq!(field, "tension.outer.drop", "{rule}");
+}
+
+#[test]
+fn scenes_whose_outputs_would_clash_are_refused_at_the_check() {
+    let two_drops = DROP.replace(
+        "end_time: 0.1,",
+        "end_time: 0.1, diagnostics: [drop(phase: \"drop\"), drop(phase: \"drop\")],",
+    );
+    let (field, rule, _) = invalid(&two_drops);
+    assert_eq!(field, "diagnostics[1]", "{rule}");
+    assert!(rule.contains("twice"), "{rule}");
+    let comma = DROP
+        .replace("(name: \"drop\",", "(name: \"a,b\",")
+        .replace("phase: \"drop\"", "phase: \"a,b\"")
+        .replace("{\"outer\": {\"drop\": 1.0}}", "{\"outer\": {\"a,b\": 1.0}}");
+    let (field, rule, _) = invalid(&comma);
+    assert_eq!(field, "phases[1].name", "{rule}");
+    let mode0 = DROP.replace(
+        "end_time: 0.1,",
+        "end_time: 0.1, velocity: Some(oscillating_drop(centre: (0.5, 0.5), radius: 0.25, amplitude: 0.1, mode: 0)),",
+    );
+    let (field, rule, _) = invalid(&mode0);
+    assert_eq!(field, "velocity.mode", "{rule}");
+}
+
+#[test]
+fn a_huge_malformed_file_is_quoted_by_a_line_not_whole() {
+    let text = format!("(domain: {})", "x".repeat(5_000_000));
+    let err = Scene::parse("huge.ron", &text).unwrap_err();
+    let SceneError::Syntax { message, src, .. } = &err else { panic!("{err}") };
+    assert!(message.len() < 400, "{} bytes of message", message.len());
+    let shown = miette::SourceCode::read_span(src, &(9, 1).into(), 0, 0).unwrap();
+    assert!(shown.data().len() < 1000, "{} bytes of source shown", shown.data().len());
+    drop(shown);
+    let rendered = format!("{:?}", miette::Report::new(err));
+    assert!(rendered.len() < 5000, "{} bytes rendered", rendered.len());
+}
+
+#[test]
+fn a_fixed_step_is_kept_and_outputs_land_on_the_nearest_step() {
+    let fixed = DROP.replace(
+        "end_time: 0.1,",
+        "end_time: 0.1, solver: (time_step: fixed(dt: 4e-3)), output: (every: 0.01, png: false, vtu: false),",
+    );
+    let setup = build(&fixed).unwrap();
+    assert!(
+        setup.warnings.iter().any(|w| w.contains("output.every") && w.contains("nearest")),
+        "{:?}",
+        setup.warnings
+    );
+    let plan = tripsph_io::run::plan(&setup, 4e-3);
+    assert_eq!(plan.steps, 25.0, "0.1 / 4e-3 steps, not split by the output cadence");
+    assert_eq!(plan.snapshots, 11.0, "t = 0 and one at the step nearest each 0.01");
+}

@@ -87,7 +87,12 @@ impl TensionTable {
                 if self.is_zero() {
                     return Ok(g.to_vec());
                 }
-                let s = g[0] * g[1] + g[0] * g[2] + g[1] * g[2];
+                // The sign of the sum, computed on the tensions scaled to at most 1 so that no
+                // product overflows (at γ ~ 1e160 the plain products are inf − inf = NaN, and a NaN
+                // sum would pass any comparison).
+                let scale = g.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                let u = g.map(|x| x / scale);
+                let s = u[0] * u[1] + u[0] * u[2] + u[1] * u[2];
                 // Σ = 0 with no negative γ^a is the paper's diamond (γ_12 = 0: two phases act as
                 // one, γ^1 = γ^2 = 0), a two-phase problem in disguise and well posed as such.
                 if s < 0.0 || (s == 0.0 && g.iter().any(|&x| x < 0.0)) {
@@ -95,7 +100,7 @@ impl TensionTable {
                         gamma_12: g12,
                         gamma_13: g13,
                         gamma_23: g23,
-                        sum: s,
+                        sum: s * scale * scale,
                     });
                 }
                 Ok(g.to_vec())
@@ -210,6 +215,15 @@ mod tests {
         let err = t.phase_specific().unwrap_err();
         let msg = err.to_string();
         assert!(msg.contains("γ_12 = 2") && msg.contains("γ_13 = 0.1"), "{msg}");
+        // The same triple at any scale: the test's products would overflow to NaN at 1e160.
+        for scale in [1e-160, 1e160, 1e300] {
+            let t =
+                TensionTable::from_pairs(3, &[(0, 1, 2.0 * scale), (0, 2, 0.1 * scale), (1, 2, 0.1 * scale)])
+                    .unwrap();
+            assert!(matches!(t.phase_specific(), Err(TensionError::IllPosed { .. })), "at scale {scale}");
+            let t = TensionTable::from_pairs(3, &[(0, 1, scale), (0, 2, scale), (1, 2, scale)]).unwrap();
+            assert!(t.phase_specific().is_ok(), "a well-posed triple at scale {scale}");
+        }
     }
 
     #[test]

@@ -2,8 +2,10 @@
 //! [`InterfaceForce`] hook: the CSF force evaluated at r* with the step's own lists, volumes and
 //! correction tensors, and the capillary time-step scale of the most restrictive pair.
 
-use crate::step::{ForceContext, InterfaceForce};
+use crate::step::{ForceContext, InterfaceForce, Simulation};
 use tripsph_multiphase_tension::{Csf, CsfParams, CsfWorkspace, InterfaceFields, TensionError, TensionTable};
+use tripsph_neighbor_search::SearchError;
+use tripsph_operators::GradientCorrection;
 use tripsph_operators::Vec2;
 
 /// Phase-specific CSF surface tension as an interface force.
@@ -42,6 +44,26 @@ impl SurfaceTension {
     /// Colours, curvatures and force of the last step (at its r*), for output.
     pub fn fields(&self) -> &InterfaceFields {
         &self.fields
+    }
+
+    /// Colours, curvatures and force of `sim`'s current state, evaluated on copies of the model's
+    /// storage so the run itself is untouched: for the outputs before the first step, which has
+    /// not evaluated the force yet (every snapshot of a series then has the same arrays).
+    pub fn fields_now(&self, sim: &Simulation) -> Result<InterfaceFields, SearchError> {
+        let mut fields = InterfaceFields::default();
+        let mut workspace = CsfWorkspace::default();
+        sim.with_discretisation(|disc| {
+            let corr = GradientCorrection::new(disc);
+            self.csf.compute_with(
+                disc,
+                &corr,
+                &sim.state().phase,
+                sim.kernel().h(),
+                &mut fields,
+                &mut workspace,
+            );
+        })?;
+        Ok(fields)
     }
 }
 

@@ -109,6 +109,82 @@ impl Ctx<'_> {
     }
 }
 
+/// A number as a person writes it: plain between 1e-4 and 1e6, in exponent form outside.
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        format!("{:.4}", x).trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{x:.4e}")
+    }
+}
+
+impl Scene {
+    /// Refuses values that are finite but whose derived scales are not: a particle's mass ρΔx²,
+    /// 1/ρ, ν = μ/ρ, the Laplace pressure scale γ/Δx, the capillary time scale and the
+    /// hydrostatic pressure |g|ρL must each be a normal f64 (neither overflowing nor below
+    /// 2.2e-308), or the solver would meet inf, NaN or a singular matrix several steps later.
+    fn check_derived_scales(
+        &self,
+        dx: f64,
+        tensions: &TensionTable,
+        ctx: &Ctx<'_>,
+    ) -> Result<(), SceneError> {
+        let usable = |x: f64| x.is_finite() && (x == 0.0 || x.is_normal());
+        let hint = || {
+            Some("choose units in which densities, viscosities, tensions and gravity lie within about 1e-100 … 1e100".into())
+        };
+        let d = &self.domain;
+        let length = (d.max.0 - d.min.0).max(d.max.1 - d.min.1);
+        for p in &self.phases {
+            let (rho, mu) = (p.density, p.viscosity);
+            for (what, x, field) in [
+                ("the particle mass ρΔx²", rho * dx * dx, "density"),
+                ("1/ρ", 1.0 / rho, "density"),
+                ("the kinematic viscosity μ/ρ", mu / rho, "viscosity"),
+            ] {
+                if rho > 0.0 && !usable(x) {
+                    return Err(ctx.invalid(
+                        format!("phases[{}].{field}", p.name),
+                        format!(
+                            "ρ = {rho:e}, μ = {mu:e} give {what} = {x:e}, beyond what f64 arithmetic holds"
+                        ),
+                        hint(),
+                    ));
+                }
+            }
+            if let Some(g) = self.gravity {
+                let head = g.0.hypot(g.1) * rho * length;
+                if rho > 0.0 && !usable(head) {
+                    return Err(ctx.invalid(
+                        "gravity",
+                        format!("|g|ρL = {head:e} for phase `{}`, beyond what f64 arithmetic holds", p.name),
+                        hint(),
+                    ));
+                }
+            }
+        }
+        for (a, b, g) in tensions.active_pairs() {
+            let rho = 0.5 * (self.phases[a].density + self.phases[b].density);
+            let scale = (rho * dx.powi(3) / (2.0 * std::f64::consts::PI * g)).sqrt();
+            for (what, x) in [
+                ("the Laplace pressure scale γ/Δx", g / dx),
+                ("the tension force scale γ/Δx²", g / (dx * dx)),
+                ("the capillary time scale", scale),
+            ] {
+                if !usable(x) {
+                    let (na, nb) = (&self.phases[a].name, &self.phases[b].name);
+                    return Err(ctx.invalid(
+                        format!("tension.{na}.{nb}"),
+                        format!("γ = {g:e} gives {what} = {x:e}, beyond what f64 arithmetic holds"),
+                        hint(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Finds a field path (`phases[lens].density`, `regions[2].shape`, `end_time`) in the text by
 /// searching forward for each key in turn: good enough to point at the line in a hand-written
 /// scene; when a key is not written (a default), no span is given.
@@ -261,6 +337,26 @@ impl Scene {
             source.and_then(|s| Path::new(&s.file).parent().map(Path::to_path_buf)).unwrap_or_default();
         let mut warnings = Vec::new();
 
+        // Every number finite, whatever its field: NaN, inf, or a literal that overflows.
+        if let Some(bad) = super::finite::first_non_finite(self) {
+            let what =
+                if bad.value.is_nan() { "NaN".to_string() } else { format!("{} (infinite)", bad.value) };
+            let rule = match bad.component {
+                Some(k) => {
+                    format!("component {} of the tuple is {what}, not a number a scene can hold", k + 1)
+                }
+                None => format!("the value is {what}, not a number a scene can hold"),
+            };
+            return Err(ctx.invalid(
+                bad.field,
+                rule,
+                Some(
+                    "give a finite number (a literal beyond ±1.8e308, such as 1e400, reads as infinite)"
+                        .into(),
+                ),
+            ));
+        }
+
         // Domain and spacing.
         let d = &self.domain;
         if !(d.max.0 > d.min.0
@@ -348,6 +444,15 @@ impl Scene {
         let names: Vec<String> = self.phases.iter().map(|p| p.name.clone()).collect();
         for (k, p) in self.phases.iter().enumerate() {
             let field = |f: &str| format!("phases[{}].{f}", p.name);
+            if p.name.is_empty() || p.name.contains([',', '"', '\n', '\r']) {
+                return Err(ctx.invalid(
+                    format!("phases[{k}].name"),
+                    format!("the name `{}` is empty or holds a comma, quote or line break", p.name),
+                    Some(
+                        "phase names head CSV columns (`area_NAME`): use letters, digits, `_` or `-`".into(),
+                    ),
+                ));
+            }
             if names[..k].contains(&p.name) {
                 return Err(ctx.invalid(
                     format!("phases[{k}].name"),
@@ -417,8 +522,8 @@ impl Scene {
                 ctx.invalid(
                     "tension",
                     format!(
-                        "the triple γ({0},{1}) = {3}, γ({0},{2}) = {4}, γ({1},{2}) = {5} is ill-posed: γ^1γ^2 + γ^1γ^3 + γ^2γ^3 = {sum:.4} ≤ 0",
-                        names[0], names[1], names[2], g(0, 1), g(0, 2), g(1, 2)
+                        "the triple γ({0},{1}) = {3}, γ({0},{2}) = {4}, γ({1},{2}) = {5} is ill-posed: γ^1γ^2 + γ^1γ^3 + γ^2γ^3 = {6} ≤ 0",
+                        names[0], names[1], names[2], short(g(0, 1)), short(g(0, 2)), short(g(1, 2)), short(sum)
                     ),
                     Some("one tension exceeds the sum of the other two: lower it (total spreading has no stable three-phase solution in this model)".into()),
                 )
@@ -574,6 +679,18 @@ impl Scene {
         }
 
         // Velocity.
+        if let Some(VelocityProfile::OscillatingDrop { radius, mode, .. }) = &self.velocity {
+            if *mode < 2 {
+                return Err(ctx.invalid(
+                    "velocity.mode",
+                    format!("mode {mode} is not a shape oscillation (n = 0 changes the area, n = 1 moves the drop)"),
+                    Some("use mode 2 or higher (2 is the default)".into()),
+                ));
+            }
+            if !finite_positive(*radius) {
+                return Err(ctx.invalid("velocity.radius", format!("must be positive, got {radius}"), None));
+            }
+        }
         let velocity: Vec<Vec2> =
             positions.iter().map(|&x| initial_velocity(self.velocity.as_ref(), x)).collect();
         if !restoring && positions.is_empty() {
@@ -628,6 +745,7 @@ impl Scene {
             }
         }
 
+        self.check_derived_scales(dx, &tensions, &ctx)?;
         let physics = Physics {
             domain,
             phases: self
@@ -739,6 +857,22 @@ impl Scene {
                 return Err(ctx.invalid(field, format!("must be positive, got {v}"), None));
             }
         }
+        if let TimeStep::Fixed { dt } = self.solver.time_step {
+            let off_grid = |t: f64| ((t / dt).round() - t / dt).abs() > 1e-6;
+            for (field, t) in [
+                ("end_time", self.end_time),
+                ("output.every", output_every),
+                ("output.diagnostics_every", diagnostics_every),
+                ("output.checkpoint_every", checkpoint_every),
+            ] {
+                if off_grid(t) {
+                    let what = if field == "end_time" { "the run ends" } else { "each output lands" };
+                    warnings.push(format!(
+                        "{field} = {t} is not a whole number of the fixed Δt = {dt:e}: the step is kept, and {what} on the step nearest to its time (within Δt/2)"
+                    ));
+                }
+            }
+        }
         if !["phase", "pressure", "speed", "tension_force", "curvature"]
             .contains(&self.output.png_field.as_str())
         {
@@ -775,8 +909,26 @@ impl Scene {
                 }
             });
         }
+        let columns = crate::run::column_names(&diagnostics, &names);
+        if let Some(k) = (0..columns.len()).find(|&k| columns[..k].contains(&columns[k])) {
+            // The first diagnostic whose columns include the repeated name.
+            let repeated = &columns[k];
+            let at = (0..diagnostics.len())
+                .find(|&j| {
+                    crate::run::column_names(&diagnostics[..=j], &names)
+                        .iter()
+                        .filter(|c| *c == repeated)
+                        .count()
+                        > 1
+                })
+                .unwrap_or(0);
+            return Err(ctx.invalid(
+                format!("diagnostics[{at}]"),
+                format!("the diagnostics write the column `{repeated}` twice"),
+                Some("list each diagnostic once".into()),
+            ));
+        }
         if let Some(Until::Settled { diagnostic, tolerance, over }) = &self.until {
-            let columns = crate::run::column_names(&diagnostics, &names);
             if !columns.iter().any(|c| c == diagnostic) {
                 let hint = suggest(diagnostic, columns.iter().map(String::as_str));
                 return Err(ctx.invalid(

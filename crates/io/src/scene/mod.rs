@@ -23,6 +23,7 @@
 //! ```
 
 mod build;
+mod finite;
 mod parse;
 
 pub use build::{DiagnosticPlan, SceneSetup, Source};

@@ -97,6 +97,66 @@ fn offset(text: &str, line: usize, column: usize) -> usize {
     text.len()
 }
 
+/// The longest label an error draws under the text, in bytes.
+const LABEL_BYTES: usize = 80;
+
+/// The longest line shown around an error, in bytes; a longer one is clipped around the error.
+const LINE_BYTES: usize = 240;
+
+/// The largest char boundary at or below `k`.
+fn floor_char(text: &str, k: usize) -> usize {
+    let mut k = k.min(text.len());
+    while !text.is_char_boundary(k) {
+        k -= 1;
+    }
+    k
+}
+
+/// The smallest char boundary at or above `k`.
+fn ceil_char(text: &str, k: usize) -> usize {
+    let mut k = k.min(text.len());
+    while !text.is_char_boundary(k) {
+        k += 1;
+    }
+    k
+}
+
+/// The source a syntax error shows and its label's span in it: the whole text when the error's
+/// line is of ordinary length, else the error's line clipped to [`LINE_BYTES`] around it (the
+/// message still gives the file's own line and column), so that a malformed file of megabytes
+/// on one line is not printed whole.
+fn excerpt(file: &str, text: &str, start: usize, end: usize) -> (NamedSource<String>, miette::SourceSpan) {
+    let line_start = text[..start].rfind('\n').map_or(0, |k| k + 1);
+    let line_end = text[start..].find('\n').map_or(text.len(), |k| start + k);
+    if line_end - line_start <= LINE_BYTES && text.len() <= 1 << 20 {
+        return (NamedSource::new(file, text.to_string()), (start, end - start).into());
+    }
+    let from = floor_char(text, start.saturating_sub(LINE_BYTES / 2).max(line_start));
+    let to = ceil_char(text, (from + LINE_BYTES).min(line_end)).max(end.min(line_end));
+    let clipped = text[from..to].to_string();
+    (
+        NamedSource::new(format!("{file} (one line, clipped)"), clipped),
+        (start - from, end.min(to) - start).into(),
+    )
+}
+
+/// The parser's message with every `quoted` token of more than 60 bytes cut to its first 40.
+fn shorten_quotes(message: &str) -> String {
+    let mut out = String::new();
+    for (k, part) in message.split('`').enumerate() {
+        if k > 0 {
+            out.push('`');
+        }
+        if k % 2 == 1 && part.len() > 60 {
+            out.push_str(&part[..floor_char(part, 40)]);
+            out.push_str(&format!("… ({} bytes)", part.len()));
+        } else {
+            out.push_str(part);
+        }
+    }
+    out
+}
+
 /// Levenshtein distance, for suggestions.
 fn distance(a: &str, b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();
@@ -170,13 +230,21 @@ impl Scene {
             let start = offset(text, line, column).min(text.len());
             let end =
                 offset(text, e.span.end.line, e.span.end.col).clamp((start + 1).min(text.len()), text.len());
+            // The label stays on its line and within a screen's width; a huge token (a
+            // malformed file of megabytes) is quoted by its start, not in full.
+            let line_end = text[start..].find('\n').map_or(text.len(), |k| start + k);
+            let end =
+                end.min(line_end.max((start + 1).min(text.len()))).min(floor_char(text, start + LABEL_BYTES));
+            let end = end.max((start + 1).min(text.len()));
+            let end = ceil_char(text, end);
+            let (src, span) = excerpt(file, text, start, end);
             SceneError::Syntax {
                 file: file.to_string(),
                 line,
                 column,
-                message: e.code.to_string(),
-                src: NamedSource::new(file, text.to_string()),
-                span: (start, end - start).into(),
+                message: shorten_quotes(&e.code.to_string()),
+                src,
+                span,
                 label,
                 help,
             }
@@ -211,6 +279,13 @@ impl Scene {
         let (path, value) = argument.split_once('=').ok_or_else(|| {
             err("expected `path.to.field=value`".into(), Some("e.g. --set resolution=200".into()))
         })?;
+        // The scene travels through JSON below, which would unset a non-finite number silently.
+        if let Some(bad) = super::finite::first_non_finite(self) {
+            return Err(err(
+                format!("the scene's `{}` is not a finite number ({})", bad.field, bad.value),
+                Some("give a finite number in the scene file".into()),
+            ));
+        }
         let value_json = parse_value(value.trim()).map_err(|m| err(m, None))?;
         let mut tree = serde_json::to_value(self).map_err(|e| err(e.to_string(), None))?;
         let mut node = &mut tree;
@@ -273,6 +348,13 @@ fn prefix(keys: &[&str]) -> String {
 
 /// An override value: RON first (numbers, tuples, strings), a bare word as a name.
 fn parse_value(text: &str) -> Result<serde_json::Value, String> {
+    // JSON, which carries the value into the scene, has no NaN or infinity: it would turn them
+    // (and literals that overflow, such as 1e400) into "unset".
+    if let Ok(value) = options().from_str::<ron::Value>(text)
+        && super::finite::first_non_finite(&value).is_some()
+    {
+        return Err(format!("`{text}` is not a finite number; give one between ±1.8e308"));
+    }
     // RON's option syntax, as `tripsph check` and the manifests print it: `Some(x)` is x and
     // `None` unsets the field (no scene enum has variants spelt that way).
     if text == "None" {
