@@ -383,3 +383,53 @@ fn a_full_disk_leaves_a_manifest_that_says_the_run_failed() {
     let status = manifest["status"].as_str().unwrap();
     assert!(status.starts_with("failed: ") && status.contains("No space left"), "{status}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, .. ProptestConfig::default() })]
+
+    /// The same structure-aware damage to a state file that a later scene starts from
+    /// (`initial: run(...)`): the scene is refused or runs, and nothing panics.
+    #[test]
+    fn damaged_state_files_never_panic(which in any::<prop::sample::Index>(), how in 0usize..9) {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("run");
+        start(&dir, false).unwrap().run(&mut quiet()).unwrap();
+        let good: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("state.json")).unwrap()).unwrap();
+        let mut all = Vec::new();
+        paths(&good, &mut Vec::new(), &mut all);
+        let path = which.get(&all).clone();
+        let mut state = good.clone();
+        let v = at(&mut state, &path);
+        match how {
+            0 => { if let Some(a) = v.as_array_mut() { a.pop(); } else { *v = serde_json::Value::Null; } }
+            1 => { if let Some(a) = v.as_array_mut() { if let Some(x) = a.last().cloned() { a.push(x); } } else { *v = 1e300.into(); } }
+            2 => *v = (-1.0e300).into(),
+            3 => *v = 0.into(),
+            4 => *v = 1e-300.into(),
+            5 => *v = (-3).into(),
+            6 => *v = "x".into(),
+            7 => *v = serde_json::json!({}),
+            _ => *v = 4_000_000_000u64.into(),
+        }
+        std::fs::write(tmp.path().join("damaged.json"), serde_json::to_vec(&good).unwrap()).unwrap();
+        let text = LENS.replace(
+            "regions: [",
+            "initial: run(path: \"damaged.json\", keep: [\"lens\"]),\n    regions: [",
+        )
+        .replace("        (phase: \"lens\", shape: circle(centre: (0.5, 0.5), radius: 0.2)),\n", "");
+        let file = tmp.path().join("from-state.ron");
+        std::fs::write(&file, &text).unwrap();
+        let Ok(scene) = Scene::parse(&file.display().to_string(), &text) else { panic!("the scene itself parses") };
+        let source = Source { file: file.display().to_string(), text: text.clone() };
+        // The undamaged file is a valid start, so the damage is what the build meets.
+        scene.build(Some(&source)).expect("the undamaged state starts a scene");
+        std::fs::write(tmp.path().join("damaged.json"), serde_json::to_vec(&state).unwrap()).unwrap();
+        if let Ok(setup) = scene.build(Some(&source)) {
+            let out = tmp.path().join("next");
+            if let Ok(mut runner) = Runner::start(setup, "from-state.ron", &out, false, BuildInfo::default()) {
+                let _ = runner.run(&mut Quiet { stop_after: Some(3), steps: 0 });
+            }
+        }
+    }
+}
