@@ -203,10 +203,12 @@ pub(crate) fn remove_run_files(dir: &Path, files: &[String]) -> Result<()> {
             _ => {}
         }
     }
-    let png = dir.join(super::run::files::PNG);
-    if is_real_folder(&png) {
-        // Fails, as it should, when another tool's files are still in it.
-        let _ = std::fs::remove_dir(&png);
+    for sub in [super::run::files::PNG, super::run::files::PROBES] {
+        let folder = dir.join(sub);
+        if is_real_folder(&folder) {
+            // Fails, as it should, when another tool's files are still in it.
+            let _ = std::fs::remove_dir(&folder);
+        }
     }
     Ok(())
 }

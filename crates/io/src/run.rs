@@ -19,7 +19,7 @@ use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, StateFile, VtuSeries
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tripsph_operators::{GradientCorrection, Vec2, corrected_gradient, number_density};
+use tripsph_operators::{GradientCorrection, Vec2, corrected_gradient, number_density, shepard_at};
 use tripsph_projection::multiphase_tension::diagnostics as idiag;
 use tripsph_projection::multiphase_tension::theory::{LensTheory, laplace_jump};
 use tripsph_projection::{InterfaceForce, Simulation, StepError, StepTimings};
@@ -40,6 +40,8 @@ pub mod files {
     pub const SERIES: &str = "particles";
     /// Pictures.
     pub const PNG: &str = "png";
+    /// Probe samples, `probes/NAME.csv`.
+    pub const PROBES: &str = "probes";
     /// Locked by the one process that writes the folder; holds its process id.
     pub const LOCK: &str = "run.lock";
 }
@@ -173,6 +175,15 @@ struct Schedule {
     snapshots: Vec<PvdEntry>,
     diagnostics_rows: usize,
     wall_seconds: f64,
+    /// Time of the next probe sample (written since probes exist; older checkpoints have none).
+    #[serde(default)]
+    next_probe: f64,
+    /// Probe samples written so far (each probe's CSV has this many times its points in rows).
+    #[serde(default)]
+    probe_samples: usize,
+    /// Time of the last probe sample.
+    #[serde(default)]
+    last_probe: Option<f64>,
 }
 
 /// The checkpoint's `format` tag.
@@ -186,6 +197,7 @@ impl Schedule {
             ("next_diagnostics", self.next_diagnostics),
             ("next_checkpoint", self.next_checkpoint),
             ("wall_seconds", self.wall_seconds),
+            ("next_probe", self.next_probe),
         ];
         if let Some((name, t)) = times.iter().find(|(_, t)| !(t.is_finite() && *t >= 0.0)) {
             return Err(format!("`schedule.{name}` is {t}, not a time"));
@@ -297,6 +309,8 @@ pub struct Runner {
     columns: Vec<String>,
     /// `None` only for a read-only view (render).
     csv: Option<CsvWriter>,
+    /// One series per probe (none in a read-only view).
+    probes: Vec<CsvWriter>,
     rows: Vec<Vec<f64>>,
     series: Option<VtuSeries>,
     schedule: Schedule,
@@ -360,6 +374,18 @@ impl Runner {
         } else {
             None
         };
+        if !setup.probes.is_empty() {
+            folder::create_folder(&dir.join(files::PROBES))?;
+        }
+        let probes = setup
+            .probes
+            .iter()
+            .map(|p| {
+                let cols = probe_columns(p, &setup.phase_names);
+                let refs: Vec<&str> = cols.iter().map(String::as_str).collect();
+                CsvWriter::create(dir.join(probe_file(p)), &refs)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let schedule = Schedule {
             next_output: 0.0,
             next_diagnostics: 0.0,
@@ -369,6 +395,9 @@ impl Runner {
             snapshots: Vec::new(),
             diagnostics_rows: 0,
             wall_seconds: 0.0,
+            next_probe: 0.0,
+            probe_samples: 0,
+            last_probe: None,
         };
         let runner = Self {
             setup,
@@ -377,6 +406,7 @@ impl Runner {
             build,
             columns,
             csv: Some(csv),
+            probes,
             rows: Vec::new(),
             series,
             schedule,
@@ -430,6 +460,23 @@ impl Runner {
         } else {
             None
         };
+        if !setup.probes.is_empty() {
+            folder::create_folder(&dir.join(files::PROBES))?;
+        }
+        let mut probes = Vec::new();
+        for p in &setup.probes {
+            let cols = probe_columns(p, &setup.phase_names);
+            let refs: Vec<&str> = cols.iter().map(String::as_str).collect();
+            let keep = schedule.probe_samples * p.points.len();
+            let path = dir.join(probe_file(p));
+            // A probe added to the scene after the run started begins with the resume.
+            let writer = if path.exists() {
+                CsvWriter::resume(path, &refs, keep)?.0
+            } else {
+                CsvWriter::create(path, &refs)?
+            };
+            probes.push(writer);
+        }
         Ok(Self {
             setup,
             scene_file: source.file,
@@ -437,6 +484,7 @@ impl Runner {
             build,
             columns,
             csv: Some(csv),
+            probes,
             rows,
             series,
             schedule,
@@ -495,6 +543,14 @@ impl Runner {
                 self.record_diagnostics()?;
                 self.schedule.next_diagnostics = next_after(t, self.setup.diagnostics_every, slack);
                 settled = self.settled();
+            }
+            let last_probe = self.schedule.last_probe.unwrap_or(f64::NEG_INFINITY);
+            if !self.probes.is_empty()
+                && (t >= self.schedule.next_probe - slack
+                    || ((at_end || settled.is_some()) && last_probe < t - eps))
+            {
+                self.record_probes()?;
+                self.schedule.next_probe = next_after(t, self.setup.probes_every, slack);
             }
             // A settled run ends with its last state in the outputs, as at the end time.
             let last_snapshot = self.schedule.snapshots.last().map_or(f64::NEG_INFINITY, |e| e.time);
@@ -642,6 +698,7 @@ impl Runner {
         if self.series.is_some() {
             list.push(format!("{}.pvd", files::SERIES));
         }
+        list.extend(self.setup.probes.iter().map(probe_file));
         list.extend(self.schedule.snapshots.iter().map(|e| e.file.clone()));
         if self.setup.scene.output.png {
             let png = |name: String| format!("{}/{name}", files::PNG);
@@ -739,6 +796,47 @@ impl Runner {
         let bytes = serde_json::to_vec(&cp).map_err(|e| Error::Format(e.to_string()))?;
         crate::write_atomic(self.dir.join(files::CHECKPOINT), &bytes)?;
         self.write_manifest(status)
+    }
+
+    /// One sample of every probe, a row per point.
+    fn record_probes(&mut self) -> Result<(), RunError> {
+        let sim = &self.setup.simulation;
+        let s = sim.state();
+        let kernel = sim.kernel();
+        let domain = sim.physics().domain;
+        let n_phases = self.setup.phase_names.len();
+        let mut row = Vec::new();
+        for (plan, csv) in self.setup.probes.iter().zip(&mut self.probes) {
+            for (k, x) in plan.points.iter().enumerate() {
+                let near: Vec<(usize, f64)> = (0..s.n_fluid)
+                    .filter_map(|j| {
+                        let d = domain.displacement([x.x, x.y], [s.position[j].x, s.position[j].y]);
+                        let r = d[0].hypot(d[1]);
+                        (r < kernel.support_radius()).then_some((j, r))
+                    })
+                    .collect();
+                let v0 = &s.reference_volume;
+                let pressure = shepard_at(kernel, near.iter().map(|&(j, r)| (r, v0[j], s.pressure[j])));
+                let velocity = shepard_at(kernel, near.iter().map(|&(j, r)| (r, v0[j], s.velocity[j])));
+                row.clear();
+                row.push(s.time);
+                if let Some(along) = &plan.along {
+                    row.push(along[k]);
+                }
+                row.extend([x.x, x.y, pressure.unwrap_or(f64::NAN)]);
+                let v = velocity.unwrap_or(Vec2::new(f64::NAN, f64::NAN));
+                row.extend([v.x, v.y]);
+                for a in 0..n_phases {
+                    let indicator = |j: usize| if usize::from(s.phase[j]) == a { 1.0 } else { 0.0 };
+                    let fraction = shepard_at(kernel, near.iter().map(|&(j, r)| (r, v0[j], indicator(j))));
+                    row.push(fraction.unwrap_or(f64::NAN));
+                }
+                csv.write_row(&row)?;
+            }
+        }
+        self.schedule.probe_samples += 1;
+        self.schedule.last_probe = Some(s.time);
+        Ok(())
     }
 
     fn record_diagnostics(&mut self) -> Result<(), RunError> {
@@ -939,6 +1037,22 @@ pub fn output_costs(setup: &SceneSetup) -> Result<OutputCosts, Error> {
     }
     let _ = std::fs::remove_dir(&dir);
     timed
+}
+
+/// A probe's file, relative to the run folder.
+fn probe_file(p: &crate::scene::ProbePlan) -> String {
+    format!("{}/{}.csv", files::PROBES, p.name)
+}
+
+/// A probe's CSV columns: time, (s along a line,) x, y, pressure, u, v, a fraction per phase.
+fn probe_columns(p: &crate::scene::ProbePlan, phase_names: &[String]) -> Vec<String> {
+    let mut c = vec!["time".to_string()];
+    if p.along.is_some() {
+        c.push("s".into());
+    }
+    c.extend(["x", "y", "pressure", "u", "v"].map(String::from));
+    c.extend(phase_names.iter().map(|n| format!("fraction_{n}")));
+    c
 }
 
 /// The scene's fixed Δt, if it has one.
@@ -1340,6 +1454,7 @@ impl Runner {
             build: BuildInfo::default(),
             columns,
             csv: None,
+            probes: Vec::new(),
             rows,
             series: None,
             schedule,

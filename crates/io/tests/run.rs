@@ -360,3 +360,58 @@ fn the_last_state_is_in_the_outputs_when_the_end_is_off_the_output_grid() {
     let step = state["state"]["step"].as_u64().unwrap();
     assert!(dir.join("png").join(format!("particles_{step:08}.png")).exists(), "and its picture");
 }
+
+#[test]
+fn probes_sample_points_and_lines_and_resume_bit_identical() {
+    let text = LENS.replace(
+        "diagnostics: [",
+        "probes: [point(name: \"centre\", at: (0.5, 0.5)), line(name: \"axis\", from: (0.5, 0.1), to: (0.5, 0.9), points: 9)],\n    diagnostics: [",
+    );
+    let run = |dir: &Path, stop: Option<u64>| {
+        let scene = Scene::parse("lens.ron", &text).unwrap();
+        let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: text.clone() })).unwrap();
+        Runner::start(setup, "lens.ron", dir, false, BuildInfo::default())
+            .unwrap()
+            .run(&mut Quiet { stop_after: stop, steps: 0 })
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    run(&whole, None).unwrap();
+    let read = |d: &Path, f: &str| std::fs::read_to_string(d.join("probes").join(f)).unwrap();
+    let centre = read(&whole, "centre.csv");
+    let header: Vec<&str> = centre.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        header,
+        ["time", "x", "y", "pressure", "u", "v", "fraction_top", "fraction_bottom", "fraction_lens"]
+    );
+    let rows: Vec<Vec<f64>> =
+        centre.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    // Every diagnostics interval (0.004) from 0 to 0.06, the end included.
+    assert_eq!(rows.len(), 16, "{centre}");
+    for r in &rows {
+        assert!(r[3].is_finite() && r[4].is_finite() && r[5].is_finite(), "{r:?}");
+        let fractions: f64 = r[6..].iter().sum();
+        assert!((fractions - 1.0).abs() < 1e-12, "the fractions sum to one: {r:?}");
+        assert!(r[8] > 0.99, "the centre is inside the lens: {r:?}");
+    }
+    // The lens's Laplace pressure: the centre is above the far field.
+    let axis = read(&whole, "axis.csv");
+    let axis_rows: Vec<Vec<f64>> =
+        axis.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    assert_eq!(axis_rows.len(), 16 * 9);
+    let last = &axis_rows[axis_rows.len() - 9..];
+    assert!((last[8][1] - 0.8).abs() < 1e-12, "s runs along the line: {:?}", last[8]);
+    assert!(last[4][4] > last[0][4] + 0.5, "pressure inside the lens above the top layer's: {last:?}");
+
+    let cut = tmp.path().join("cut");
+    assert!(matches!(run(&cut, Some(13)), Err(RunError::Interrupted { .. })));
+    Runner::resume(&cut, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    for f in ["centre.csv", "axis.csv"] {
+        assert_eq!(read(&whole, f), read(&cut, f), "{f} after a resume");
+    }
+    let manifest = std::fs::read_to_string(whole.join("manifest.json")).unwrap();
+    assert!(manifest.contains("probes/axis.csv"), "the manifest lists the probes");
+}

@@ -66,6 +66,25 @@ pub fn interpolate<T: FieldValue>(disc: &Discretisation<'_>, field: &[T]) -> Vec
     })
 }
 
+/// Shepard interpolation at a point that is not a particle (a probe): Σ_j f_j W(r_j) V_j /
+/// Σ_j W(r_j) V_j over `samples` of (distance r_j from the point, volume V_j, value f_j), or
+/// `None` when no sample lies within the kernel's support (the point is in a void or a wall).
+pub fn shepard_at<T: FieldValue>(
+    kernel: &tripsph_sph_kernels::Kernel,
+    samples: impl IntoIterator<Item = (Real, Real, T)>,
+) -> Option<T> {
+    let support = kernel.support_radius();
+    let (mut acc, mut norm) = (T::zero(), 0.0);
+    for (r, v, f) in samples {
+        if r < support {
+            let vw = v * kernel.w(r);
+            acc = acc + f * vw;
+            norm += vw;
+        }
+    }
+    (norm > 0.0).then(|| acc * (1.0 / norm))
+}
+
 /// Shepard-normalised interpolation Σ_j f_j W_ij V_j / Σ_j W_ij V_j: exact for constants even
 /// where the kernel support is truncated (free surfaces, walls without ghosts).
 pub fn interpolate_shepard<T: FieldValue>(disc: &Discretisation<'_>, field: &[T]) -> Vec<T> {
@@ -87,4 +106,26 @@ pub fn interpolate_shepard_into<T: FieldValue>(disc: &Discretisation<'_>, field:
         }
         acc * (1.0 / norm)
     });
+}
+
+#[cfg(test)]
+mod probe_tests {
+    use super::*;
+    use tripsph_sph_kernels::{Kernel, KernelKind};
+
+    #[test]
+    fn shepard_at_a_point_is_exact_for_linear_fields_on_a_symmetric_stencil_and_none_in_a_void() {
+        let kernel = Kernel::new(KernelKind::QuinticSpline, 0.13).unwrap();
+        let f = |x: f64, y: f64| 2.0 + 3.0 * x - y;
+        let mut samples = Vec::new();
+        for i in -6..=6 {
+            for j in -6..=6 {
+                let (x, y) = (f64::from(i) * 0.1, f64::from(j) * 0.1);
+                samples.push((x.hypot(y), 0.01, f(x, y)));
+            }
+        }
+        let at = shepard_at(&kernel, samples.iter().copied()).unwrap();
+        assert!((at - f(0.0, 0.0)).abs() < 1e-12, "{at}");
+        assert_eq!(shepard_at(&kernel, [(1.0, 0.01, 5.0)]), None);
+    }
 }

@@ -44,8 +44,8 @@ pub mod math;
 mod pairs;
 
 pub use density::{
-    FieldValue, interpolate, interpolate_shepard, interpolate_shepard_into, number_density, volumes,
-    volumes_into,
+    FieldValue, interpolate, interpolate_shepard, interpolate_shepard_into, number_density, shepard_at,
+    volumes, volumes_into,
 };
 pub use gradient::{
     GradientCorrection, SINGULAR_DETERMINANT, corrected_divergence, corrected_gradient,

@@ -61,10 +61,26 @@ pub struct SceneSetup {
     pub checkpoint_every: f64,
     /// Diagnostics to record.
     pub diagnostics: Vec<DiagnosticPlan>,
+    /// Probes to sample, every `probes_every`.
+    pub probes: Vec<ProbePlan>,
+    /// Simulated time between probe samples.
+    pub probes_every: f64,
     /// Estimated memory of the run in bytes.
     pub memory_estimate: f64,
     /// Things worth saying that do not stop the run.
     pub warnings: Vec<String>,
+}
+
+/// A probe made ready: its file name and its points (one for a point probe), with each point's
+/// distance along a line probe.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProbePlan {
+    /// The name; the samples go to `probes/NAME.csv`.
+    pub name: String,
+    /// The points sampled.
+    pub points: Vec<Vec2>,
+    /// Distance of each point from the line's start; `None` for a point probe.
+    pub along: Option<Vec<f64>>,
 }
 
 /// Where a scene came from, for error spans and relative paths.
@@ -958,7 +974,17 @@ impl Scene {
                 ));
             }
         }
+        let probes_every = self.output.probes_every.unwrap_or(diagnostics_every);
+        if !finite_positive(probes_every) {
+            return Err(ctx.invalid(
+                "output.probes_every",
+                format!("must be positive, got {probes_every}"),
+                None,
+            ));
+        }
+        let probes = self.probe_plans(&ctx)?;
         let mut scene = self.clone();
+        scene.output.probes_every = Some(probes_every);
         scene.output.every = Some(output_every);
         scene.output.diagnostics_every = Some(diagnostics_every);
         scene.output.checkpoint_every = Some(checkpoint_every);
@@ -974,9 +1000,66 @@ impl Scene {
             diagnostics_every,
             checkpoint_every,
             diagnostics,
+            probes,
+            probes_every,
             memory_estimate,
             warnings,
         })
+    }
+
+    /// The probes' points, each probe checked: a plain, distinct name, points inside the box,
+    /// a line of 2 to 10 000 points.
+    fn probe_plans(&self, ctx: &Ctx<'_>) -> Result<Vec<ProbePlan>, SceneError> {
+        let d = &self.domain;
+        let inside = |p: (f64, f64)| p.0 >= d.min.0 && p.0 <= d.max.0 && p.1 >= d.min.1 && p.1 <= d.max.1;
+        let mut plans: Vec<ProbePlan> = Vec::new();
+        for (k, probe) in self.probes.iter().enumerate() {
+            let field = |f: &str| format!("probes[{k}].{f}");
+            let (name, ends) = match probe {
+                Probe::Point { name, at } => (name, vec![*at]),
+                Probe::Line { name, from, to, .. } => (name, vec![*from, *to]),
+            };
+            let plain =
+                !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !plain {
+                return Err(ctx.invalid(
+                    field("name"),
+                    format!("`{name}` cannot name a file"),
+                    Some("use letters, digits, `_` and `-`".into()),
+                ));
+            }
+            if plans.iter().any(|p| &p.name == name) {
+                return Err(ctx.invalid(field("name"), format!("the name `{name}` is used twice"), None));
+            }
+            if let Some(p) = ends.iter().find(|p| !inside(**p)) {
+                return Err(ctx.invalid(
+                    field(if matches!(probe, Probe::Point { .. }) { "at" } else { "from" }),
+                    format!("the point {p:?} is outside the box {:?}..{:?}", d.min, d.max),
+                    None,
+                ));
+            }
+            let plan = match probe {
+                Probe::Point { at, .. } => {
+                    ProbePlan { name: name.clone(), points: vec![Vec2::new(at.0, at.1)], along: None }
+                }
+                Probe::Line { from, to, points, .. } => {
+                    if !(2..=10_000).contains(points) {
+                        return Err(ctx.invalid(
+                            field("points"),
+                            format!("{points} points; give 2 to 10 000"),
+                            None,
+                        ));
+                    }
+                    let (a, b) = (Vec2::new(from.0, from.1), Vec2::new(to.0, to.1));
+                    let n = *points;
+                    let pts: Vec<Vec2> = (0..n).map(|i| a + (b - a) * (i as f64 / (n - 1) as f64)).collect();
+                    let along = pts.iter().map(|p| (p - a).norm()).collect();
+                    ProbePlan { name: name.clone(), points: pts, along: Some(along) }
+                }
+            };
+            plans.push(plan);
+        }
+        Ok(plans)
     }
 
     fn numerics(&self, dx: f64, ctx: &Ctx<'_>) -> Result<Numerics, SceneError> {

@@ -26,7 +26,7 @@ mod build;
 mod finite;
 mod parse;
 
-pub use build::{DiagnosticPlan, SceneSetup, Source};
+pub use build::{DiagnosticPlan, ProbePlan, SceneSetup, Source};
 pub use parse::{SceneError, suggest};
 
 use serde::{Deserialize, Serialize};
@@ -101,6 +101,10 @@ pub struct Scene {
     /// kinetic energy, max|v|, pressure iterations and residual). Default none.
     #[serde(default)]
     pub diagnostics: Vec<Diagnostic>,
+    /// Samples of pressure, velocity and phase fractions at points or along lines, each into
+    /// `probes/NAME.csv` every `output.probes_every`. Default none.
+    #[serde(default)]
+    pub probes: Vec<Probe>,
 }
 
 fn default_kernel() -> KernelKind {
@@ -566,6 +570,8 @@ pub struct OutputSpec {
     pub diagnostics_every: Option<f64>,
     /// Simulated time between checkpoints. Default: every snapshot.
     pub checkpoint_every: Option<f64>,
+    /// Simulated time between probe samples. Default: diagnostics_every.
+    pub probes_every: Option<f64>,
     /// VTU snapshots and the PVD collection. Default true.
     pub vtu: bool,
     /// PNG pictures of the particles and plots of the diagnostics. Default true.
@@ -583,12 +589,41 @@ impl Default for OutputSpec {
             every: None,
             diagnostics_every: None,
             checkpoint_every: None,
+            probes_every: None,
             vtu: true,
             png: true,
             png_field: "phase".into(),
             png_size: 800,
         }
     }
+}
+
+/// A probe: where the flow is sampled. Each sample is the Shepard interpolation
+/// Σ_j f_j W(x − x_j) V_j / Σ_j W V_j over the fluid particles within the kernel's support of the
+/// point (NaN where there is none), of the pressure, the velocity and each phase's fraction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Probe {
+    /// One point; `probes/NAME.csv` has a row per sample: time, x, y, pressure, u, v,
+    /// fraction_PHASE for each phase.
+    Point {
+        /// The file's name (letters, digits, `_`, `-`).
+        name: String,
+        /// Where.
+        at: (f64, f64),
+    },
+    /// `points` points evenly spaced from `from` to `to`, ends included; a row per point per
+    /// sample, with its distance `s` along the line after the time.
+    Line {
+        /// The file's name (letters, digits, `_`, `-`).
+        name: String,
+        /// First point.
+        from: (f64, f64),
+        /// Last point.
+        to: (f64, f64),
+        /// Number of points, 2 to 10 000.
+        points: usize,
+    },
 }
 
 /// Diagnostics a scene can ask for.
