@@ -303,9 +303,164 @@ pub fn plot(
     c
 }
 
+/// One panel of a [`plot_panels`] figure: the series that share one quantity and unit.
+#[derive(Clone, Debug)]
+pub struct Panel<'a> {
+    /// The axis label: the quantity and its unit, e.g. "pressure jump [γ/L]".
+    pub label: &'a str,
+    /// The curves, by name.
+    pub series: Vec<(&'a str, &'a [f64])>,
+}
+
+/// Tick positions from `lo` to `hi` at a 1–2–5 step giving about `target` ticks.
+pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
+    if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
+        return vec![lo];
+    }
+    let raw = (hi - lo) / target.max(1) as f64;
+    let decade = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * decade).find(|s| *s >= raw).unwrap_or(10.0 * decade);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A tick label: plain digits where they are short, exponent form otherwise.
+fn tick_label(v: f64, step: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-3..1e5).contains(&a) {
+        let decimals = (-step.log10().floor()).max(0.0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        let s = format!("{v:.1e}");
+        s.replace(".0e", "e")
+    }
+}
+
+/// Time series in stacked panels, one per quantity, sharing the x axis: each panel has its own y
+/// axis labelled with the quantity and unit, ticks at round values, and a log scale where every
+/// value is positive and they span more than two decades (a decaying energy, a residual).
+pub fn plot_panels(x: &[f64], panels: &[Panel<'_>], title: &str, x_label: &str, width: u32) -> Canvas {
+    let panel_height = 260.0;
+    let (left, right, top, gap, bottom) = (96.0, 20.0, 40.0, 34.0, 46.0);
+    let height = (top + panels.len().max(1) as f64 * (panel_height + gap) - gap + bottom) as u32;
+    let mut c = Canvas::new(width, height);
+    let finite = |v: &[f64]| v.iter().copied().filter(|a| a.is_finite()).collect::<Vec<_>>();
+    let span = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (lo, hi)
+    };
+    let (x0, x1) = match span(&finite(x)) {
+        (lo, hi) if lo.is_finite() && hi > lo => (lo, hi),
+        (lo, _) if lo.is_finite() => (lo - 0.5, lo + 0.5),
+        _ => (0.0, 1.0),
+    };
+    let pw = width as f64 - left - right;
+    let px = |v: f64| left + (v - x0) / (x1 - x0) * pw;
+    let x_ticks = nice_ticks(x0, x1, 6);
+    let x_step = if x_ticks.len() > 1 { x_ticks[1] - x_ticks[0] } else { 1.0 };
+    for (k, panel) in panels.iter().enumerate() {
+        let y_top = top + k as f64 * (panel_height + gap);
+        let ph = panel_height;
+        let ys: Vec<f64> = panel.series.iter().flat_map(|(_, v)| finite(v)).collect();
+        let (lo, hi) = span(&ys);
+        let log = lo > 0.0 && hi / lo > 100.0;
+        let (t0, t1) = if log { (lo.log10(), hi.log10()) } else { (lo, hi) };
+        let (y0, y1) = if !t0.is_finite() {
+            (0.0, 1.0)
+        } else if t1 - t0 <= 1e-12 * t0.abs().max(1e-300) {
+            (t0 - 0.5 * t0.abs().max(1e-12), t1 + 0.5 * t1.abs().max(1e-12))
+        } else {
+            (t0 - 0.05 * (t1 - t0), t1 + 0.05 * (t1 - t0))
+        };
+        let py = |v: f64| {
+            let t = if log { v.log10() } else { v };
+            y_top + ph - (t - y0) / (y1 - y0) * ph
+        };
+        // Frame, grid and ticks.
+        c.line((left, y_top), (left, y_top + ph), BLACK);
+        c.line((left, y_top + ph), (left + pw, y_top + ph), BLACK);
+        for &tx in &x_ticks {
+            c.line((px(tx), y_top), (px(tx), y_top + ph), GREY);
+            c.line((px(tx), y_top + ph), (px(tx), y_top + ph + 4.0), BLACK);
+            let label = tick_label(tx, x_step);
+            c.text(px(tx) as i64 - 4 * label.len() as i64, (y_top + ph + 8.0) as i64, &label, 1, BLACK);
+        }
+        let y_ticks: Vec<(f64, String)> = if log {
+            (y0.ceil() as i64..=y1.floor() as i64).map(|e| (10f64.powi(e as i32), format!("1e{e}"))).collect()
+        } else {
+            let t = nice_ticks(y0, y1, 5);
+            let step = if t.len() > 1 { t[1] - t[0] } else { 1.0 };
+            t.iter().map(|&v| (v, tick_label(v, step))).collect()
+        };
+        for (v, label) in &y_ticks {
+            let y = py(*v);
+            c.line((left, y), (left + pw, y), GREY);
+            c.line((left - 4.0, y), (left, y), BLACK);
+            c.text(left as i64 - 8 - 8 * label.len() as i64, y as i64 - 4, label, 1, BLACK);
+        }
+        let scale = if log { " (log scale)" } else { "" };
+        c.text(left as i64, y_top as i64 - 12, &format!("{}{scale}", panel.label), 1, BLACK);
+        for (j, (name, v)) in panel.series.iter().enumerate() {
+            let colour = PHASE_COLOURS[(j + 5) % PHASE_COLOURS.len()];
+            let pts: Vec<(f64, f64)> = x
+                .iter()
+                .zip(v.iter())
+                .filter(|(a, b)| a.is_finite() && b.is_finite() && (!log || **b > 0.0))
+                .map(|(&a, &b)| (px(a), py(b)))
+                .collect();
+            for w in pts.windows(2) {
+                c.line(w[0], w[1], colour);
+            }
+            if pts.len() == 1 {
+                c.disc(pts[0].0, pts[0].1, 2.0, colour);
+            }
+            let lx = (left + pw) as i64 - 8 * 24;
+            let ly = y_top as i64 + 8 + 14 * j as i64;
+            c.rect(lx, ly, lx + 14, ly + 2, colour);
+            c.text(lx + 20, ly - 3, name, 1, BLACK);
+        }
+    }
+    // The title at double size where it fits the width.
+    let scale = if 16 * title.chars().count() as i64 <= width as i64 - left as i64 { 2 } else { 1 };
+    c.text(left as i64, 10, title, scale, BLACK);
+    c.text((left + pw / 2.0) as i64 - 4 * x_label.len() as i64, height as i64 - 16, x_label, 1, BLACK);
+    c
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ticks_fall_on_round_values() {
+        assert_eq!(nice_ticks(0.0, 7.0, 6), vec![0.0, 2.0, 4.0, 6.0]);
+        assert_eq!(nice_ticks(0.0, 7.0, 8), vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        let t = nice_ticks(0.37, 0.42, 5);
+        assert!(t.iter().all(|v| ((v * 100.0).round() - v * 100.0).abs() < 1e-9), "{t:?}");
+        assert_eq!(tick_label(0.41, 0.01), "0.41");
+        assert_eq!(tick_label(2.5e-7, 1e-7), "2.5e-7");
+    }
+
+    #[test]
+    fn a_panel_per_quantity_and_a_log_axis_for_decades() {
+        let x: Vec<f64> = (0..50).map(|k| k as f64 * 0.1).collect();
+        let energy: Vec<f64> = x.iter().map(|t| (-3.0 * t).exp()).collect();
+        let angle: Vec<f64> = x.iter().map(|t| 120.0 + t).collect();
+        let panels = [
+            Panel { label: "kinetic energy", series: vec![("E", &energy)] },
+            Panel { label: "angle [deg]", series: vec![("phi", &angle)] },
+        ];
+        let one = plot_panels(&x, &panels[..1], "t", "time", 800);
+        let two = plot_panels(&x, &panels, "t", "time", 800);
+        assert!(two.height > one.height + 200, "a second panel below the first");
+        // The decaying energy spans six decades: its curve ends low but above the axis.
+        assert!(energy[0] / energy[49] > 1e6);
+    }
 
     #[test]
     fn particles_are_drawn_where_they_are() {

@@ -880,30 +880,71 @@ impl Runner {
             Some(self.rows.iter().map(|r| r[k]).collect())
         };
         let time = col("time").unwrap_or_default();
-        let groups: [(&str, &str, &[&str]); 5] = [
-            ("energy", "kinetic energy, max |v| and RMS |v|", &["kinetic_energy", "max_speed", "rms_speed"]),
-            ("lens_diameter", "lens transverse diameter (fig. 4)", &["lens_diameter", "lens_theory"]),
+        // One figure per file, one panel per quantity (and unit) in it.
+        type Figure<'a> = (&'a str, &'a str, &'a [(&'a str, &'a [&'a str])]);
+        let figures: [Figure<'_>; 5] = [
+            (
+                "energy",
+                "kinetic energy and speeds",
+                &[
+                    ("kinetic energy per unit depth", &["kinetic_energy"]),
+                    ("speed", &["max_speed", "rms_speed"]),
+                ],
+            ),
+            (
+                "lens_diameter",
+                "lens transverse diameter (fig. 4) and junction angles",
+                &[
+                    ("length", &["lens_diameter", "lens_theory"]),
+                    ("junction angle [deg]", &["phi_top", "phi_bottom", "phi_lens"]),
+                ],
+            ),
             (
                 "lens_pressure",
                 "pressure jumps across the lens caps and the flat interface",
+                &[(
+                    "pressure jump",
+                    &[
+                        "lens_jump_top",
+                        "lens_laplace_top",
+                        "lens_jump_bottom",
+                        "lens_laplace_bottom",
+                        "flat_jump",
+                    ],
+                )],
+            ),
+            ("drop", "drop pressure jump", &[("pressure jump", &["drop_pressure_jump", "drop_laplace"])]),
+            (
+                "pressure_solver",
+                "pressure Poisson solve",
                 &[
-                    "lens_jump_top",
-                    "lens_laplace_top",
-                    "lens_jump_bottom",
-                    "lens_laplace_bottom",
-                    "flat_jump",
+                    ("PPE iterations per step", &["pressure_iterations"]),
+                    ("PPE relative residual", &["pressure_residual"]),
                 ],
             ),
-            ("drop", "drop pressure jump", &["drop_pressure_jump", "drop_laplace"]),
-            ("pressure_solver", "PPE iterations", &["pressure_iterations"]),
         ];
-        for (file, title, names) in groups {
-            let data: Vec<(&str, Vec<f64>)> = names.iter().filter_map(|n| col(n).map(|v| (*n, v))).collect();
+        debug_assert!(figures.iter().map(|f| f.0).eq(folder::PLOTS));
+        for (file, title, panels) in figures {
+            type Curves<'a> = Vec<(&'a str, Vec<f64>)>;
+            let data: Vec<(&str, Curves<'_>)> = panels
+                .iter()
+                .map(|(label, names)| {
+                    (*label, names.iter().filter_map(|n| col(n).map(|v| (*n, v))).collect::<Vec<_>>())
+                })
+                .filter(|(_, series)| !series.is_empty())
+                .collect();
             if data.is_empty() {
                 continue;
             }
-            let series: Vec<(&str, &[f64])> = data.iter().map(|(n, v)| (*n, v.as_slice())).collect();
-            picture::plot(&time, &series, title, "time", 800, 500).write(dir.join(format!("{file}.png")))?;
+            let panels: Vec<picture::Panel<'_>> = data
+                .iter()
+                .map(|(label, series)| picture::Panel {
+                    label,
+                    series: series.iter().map(|(n, v)| (*n, v.as_slice())).collect(),
+                })
+                .collect();
+            picture::plot_panels(&time, &panels, title, "time", 800)
+                .write(dir.join(format!("{file}.png")))?;
         }
         Ok(())
     }
