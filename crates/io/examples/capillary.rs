@@ -447,21 +447,18 @@ fn figures(diamond_state: &Path, n: usize) {
     let same_times = ta[..len].iter().zip(&tb[..len]).all(|(x, y)| (x - y).abs() < 1e-9);
     assert!(same_times, "the two lens runs record diagnostics at different times");
     let out = dir.join("fig4_lens_diameter.png");
-    picture::plot(
-        &ta[..len],
-        &[
+    let panel = picture::Panel {
+        label: "transverse diameter",
+        series: vec![
             ("relaxed", &da[..len]),
             ("crude", &db[..len]),
             ("theory, relaxed A", &th[..len]),
             ("theory, crude A", &thb[..len]),
         ],
-        "lens transverse diameter (paper fig. 4)",
-        "time",
-        900,
-        520,
-    )
-    .write(&out)
-    .expect("figure written");
+    };
+    picture::plot_panels(&ta[..len], &[panel], "lens transverse diameter (paper fig. 4)", "time", 900)
+        .write(&out)
+        .expect("figure written");
     println!("  fig. 4 written to {}", out.display());
     for (case, label, set) in [
         ("lens-crude.ron", "fig3-crude", vec![]),

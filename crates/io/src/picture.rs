@@ -240,69 +240,6 @@ pub fn particles(
     c
 }
 
-/// A line plot of one or more series against x, with axes, ticks and a legend.
-pub fn plot(
-    x: &[f64],
-    series: &[(&str, &[f64])],
-    title: &str,
-    x_label: &str,
-    width: u32,
-    height: u32,
-) -> Canvas {
-    let mut c = Canvas::new(width, height);
-    let (left, right, top, bottom) = (80.0, 20.0, 40.0, 50.0);
-    let finite = |v: &[f64]| v.iter().copied().filter(|a| a.is_finite()).collect::<Vec<_>>();
-    let xs = finite(x);
-    let ys: Vec<f64> = series.iter().flat_map(|(_, v)| finite(v)).collect();
-    let range = |v: &[f64]| {
-        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if !lo.is_finite() {
-            (0.0, 1.0)
-        } else if hi - lo <= 1e-12 * lo.abs().max(1e-300) {
-            (lo - 0.5 * lo.abs().max(1e-12), hi + 0.5 * hi.abs().max(1e-12))
-        } else {
-            let pad = 0.05 * (hi - lo);
-            (lo - pad, hi + pad)
-        }
-    };
-    let (x0, x1) = range(&xs);
-    let (y0, y1) = range(&ys);
-    let (pw, ph) = (width as f64 - left - right, height as f64 - top - bottom);
-    let px = |v: f64| left + (v - x0) / (x1 - x0) * pw;
-    let py = |v: f64| top + ph - (v - y0) / (y1 - y0) * ph;
-    c.line((left, top), (left, top + ph), BLACK);
-    c.line((left, top + ph), (left + pw, top + ph), BLACK);
-    for k in 0..=4 {
-        let (tx, ty) = (x0 + (x1 - x0) * k as f64 / 4.0, y0 + (y1 - y0) * k as f64 / 4.0);
-        c.line((px(tx), top + ph), (px(tx), top + ph + 4.0), BLACK);
-        c.text(px(tx) as i64 - 20, (top + ph + 8.0) as i64, &format!("{tx:.3}"), 1, BLACK);
-        c.line((left - 4.0, py(ty)), (left, py(ty)), BLACK);
-        c.text(4, py(ty) as i64 - 4, &format!("{ty:.3e}"), 1, BLACK);
-    }
-    for (k, (name, v)) in series.iter().enumerate() {
-        let colour = PHASE_COLOURS[(k + 5) % PHASE_COLOURS.len()];
-        let pts: Vec<(f64, f64)> = x
-            .iter()
-            .zip(v.iter())
-            .filter(|(a, b)| a.is_finite() && b.is_finite())
-            .map(|(&a, &b)| (px(a), py(b)))
-            .collect();
-        for w in pts.windows(2) {
-            c.line(w[0], w[1], colour);
-        }
-        if pts.len() == 1 {
-            c.disc(pts[0].0, pts[0].1, 2.0, colour);
-        }
-        let ly = top as i64 + 6 + 14 * k as i64;
-        c.rect(left as i64 + 10, ly, left as i64 + 24, ly + 2, colour);
-        c.text(left as i64 + 30, ly - 3, name, 1, BLACK);
-    }
-    c.text(left as i64, 12, title, 2, BLACK);
-    c.text((left + pw / 2.0) as i64 - 4 * x_label.len() as i64, height as i64 - 16, x_label, 1, BLACK);
-    c
-}
-
 /// One panel of a [`plot_panels`] figure: the series that share one quantity and unit.
 #[derive(Clone, Debug)]
 pub struct Panel<'a> {
@@ -482,17 +419,14 @@ mod tests {
 
     #[test]
     fn plots_survive_degenerate_data() {
-        let c = plot(
-            &[0.0, 1.0],
-            &[("flat", &[1.0, 1.0][..]), ("nan", &[f64::NAN, 2.0][..])],
-            "x",
-            "t",
-            300,
-            200,
-        );
+        let series = vec![("flat", &[1.0, 1.0][..]), ("nan", &[f64::NAN, 2.0][..])];
+        let c = plot_panels(&[0.0, 1.0], &[Panel { label: "y", series }], "x", "t", 300);
         assert!(c.pixels.iter().any(|&p| p != WHITE));
-        let empty = plot(&[], &[], "empty", "t", 100, 80);
-        assert_eq!(empty.pixels.len(), 8000);
+        let empty = plot_panels(&[], &[Panel { label: "y", series: vec![] }], "empty", "t", 100);
+        assert_eq!(empty.pixels.len(), (empty.width * empty.height) as usize);
+        let log = vec![("zero and positive", &[0.0, 1e-9, 1.0][..])];
+        let c = plot_panels(&[0.0, 1.0, 2.0], &[Panel { label: "y", series: log }], "x", "t", 300);
+        assert!(c.pixels.iter().any(|&p| p != WHITE));
     }
 
     #[test]

@@ -309,6 +309,32 @@ fn at<'a>(v: &'a mut serde_json::Value, path: &[String]) -> &'a mut serde_json::
     })
 }
 
+/// One kind of damage, by number: an array cut or grown, a number made huge, negative, zero or
+/// tiny, a value replaced by null, a string, an object or a large integer.
+fn damage(v: &mut serde_json::Value, how: usize) {
+    match how {
+        0 => match v.as_array_mut() {
+            Some(a) => drop(a.pop()),
+            None => *v = serde_json::Value::Null,
+        },
+        1 => match v.as_array_mut() {
+            Some(a) => {
+                if let Some(x) = a.last().cloned() {
+                    a.push(x);
+                }
+            }
+            None => *v = 1e300.into(),
+        },
+        2 => *v = (-1.0e300).into(),
+        3 => *v = 0.into(),
+        4 => *v = 1e-300.into(),
+        5 => *v = (-3).into(),
+        6 => *v = "x".into(),
+        7 => *v = serde_json::json!({}),
+        _ => *v = 4_000_000_000u64.into(),
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
 
@@ -325,17 +351,7 @@ proptest! {
         let path = which.get(&all).clone();
         let mut cp = good.clone();
         let v = at(&mut cp, &path);
-        match how {
-            0 => { if let Some(a) = v.as_array_mut() { a.pop(); } else { *v = serde_json::Value::Null; } }
-            1 => { if let Some(a) = v.as_array_mut() { if let Some(x) = a.last().cloned() { a.push(x); } } else { *v = 1e300.into(); } }
-            2 => *v = (-1.0e300).into(),
-            3 => *v = 0.into(),
-            4 => *v = 1e-300.into(),
-            5 => *v = (-3).into(),
-            6 => *v = "x".into(),
-            7 => *v = serde_json::json!({}),
-            _ => *v = 4_000_000_000u64.into(),
-        }
+        damage(v, how);
         std::fs::write(dir.join("checkpoint.json"), serde_json::to_vec(&cp).unwrap()).unwrap();
         if let Ok(mut runner) = Runner::resume(&dir, BuildInfo::default()) {
             let _ = runner.run(&mut quiet());
@@ -401,17 +417,7 @@ proptest! {
         let path = which.get(&all).clone();
         let mut state = good.clone();
         let v = at(&mut state, &path);
-        match how {
-            0 => { if let Some(a) = v.as_array_mut() { a.pop(); } else { *v = serde_json::Value::Null; } }
-            1 => { if let Some(a) = v.as_array_mut() { if let Some(x) = a.last().cloned() { a.push(x); } } else { *v = 1e300.into(); } }
-            2 => *v = (-1.0e300).into(),
-            3 => *v = 0.into(),
-            4 => *v = 1e-300.into(),
-            5 => *v = (-3).into(),
-            6 => *v = "x".into(),
-            7 => *v = serde_json::json!({}),
-            _ => *v = 4_000_000_000u64.into(),
-        }
+        damage(v, how);
         std::fs::write(tmp.path().join("damaged.json"), serde_json::to_vec(&good).unwrap()).unwrap();
         let text = LENS.replace(
             "regions: [",
