@@ -3,42 +3,22 @@
 //! bit-identical to an uninterrupted one, an existing run not overwritten without `force`, and
 //! one writer per folder (a lock) beside read-only views.
 
+mod common;
+
+use common::Quiet;
 use std::path::Path;
-use tripsph_io::run::{BuildInfo, Observer, Progress, RunError, Runner};
+use tripsph_io::run::{BuildInfo, RunError, Runner};
 use tripsph_io::scene::{Scene, Source};
 use vtkio::model::{Attribute, DataSet, Piece};
 
-const LENS: &str = r#"(
-    domain: (max: (1.0, 1.0)),
-    resolution: 24,
-    phases: [(name: "top"), (name: "bottom"), (name: "lens")],
-    tension: {"top": {"bottom": 1.0, "lens": 1.0}, "bottom": {"lens": 1.0}},
-    regions: [
-        (phase: "bottom", shape: half_plane(point: (0.0, 0.5), normal: (0.0, -1.0))),
-        (phase: "lens", shape: circle(centre: (0.5, 0.5), radius: 0.2)),
-    ],
-    end_time: 0.06,
-    output: (every: 0.02, checkpoint_every: 0.01),
-    diagnostics: [lens(top: "top", bottom: "bottom", lens: "lens"), phase_areas],
-)"#;
-
-struct Quiet {
-    stop_after: Option<u64>,
-    steps: u64,
-}
-
-impl Observer for Quiet {
-    fn progress(&mut self, _: &Progress) {
-        self.steps += 1;
-    }
-    fn stop_requested(&self) -> bool {
-        self.stop_after.is_some_and(|k| self.steps >= k)
-    }
+/// The lens these tests run.
+fn lens_text() -> String {
+    common::lens(24, 0.06, 0.02, 0.01)
 }
 
 fn start(dir: &Path, force: bool) -> Result<Runner, RunError> {
-    let scene = Scene::parse("lens.ron", LENS).unwrap();
-    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: LENS.into() })).unwrap();
+    let scene = Scene::parse("lens.ron", &lens_text()).unwrap();
+    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: lens_text() })).unwrap();
     Runner::start(setup, "lens.ron", dir, force, BuildInfo::default())
 }
 
@@ -56,11 +36,12 @@ fn a_run_leaves_a_folder_of_valid_results() {
     let times: Vec<&str> = pvd.split("timestep=\"").skip(1).map(|s| s.split('"').next().unwrap()).collect();
     assert_eq!(times, ["0.0", "0.02", "0.04", "0.06"], "times without float noise: {pvd}");
     // Every snapshot has the same arrays, the first (before any step) included.
-    let arrays = |file: &str| -> Vec<String> {
+    // The point arrays' names and the number of points of a snapshot.
+    let arrays = |file: &str| -> (Vec<String>, usize) {
         let vtk = vtkio::Vtk::import(dir.join(file)).unwrap();
         let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else { panic!("not an unstructured grid") };
         let Piece::Inline(piece) = &pieces[0] else { panic!("not inline") };
-        piece
+        let names = piece
             .data
             .point
             .iter()
@@ -68,34 +49,22 @@ fn a_run_leaves_a_folder_of_valid_results() {
                 Attribute::DataArray(d) => Some(d.name.clone()),
                 _ => None,
             })
-            .collect()
+            .collect();
+        (names, piece.num_points())
     };
-    let first = arrays(files[0]);
+    let first = arrays(files[0]).0;
     for f in &files[1..] {
-        assert_eq!(arrays(f), first, "{f} has other arrays than {}", files[0]);
+        assert_eq!(arrays(f).0, first, "{f} has other arrays than {}", files[0]);
     }
     for want in ["tension_force", "colour_lens", "curvature", "density", "mass"] {
         assert!(first.iter().any(|n| n == want), "{want} missing at t = 0: {first:?}");
     }
-    let last = dir.join(files[3]);
-    let vtk = vtkio::Vtk::import(&last).unwrap();
-    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else { panic!("not an unstructured grid") };
-    let Piece::Inline(piece) = &pieces[0] else { panic!("not inline") };
-    let names: Vec<String> = piece
-        .data
-        .point
-        .iter()
-        .filter_map(|a| match a {
-            Attribute::DataArray(d) => Some(d.name.clone()),
-            _ => None,
-        })
-        .collect();
+    let (names, n_points) = arrays(files[3]);
     for want in
         ["velocity", "pressure", "phase", "number_density", "tension_force", "curvature", "colour_lens"]
     {
         assert!(names.iter().any(|n| n == want), "field {want} missing from {names:?}");
     }
-    let n_points = piece.num_points();
     let state: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("state.json")).unwrap()).unwrap();
     assert_eq!(n_points, state["state"]["position"].as_array().unwrap().len());
@@ -160,7 +129,7 @@ fn a_finished_run_continues_to_a_later_end_bit_identical() {
     let tmp = tempfile::tempdir().unwrap();
     let long = tmp.path().join("long");
     let short = tmp.path().join("short");
-    let scene = Scene::parse("lens.ron", LENS).unwrap().set("end_time=0.08").unwrap();
+    let scene = Scene::parse("lens.ron", &lens_text()).unwrap().set("end_time=0.08").unwrap();
     let text = scene.to_ron();
     let setup = scene.build(Some(&Source { file: "lens.ron".into(), text })).unwrap();
     // The same output grid as the short run (its default would follow the end time).
@@ -186,7 +155,8 @@ fn a_finished_run_continues_to_a_later_end_bit_identical() {
 #[test]
 fn the_summary_says_when_a_figure_is_still_moving() {
     let tmp = tempfile::tempdir().unwrap();
-    let scene = Scene::parse("lens.ron", LENS).unwrap().set("output.diagnostics_every=0.001").unwrap();
+    let scene =
+        Scene::parse("lens.ron", &lens_text()).unwrap().set("output.diagnostics_every=0.001").unwrap();
     let text = scene.to_ron();
     let setup = scene.build(Some(&Source { file: "lens.ron".into(), text })).unwrap();
     let summary = Runner::start(setup, "lens.ron", &tmp.path().join("lens"), false, BuildInfo::default())
@@ -343,7 +313,7 @@ fn an_end_condition_on_a_column_the_scene_does_not_record_is_refused() {
 fn the_last_state_is_in_the_outputs_when_the_end_is_off_the_output_grid() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("lens");
-    let text = LENS.replace("end_time: 0.06,", "end_time: 0.05,");
+    let text = lens_text().replace("end_time: 0.06,", "end_time: 0.05,");
     let scene = Scene::parse("lens.ron", &text).unwrap();
     let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: text.clone() })).unwrap();
     Runner::start(setup, "lens.ron", &dir, false, BuildInfo::default())
@@ -363,7 +333,7 @@ fn the_last_state_is_in_the_outputs_when_the_end_is_off_the_output_grid() {
 
 #[test]
 fn probes_sample_points_and_lines_and_resume_bit_identical() {
-    let text = LENS.replace(
+    let text = lens_text().replace(
         "diagnostics: [",
         "probes: [point(name: \"centre\", at: (0.5, 0.5)), line(name: \"axis\", from: (0.5, 0.1), to: (0.5, 0.9), points: 9)],\n    diagnostics: [",
     );

@@ -5,46 +5,26 @@
 //! refused with the field named, never a panic (a structure-aware fuzzer included).
 
 use proptest::prelude::*;
+mod common;
+
+use common::Quiet;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Barrier};
-use tripsph_io::run::{BuildInfo, Observer, Progress, RunError, Runner};
+use tripsph_io::run::{BuildInfo, RunError, Runner};
 use tripsph_io::scene::{Scene, Source};
-
-const LENS: &str = r#"(
-    domain: (max: (1.0, 1.0)),
-    resolution: 16,
-    phases: [(name: "top"), (name: "bottom"), (name: "lens")],
-    tension: {"top": {"bottom": 1.0, "lens": 1.0}, "bottom": {"lens": 1.0}},
-    regions: [
-        (phase: "bottom", shape: half_plane(point: (0.0, 0.5), normal: (0.0, -1.0))),
-        (phase: "lens", shape: circle(centre: (0.5, 0.5), radius: 0.2)),
-    ],
-    end_time: 0.02,
-    output: (every: 0.01, checkpoint_every: 0.005),
-    diagnostics: [lens(top: "top", bottom: "bottom", lens: "lens"), phase_areas],
-)"#;
-
-struct Quiet {
-    stop_after: Option<u64>,
-    steps: u64,
-}
-
-impl Observer for Quiet {
-    fn progress(&mut self, _: &Progress) {
-        self.steps += 1;
-    }
-    fn stop_requested(&self) -> bool {
-        self.stop_after.is_some_and(|k| self.steps >= k)
-    }
-}
 
 fn quiet() -> Quiet {
     Quiet { stop_after: None, steps: 0 }
 }
 
+/// The lens these tests run.
+fn lens_text() -> String {
+    common::lens(16, 0.02, 0.01, 0.005)
+}
+
 fn start(dir: &Path, force: bool) -> Result<Runner, RunError> {
-    let scene = Scene::parse("lens.ron", LENS).unwrap();
-    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: LENS.into() })).unwrap();
+    let scene = Scene::parse("lens.ron", &lens_text()).unwrap();
+    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: lens_text() })).unwrap();
     Runner::start(setup, "lens.ron", dir, force, BuildInfo::default())
 }
 
@@ -387,7 +367,8 @@ fn a_full_disk_leaves_a_manifest_that_says_the_run_failed() {
     let _guard = Unmount(mnt.clone());
     let dir = mnt.join("run");
     // Long enough to fill 400 kB with snapshots.
-    let scene_text = LENS.replace("end_time: 0.02", "end_time: 1.0").replace("every: 0.01", "every: 0.002");
+    let scene_text =
+        lens_text().replace("end_time: 0.02", "end_time: 1.0").replace("every: 0.01", "every: 0.002");
     let scene = Scene::parse("lens.ron", &scene_text).unwrap();
     let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: scene_text.clone() })).unwrap();
     let err = Runner::start(setup, "lens.ron", &dir, false, BuildInfo::default())
@@ -419,7 +400,7 @@ proptest! {
         let v = at(&mut state, &path);
         damage(v, how);
         std::fs::write(tmp.path().join("damaged.json"), serde_json::to_vec(&good).unwrap()).unwrap();
-        let text = LENS.replace(
+        let text = lens_text().replace(
             "regions: [",
             "initial: run(path: \"damaged.json\", keep: [\"lens\"]),\n    regions: [",
         )

@@ -1,0 +1,40 @@
+//! What the run tests share: the lens scene they run and an observer that can ask for a stop.
+
+use tripsph_io::run::{Observer, Progress};
+
+/// The paper's lens at `resolution`² to `end`, snapshots every `every`, checkpoints every
+/// `checkpoint`.
+pub fn lens(resolution: u32, end: f64, every: f64, checkpoint: f64) -> String {
+    format!(
+        r#"(
+    domain: (max: (1.0, 1.0)),
+    resolution: {resolution},
+    phases: [(name: "top"), (name: "bottom"), (name: "lens")],
+    tension: {{"top": {{"bottom": 1.0, "lens": 1.0}}, "bottom": {{"lens": 1.0}}}},
+    regions: [
+        (phase: "bottom", shape: half_plane(point: (0.0, 0.5), normal: (0.0, -1.0))),
+        (phase: "lens", shape: circle(centre: (0.5, 0.5), radius: 0.2)),
+    ],
+    end_time: {end},
+    output: (every: {every}, checkpoint_every: {checkpoint}),
+    diagnostics: [lens(top: "top", bottom: "bottom", lens: "lens"), phase_areas],
+)"#
+    )
+}
+
+/// Counts steps and asks for a stop after `stop_after` of them.
+pub struct Quiet {
+    /// Steps after which a stop is requested.
+    pub stop_after: Option<u64>,
+    /// Steps seen.
+    pub steps: u64,
+}
+
+impl Observer for Quiet {
+    fn progress(&mut self, _: &Progress) {
+        self.steps += 1;
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop_after.is_some_and(|k| self.steps >= k)
+    }
+}
