@@ -305,6 +305,7 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
         println!(
             "{}",
             serde_json::json!({"dir": dir, "steps": summary.steps, "wall_seconds": summary.wall_seconds, "last": last, "comparisons": comparisons,
+                "largest_void": summary.largest_void.map(|(r, t)| serde_json::json!({"radius_dx": r, "time": t})),
                 "settled": summary.settled.as_ref().map(|s| serde_json::json!({"diagnostic": s.diagnostic, "time": s.time, "change": s.change}))})
         );
         return;
@@ -324,6 +325,15 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
             s.over,
             s.tolerance * 100.0,
             s.time
+        );
+    }
+    if let Some((void, time)) = summary.largest_void
+        && void > tripsph_io::run::MAX_VOID_WARNING
+    {
+        println!(
+            "  warning: a hole of {void:.2} Δx opened in the fluid (t = {time:.4}; a lattice has 0.71, the limit is {}): \
+             the particles have left a gap there, see max_void in diagnostics.csv",
+            tripsph_io::run::MAX_VOID_WARNING
         );
     }
     for c in &summary.comparisons {

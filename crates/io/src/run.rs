@@ -19,6 +19,7 @@ use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, StateFile, VtuSeries
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tripsph_neighbor_search::largest_void;
 use tripsph_operators::{GradientCorrection, Vec2, corrected_gradient, number_density, shepard_at};
 use tripsph_projection::multiphase_tension::diagnostics as idiag;
 use tripsph_projection::multiphase_tension::theory::{LensTheory, laplace_jump};
@@ -260,6 +261,9 @@ pub struct Summary {
     pub comparisons: Vec<Comparison>,
     /// Set when the scene's end condition stopped the run before its end time.
     pub settled: Option<Settled>,
+    /// The largest hole over the run's rows, in spacings, and when it was seen (the
+    /// `max_void` column); above [`MAX_VOID_WARNING`] the run has left the fluid with a gap.
+    pub largest_void: Option<(f64, f64)>,
 }
 
 /// How a run's `until: settled(...)` condition was met.
@@ -648,6 +652,14 @@ impl Runner {
                 });
             }
         }
+        let void = self.columns.iter().position(|c| c == "max_void");
+        let largest_void = void.and_then(|k| {
+            self.rows
+                .iter()
+                .filter(|r| r[k].is_finite())
+                .map(|r| (r[k], r[0]))
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+        });
         Summary {
             columns: self.columns.clone(),
             last,
@@ -655,6 +667,7 @@ impl Runner {
             wall_seconds: wall,
             comparisons,
             settled: None,
+            largest_void,
         }
     }
 
@@ -1080,6 +1093,12 @@ pub fn output_costs(setup: &SceneSetup) -> Result<OutputCosts, Error> {
     timed
 }
 
+/// Holes beyond this many spacings are reported as this many (the search stays local).
+const MAX_VOID_CAP: f64 = 4.0;
+
+/// A hole in the fluid larger than this many spacings is warned about at the end of a run.
+pub const MAX_VOID_WARNING: f64 = 1.0;
+
 /// A probe's file, relative to the run folder.
 fn probe_file(p: &crate::scene::ProbePlan) -> String {
     format!("{}/{}.csv", files::PROBES, p.name)
@@ -1123,6 +1142,7 @@ pub(crate) fn column_names(diagnostics: &[DiagnosticPlan], phase_names: &[String
         "rms_speed",
         "pressure_iterations",
         "pressure_residual",
+        "max_void",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -1194,6 +1214,8 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
         pressure.1,
     ];
     let dx = sim.numerics().dx;
+    // The largest hole in the fluid, in spacings (walls bound it; a lattice has 0.71).
+    row.push(largest_void(&s.position, &sim.physics().domain, dx, MAX_VOID_CAP * dx) / dx);
     let h = sim.kernel().h();
     let n_phases = setup.phase_names.len();
     // Interface points sit on the smoothed colour's ½ contour, inside a curved interface by this

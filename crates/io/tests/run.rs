@@ -77,6 +77,10 @@ fn a_run_leaves_a_folder_of_valid_results() {
         assert!(header.contains(&want), "{want} not in {header:?}");
     }
     assert!(csv.lines().count() >= 7, "diagnostics every 0.004 by default");
+    // A fresh lattice has no hole larger than its own cells (0.71 Δx for a square one).
+    let k = header.iter().position(|c| *c == "max_void").expect("a max_void column");
+    let first: f64 = csv.lines().nth(1).unwrap().split(',').nth(k).unwrap().parse().unwrap();
+    assert!((0.5..=0.75).contains(&first), "max_void at t = 0: {first}");
     for png in ["particles_00000000.png", "energy.png", "lens_diameter.png"] {
         let bytes = std::fs::read(dir.join("png").join(png)).unwrap_or_else(|e| panic!("{png}: {e}"));
         assert_eq!(&bytes[1..4], b"PNG");

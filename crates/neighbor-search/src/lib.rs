@@ -27,6 +27,7 @@
 //! - `search`: the reusable [`NeighborSearch`] builder and the parallel row gathering;
 //! - `brute`: the O(N²) reference;
 //! - `order`: [`spatial_order`], [`permute`] and [`invert_permutation`] for cache locality;
+//! - `voids`: [`largest_void`], the radius of the largest hole in a point set;
 //! - `list`, `error`: the result and error types.
 //!
 //! Results never depend on the number of rayon threads: each row is computed by one task from
@@ -47,6 +48,7 @@ mod list;
 mod order;
 mod search;
 mod strips;
+mod voids;
 
 pub use brute::brute_force;
 pub use domain::Domain;
@@ -56,6 +58,7 @@ pub use order::{
     OrderScratch, Ordering, invert_permutation, permute, permute_in_place, spatial_order, spatial_order_into,
 };
 pub use search::{NeighborSearch, neighbor_list};
+pub use voids::largest_void;
 
 /// Most points a search accepts: neighbour indices and per-cell counts are stored as `u32`.
 pub(crate) const MAX_POINTS: usize = u32::MAX as usize;
