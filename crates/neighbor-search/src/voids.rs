@@ -18,14 +18,17 @@ pub fn largest_void<P: Copy + Into<[f64; 2]>>(points: &[P], domain: &Domain, spa
         return cap.max(0.0);
     }
     let (min, max) = (domain.min, domain.max);
-    let cell = cap.max(spacing);
-    // Cells over the box and a margin of one cell for the points outside it.
-    let nx = (((max[0] - min[0]) / cell).ceil() as usize + 2).max(1);
-    let ny = (((max[1] - min[1]) / cell).ceil() as usize + 2).max(1);
+    // Cells of one spacing; the nearest point is searched ring by ring, so a sample looks at
+    // about nine cells, and at more only inside a hole.
+    let cell = spacing;
+    let rings = (cap / cell).ceil() as i64 + 1;
+    let nx = (((max[0] - min[0]) / cell).ceil() as usize + 2 * rings as usize).max(1);
+    let ny = (((max[1] - min[1]) / cell).ceil() as usize + 2 * rings as usize).max(1);
+    let margin = rings as f64;
     let cell_of = |p: [f64; 2]| -> Option<(usize, usize)> {
         let p = domain.wrap(p);
-        let i = ((p[0] - min[0]) / cell).floor() + 1.0;
-        let j = ((p[1] - min[1]) / cell).floor() + 1.0;
+        let i = ((p[0] - min[0]) / cell).floor() + margin;
+        let j = ((p[1] - min[1]) / cell).floor() + margin;
         (i >= 0.0 && j >= 0.0 && (i as usize) < nx && (j as usize) < ny).then_some((i as usize, j as usize))
     };
     let mut count = vec![0usize; nx * ny + 1];
@@ -47,29 +50,39 @@ pub fn largest_void<P: Copy + Into<[f64; 2]>>(points: &[P], domain: &Domain, spa
         }
     }
     let periodic = domain.periodic;
+    // The cells of the box proper along each axis, for wrapping periodic neighbours.
+    let inner = [nx as i64 - 2 * rings, ny as i64 - 2 * rings];
+    let wrapped = |c: i64, n: usize, axis: usize| -> Option<usize> {
+        if periodic[axis] && (c < rings || c >= rings + inner[axis]) {
+            Some(((c - rings).rem_euclid(inner[axis]) + rings) as usize)
+        } else {
+            (c >= 0 && c < n as i64).then_some(c as usize)
+        }
+    };
     // Squared distance from x to its nearest point, at most cap².
     let nearest2 = |x: [f64; 2]| -> f64 {
         let Some((ci, cj)) = cell_of(x) else { return 0.0 };
         let mut best = cap * cap;
-        for dj in -1i64..=1 {
-            for di in -1i64..=1 {
-                let wrapped = |c: i64, n: usize, axis: usize| -> Option<usize> {
-                    let inner = n as i64 - 2;
-                    if periodic[axis] && (c < 1 || c > inner) {
-                        Some(((c - 1).rem_euclid(inner) + 1) as usize)
-                    } else {
-                        (c >= 0 && c < n as i64).then_some(c as usize)
+        for r in 0..=rings {
+            for dj in -r..=r {
+                for di in -r..=r {
+                    if di.abs().max(dj.abs()) != r {
+                        continue;
                     }
-                };
-                let (Some(i), Some(j)) = (wrapped(ci as i64 + di, nx, 0), wrapped(cj as i64 + dj, ny, 1))
-                else {
-                    continue;
-                };
-                let k = j * nx + i;
-                for q in &sorted[count[k]..count[k + 1]] {
-                    let d = domain.displacement(x, *q);
-                    best = best.min(d[0] * d[0] + d[1] * d[1]);
+                    let (Some(i), Some(j)) = (wrapped(ci as i64 + di, nx, 0), wrapped(cj as i64 + dj, ny, 1))
+                    else {
+                        continue;
+                    };
+                    let k = j * nx + i;
+                    for q in &sorted[count[k]..count[k + 1]] {
+                        let d = domain.displacement(x, *q);
+                        best = best.min(d[0] * d[0] + d[1] * d[1]);
+                    }
                 }
+            }
+            // Every cell of a later ring is at least r cells away along one axis.
+            if best <= (r as f64 * cell).powi(2) {
+                break;
             }
         }
         best
