@@ -378,18 +378,7 @@ impl Runner {
         } else {
             None
         };
-        if !setup.probes.is_empty() {
-            folder::create_folder(&dir.join(files::PROBES))?;
-        }
-        let probes = setup
-            .probes
-            .iter()
-            .map(|p| {
-                let cols = probe_columns(p, &setup.phase_names);
-                let refs: Vec<&str> = cols.iter().map(String::as_str).collect();
-                CsvWriter::create(dir.join(probe_file(p)), &refs)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let probes = open_probes(dir, &setup, None)?;
         let schedule = Schedule {
             next_output: 0.0,
             next_diagnostics: 0.0,
@@ -464,23 +453,7 @@ impl Runner {
         } else {
             None
         };
-        if !setup.probes.is_empty() {
-            folder::create_folder(&dir.join(files::PROBES))?;
-        }
-        let mut probes = Vec::new();
-        for p in &setup.probes {
-            let cols = probe_columns(p, &setup.phase_names);
-            let refs: Vec<&str> = cols.iter().map(String::as_str).collect();
-            let keep = schedule.probe_samples * p.points.len();
-            let path = dir.join(probe_file(p));
-            // A probe added to the scene after the run started begins with the resume.
-            let writer = if path.exists() {
-                CsvWriter::resume(path, &refs, keep)?.0
-            } else {
-                CsvWriter::create(path, &refs)?
-            };
-            probes.push(writer);
-        }
+        let probes = open_probes(dir, &setup, Some(schedule.probe_samples))?;
         Ok(Self {
             setup,
             scene_file: source.file,
@@ -1098,6 +1071,26 @@ const MAX_VOID_CAP: f64 = 4.0;
 
 /// A hole in the fluid larger than this many spacings is warned about at the end of a run.
 pub const MAX_VOID_WARNING: f64 = 1.0;
+
+/// The probes' series of a run in `dir`: created, or (`resumed` with the samples kept) continued
+/// from the checkpoint; a probe added to the scene after the run started begins with the resume.
+fn open_probes(dir: &Path, setup: &SceneSetup, resumed: Option<usize>) -> Result<Vec<CsvWriter>, RunError> {
+    if !setup.probes.is_empty() {
+        folder::create_folder(&dir.join(files::PROBES))?;
+    }
+    let mut probes = Vec::new();
+    for p in &setup.probes {
+        let cols = probe_columns(p, &setup.phase_names);
+        let refs: Vec<&str> = cols.iter().map(String::as_str).collect();
+        let path = dir.join(probe_file(p));
+        let writer = match resumed {
+            Some(samples) if path.exists() => CsvWriter::resume(path, &refs, samples * p.points.len())?.0,
+            _ => CsvWriter::create(path, &refs)?,
+        };
+        probes.push(writer);
+    }
+    Ok(probes)
+}
 
 /// A probe's file, relative to the run folder.
 fn probe_file(p: &crate::scene::ProbePlan) -> String {

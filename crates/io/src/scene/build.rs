@@ -179,13 +179,19 @@ impl Scene {
                 }
             }
         }
+        let densities: Vec<f64> = self.phases.iter().map(|p| p.density).collect();
+        let capillary = tensions.capillary_time_scale(&densities, dx);
+        if !tensions.is_zero() && !usable(capillary) {
+            return Err(ctx.invalid(
+                "tension",
+                format!("the capillary time scale is {capillary:e}, beyond what f64 arithmetic holds"),
+                hint(),
+            ));
+        }
         for (a, b, g) in tensions.active_pairs() {
-            let rho = 0.5 * (self.phases[a].density + self.phases[b].density);
-            let scale = (rho * dx.powi(3) / (2.0 * std::f64::consts::PI * g)).sqrt();
             for (what, x) in [
                 ("the Laplace pressure scale γ/Δx", g / dx),
                 ("the tension force scale γ/Δx²", g / (dx * dx)),
-                ("the capillary time scale", scale),
             ] {
                 if !usable(x) {
                     let (na, nb) = (&self.phases[a].name, &self.phases[b].name);
