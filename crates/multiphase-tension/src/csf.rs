@@ -206,6 +206,27 @@ impl Csf {
         out: &mut InterfaceFields,
         ws: &mut CsfWorkspace,
     ) {
+        self.compute_weighted(disc, corr, phase, h, None, out, ws);
+    }
+
+    /// [`Csf::compute_with`] with the force's colour gradient summed pair by pair with the
+    /// weights `ρ_i/ρ̄_ij` of [`DensityWeights`] (the normals and curvature keep the plain
+    /// gradient). Across a density jump the acceleration f_i/ρ_i then weighs each pair as the
+    /// pressure gradient Σ_j V_j (p_j − p_i)/ρ̄_ij ∇W_ij does, so the Laplace pressure γκC̃
+    /// balances the force pair by pair; with f_i/ρ_i alone the light side's share of the force
+    /// is taken at its own density and the jump errs by the ratio's imprint (a static bubble of
+    /// density ratio 10 at 50²: +18 %, a heavy drop −26 %).
+    #[allow(clippy::too_many_arguments)]
+    pub fn compute_weighted(
+        &self,
+        disc: &Discretisation<'_>,
+        corr: &GradientCorrection,
+        phase: &[u8],
+        h: f64,
+        weights: Option<DensityWeights<'_>>,
+        out: &mut InterfaceFields,
+        ws: &mut CsfWorkspace,
+    ) {
         let nf = disc.n_updated;
         assert!(phase.len() >= nf, "one phase per fluid particle");
         out.force.clear();
@@ -266,8 +287,20 @@ impl Csf {
                     if normal[i].is_some() { kappa[i] } else { reliable_mean(disc, normal, grad, kappa, i) }
                 });
             }
-            for i in 0..nf {
-                out.force[i] += grad[i] * (weight * kappa_out[i]);
+            match weights {
+                None => {
+                    for i in 0..nf {
+                        out.force[i] += grad[i] * (weight * kappa_out[i]);
+                    }
+                }
+                Some(w) => {
+                    disc.map_rows_into(direction, |i| {
+                        corr.inverse[i] * weighted_gradient_sum(disc, i, smooth, w)
+                    });
+                    for i in 0..nf {
+                        out.force[i] += direction[i] * (weight * kappa_out[i]);
+                    }
+                }
             }
             out.phases.push(a);
             let colour = &mut out.colour[slot];
@@ -337,6 +370,29 @@ fn gradient_sum(disc: &Discretisation<'_>, i: usize, f: &[f64]) -> Vec2 {
         b += disc.pairs.r_ij[k] * (disc.volumes[j] * (f[j] - f[i]) * disc.pairs.f[k]);
     }
     b
+}
+
+/// Σ_j V_j (f_j − f_i) (ρ_i/ρ̄_ij) ∇_i W_ij.
+fn weighted_gradient_sum(disc: &Discretisation<'_>, i: usize, f: &[f64], w: DensityWeights<'_>) -> Vec2 {
+    let mut b = Vec2::zeros();
+    let rho_i = w.density[i];
+    for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
+        let j = j as usize;
+        let pair = rho_i * w.inv_pair_density[k];
+        b += disc.pairs.r_ij[k] * (disc.volumes[j] * (f[j] - f[i]) * pair * disc.pairs.f[k]);
+    }
+    b
+}
+
+/// The densities a force is weighed with across a density jump: ρ_i of every particle and
+/// 1/ρ̄_ij of every pair (one per entry of the discretisation's rows), the same pair density
+/// the pressure gradient uses.
+#[derive(Clone, Copy, Debug)]
+pub struct DensityWeights<'a> {
+    /// ρ_i, fluid particles at least.
+    pub density: &'a [f64],
+    /// 1/ρ̄_ij per row entry.
+    pub inv_pair_density: &'a [f64],
 }
 
 /// The curvature at the C̃ = ½ interface of the level set through a particle of colour `c` and

@@ -22,7 +22,7 @@ pub mod diagnostics;
 mod tensions;
 pub mod theory;
 
-pub use csf::{Csf, CsfParams, CsfWorkspace, CurvatureForm, InterfaceFields};
+pub use csf::{Csf, CsfParams, CsfWorkspace, CurvatureForm, DensityWeights, InterfaceFields};
 pub use tensions::{TensionTable, WettingRegime, phase_specific_tensions, wetting_regime};
 
 /// Why a set of tensions cannot be used.

@@ -49,6 +49,9 @@ pub struct ForceContext<'a> {
     pub kernel: &'a Kernel,
     /// Density of every particle (walls: the Shepard average of their fluid neighbours).
     pub density: &'a [f64],
+    /// 1/ρ̄_ij per row entry of `disc`, as the pressure gradient weighs each pair; `None` when
+    /// every phase has the same density, where the weighting is 1.
+    pub inv_pair_density: Option<&'a [f64]>,
 }
 
 /// A force per unit volume on the fluid particles, computed at r* each step (surface tension).
@@ -210,6 +213,8 @@ pub enum StepError {
 struct Plan {
     viscous: bool,
     gravity: Option<Vec2>,
+    /// Every phase has the same density: an interface force needs no pair weighting.
+    uniform_density: bool,
 }
 
 /// A running simulation: state, settings and every buffer reused between steps.
@@ -423,6 +428,7 @@ impl Simulation {
         let plan = Plan {
             viscous: physics.phases.iter().any(|p| p.viscosity > 0.0),
             gravity: physics.gravity.filter(|g| g.norm() > 0.0),
+            uniform_density: physics.phases.iter().all(|p| p.density == physics.phases[0].density),
         };
         let mut warnings = Vec::new();
         let mut numerics = numerics;
@@ -800,7 +806,15 @@ impl Simulation {
         if let Some(model) = force {
             interface_force.clear();
             interface_force.resize(nf, Vec2::zeros());
-            let ctx = ForceContext { state: &self.state, disc: &disc, corr, kernel: &self.kernel, density };
+            let inv_pair_density = (!self.plan.uniform_density).then_some(inv_pair);
+            let ctx = ForceContext {
+                state: &self.state,
+                disc: &disc,
+                corr,
+                kernel: &self.kernel,
+                density,
+                inv_pair_density,
+            };
             model.force(&ctx, interface_force);
             for i in 0..nf {
                 acc[i] += interface_force[i] / density[i];

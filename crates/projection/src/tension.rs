@@ -3,7 +3,9 @@
 //! correction tensors, and the capillary time-step scale of the most restrictive pair.
 
 use crate::step::{ForceContext, InterfaceForce, Simulation};
-use tripsph_multiphase_tension::{Csf, CsfParams, CsfWorkspace, InterfaceFields, TensionError, TensionTable};
+use tripsph_multiphase_tension::{
+    Csf, CsfParams, CsfWorkspace, DensityWeights, InterfaceFields, TensionError, TensionTable,
+};
 use tripsph_neighbor_search::SearchError;
 use tripsph_operators::GradientCorrection;
 use tripsph_operators::Vec2;
@@ -69,11 +71,15 @@ impl SurfaceTension {
 
 impl InterfaceForce for SurfaceTension {
     fn force(&mut self, ctx: &ForceContext<'_>, out: &mut [Vec2]) {
-        self.csf.compute_with(
+        let weights = ctx
+            .inv_pair_density
+            .map(|inv_pair_density| DensityWeights { density: ctx.density, inv_pair_density });
+        self.csf.compute_weighted(
             ctx.disc,
             ctx.corr,
             &ctx.state.phase,
             ctx.kernel.h(),
+            weights,
             &mut self.fields,
             &mut self.workspace,
         );

@@ -230,3 +230,44 @@ fn density_invariance_keeps_particle_volumes_at_their_reference() {
     let (free, held) = (worst_volume_drift(0.0), worst_volume_drift(0.05));
     assert!(held < 0.8 * free, "worst volume drift {free:.3e} → {held:.3e}");
 }
+
+/// Laplace errors at t = 0.1 and 0.3 and the spurious speed at 0.3 of the 32² static drop of
+/// `static_drop_obeys_laplace_at_coarse_resolution`, the drop's density `ratio` times the outer
+/// one's.
+fn density_ratio_drop(ratio: f64) -> (f64, f64, f64) {
+    let mut case = cases::static_drop(32, 0.25);
+    case.physics.phases[1].density = ratio;
+    let mut sim = Simulation::new(case.physics.clone(), case.numerics.clone(), case.state.clone()).unwrap();
+    let mut force = case.surface_tension();
+    let mut errors = [0.0; 2];
+    for (e, t_end) in errors.iter_mut().zip([0.1, 0.3]) {
+        while sim.state().time < t_end {
+            sim.step_with(Some(&mut force)).unwrap();
+        }
+        *e = laplace_error(&sim);
+    }
+    let (vmax, _) = diagnostics::speed_stats(&sim.state().velocity[..sim.state().n_fluid]);
+    (errors[0], errors[1], vmax)
+}
+
+#[test]
+fn laplace_holds_across_a_density_jump() {
+    // The force's colour gradient is weighed pair by pair as the pressure gradient is, so the
+    // jump γ/R balances it whatever the density ratio, and the error shrinks as the drop
+    // settles. Measured (32², R/Δx = 8; t = 0.1, then 0.3): a bubble of density ratio 0.1
+    // +4.6 %, then +2.5 %, max|v| 1.1e-2; a drop of ratio 10 +10.8 %, then +9.9 % (+7.6 % at
+    // 40²), max|v| 5.9e-3. The plain force f_i/ρ_i drifted away instead: +8.1 % then +8.7 %
+    // (2.7e-2), and −3.1 % then −7.1 % (1.8e-2), −26 % at 50² by t = 0.5. The bounds are the
+    // measured values with a margin of a quarter to a third, the currents' below half the plain
+    // force's.
+    for (ratio, bound, speed_bound) in [(0.1, 0.035, 1.4e-2), (10.0, 0.125, 8e-3)] {
+        let (early, late, vmax) = density_ratio_drop(ratio);
+        assert!(
+            late.abs() < early.abs() && late.abs() < bound,
+            "density ratio {ratio}: Laplace error {:+.2} % at t = 0.1, {:+.2} % at 0.3",
+            early * 100.0,
+            late * 100.0
+        );
+        assert!(vmax < speed_bound, "density ratio {ratio}: spurious currents {vmax:e}");
+    }
+}
