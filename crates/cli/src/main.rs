@@ -306,6 +306,10 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
             "{}",
             serde_json::json!({"dir": dir, "steps": summary.steps, "wall_seconds": summary.wall_seconds, "last": last, "comparisons": comparisons,
                 "largest_void": summary.largest_void.map(|(r, t)| serde_json::json!({"radius_dx": r, "time": t})),
+                "bubble": summary.bubble.map(|b| serde_json::json!({
+                    "min_circularity": {"value": b.min_circularity.0, "time": b.min_circularity.1},
+                    "max_rise_velocity": {"value": b.max_rise_velocity.0, "time": b.max_rise_velocity.1},
+                    "final_centroid_y": {"value": b.final_centroid_y.0, "time": b.final_centroid_y.1}})),
                 "settled": summary.settled.as_ref().map(|s| serde_json::json!({"diagnostic": s.diagnostic, "time": s.time, "change": s.change}))})
         );
         return;
@@ -334,6 +338,17 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
             "  warning: a hole of {void:.2} Δx opened in the fluid (t = {time:.4}; a lattice has 0.71, the limit is {}): \
              the particles have left a gap there, see max_void in diagnostics.csv",
             tripsph_io::run::MAX_VOID_WARNING
+        );
+    }
+    if let Some(b) = &summary.bubble {
+        println!(
+            "  bubble: least circularity {:.4} at t = {:.3}, fastest mean rise {:.4} at t = {:.3}, centroid at y = {:.4} at t = {:.3}",
+            b.min_circularity.0,
+            b.min_circularity.1,
+            b.max_rise_velocity.0,
+            b.max_rise_velocity.1,
+            b.final_centroid_y.0,
+            b.final_centroid_y.1
         );
     }
     for c in &summary.comparisons {

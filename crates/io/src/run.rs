@@ -23,7 +23,7 @@ use tripsph_neighbor_search::largest_void;
 use tripsph_operators::{GradientCorrection, Vec2, corrected_gradient, number_density, shepard_at};
 use tripsph_projection::multiphase_tension::diagnostics as idiag;
 use tripsph_projection::multiphase_tension::theory::{LensTheory, laplace_jump};
-use tripsph_projection::{InterfaceForce, Simulation, StepError, StepTimings};
+use tripsph_projection::{InterfaceForce, ParticleState, Simulation, StepError, StepTimings};
 
 /// File names inside a run folder.
 pub mod files {
@@ -264,6 +264,20 @@ pub struct Summary {
     /// The largest hole over the run's rows, in spacings, and when it was seen (the
     /// `max_void` column); above [`MAX_VOID_WARNING`] the run has left the fluid with a gap.
     pub largest_void: Option<(f64, f64)>,
+    /// A bubble diagnostic's benchmark quantities over the run's rows.
+    pub bubble: Option<BubbleSummary>,
+}
+
+/// The quantities a rising-bubble benchmark compares (Hysing et al. 2009), from the rows of a
+/// run's bubble diagnostic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BubbleSummary {
+    /// The least circularity over the rows, and when.
+    pub min_circularity: (f64, f64),
+    /// The largest mean rise velocity over the rows, and when.
+    pub max_rise_velocity: (f64, f64),
+    /// The centroid's height in the last row, and its time.
+    pub final_centroid_y: (f64, f64),
 }
 
 /// How a run's `until: settled(...)` condition was met.
@@ -633,6 +647,26 @@ impl Runner {
                 .map(|r| (r[k], r[0]))
                 .max_by(|a, b| a.0.total_cmp(&b.0))
         });
+        let column = |name: &str| self.columns.iter().position(|c| c == name);
+        let extreme = |k: usize, sign: f64| {
+            self.rows
+                .iter()
+                .filter(|r| r[k].is_finite())
+                .map(|r| (r[k], r[0]))
+                .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
+        };
+        let bubble = match (column("bubble_circularity"), column("bubble_rise_velocity"), column("bubble_y"))
+        {
+            (Some(c), Some(v), Some(y)) => match (extreme(c, -1.0), extreme(v, 1.0)) {
+                (Some(min_circularity), Some(max_rise_velocity)) => Some(BubbleSummary {
+                    min_circularity,
+                    max_rise_velocity,
+                    final_centroid_y: (last[y], last[0]),
+                }),
+                _ => None,
+            },
+            _ => None,
+        };
         Summary {
             columns: self.columns.clone(),
             last,
@@ -641,6 +675,7 @@ impl Runner {
             comparisons,
             settled: None,
             largest_void,
+            bubble,
         }
     }
 
@@ -1172,6 +1207,11 @@ pub(crate) fn column_names(diagnostics: &[DiagnosticPlan], phase_names: &[String
                     c.push(n.into());
                 }
             }
+            DiagnosticPlan::Bubble { .. } => {
+                for n in BUBBLE_COLUMNS {
+                    c.push(n.into());
+                }
+            }
             DiagnosticPlan::Drop { .. } => {
                 for n in [
                     "drop_radius",
@@ -1279,6 +1319,15 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                     });
                     row.extend(local.iter().flatten().map(|a| a.to_degrees()));
                 }
+                DiagnosticPlan::Bubble { phase } => {
+                    let c = idiag::smoothed_colour(disc, &s.phase, phase);
+                    let mut full = c;
+                    full.resize(s.len(), 0.0);
+                    let corr = GradientCorrection::new(disc);
+                    let g = corrected_gradient(disc, &corr, &full);
+                    let perimeter = idiag::interface_length(&g, &disc.volumes[..nf]);
+                    row.extend(bubble_measures(s, phase, perimeter));
+                }
                 DiagnosticPlan::Drop { phase } => {
                     let mut pts = Vec::new();
                     let c = idiag::smoothed_colour(disc, &s.phase, phase);
@@ -1319,6 +1368,29 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
     });
     row.resize(columns(setup).len(), f64::NAN);
     row
+}
+
+/// The columns of a bubble diagnostic, in the order [`bubble_measures`] gives them.
+const BUBBLE_COLUMNS: [&str; 4] = ["bubble_x", "bubble_y", "bubble_rise_velocity", "bubble_circularity"];
+
+/// Centroid, mean vertical velocity over the area of `phase`'s fluid particles (each weighs its
+/// reference volume, which is its share of the phase's area), and circularity πd_a/P_b with
+/// d_a = 2√(A/π) and `perimeter` P_b: Hysing et al.'s (2009) benchmark quantities. NaN when
+/// the phase has no particle or no perimeter.
+fn bubble_measures(s: &ParticleState, phase: usize, perimeter: f64) -> [f64; 4] {
+    let (mut area, mut centroid, mut velocity) = (0.0, Vec2::zeros(), 0.0);
+    for i in (0..s.n_fluid).filter(|&i| s.phase[i] as usize == phase) {
+        let v = s.reference_volume[i];
+        area += v;
+        centroid += s.position[i] * v;
+        velocity += s.velocity[i].y * v;
+    }
+    if area <= 0.0 {
+        return [f64::NAN; 4];
+    }
+    let circularity =
+        if perimeter > 0.0 { 2.0 * (std::f64::consts::PI * area).sqrt() / perimeter } else { f64::NAN };
+    [centroid.x / area, centroid.y / area, velocity / area, circularity]
 }
 
 /// The cos 2θ coefficient of the interface radius about `centre`, over R: the signed mode-2

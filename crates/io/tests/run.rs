@@ -389,3 +389,40 @@ fn probes_sample_points_and_lines_and_resume_bit_identical() {
     let manifest = std::fs::read_to_string(whole.join("manifest.json")).unwrap();
     assert!(manifest.contains("probes/axis.csv"), "the manifest lists the probes");
 }
+
+#[test]
+fn a_rising_bubble_reports_its_benchmark_quantities() {
+    // The rising-bubble case at 20 particles across (R/Δx = 5), to t = 0.3: the bubble starts
+    // round (the colour's perimeter falls short of the circle's by O((h/R)²): measured 3.4 % at
+    // R/Δx = 5 and 0.6 % at 10, so the circularity starts at 1.034 and 1.006), stays on
+    // the axis by symmetry, and rises ever faster from rest under buoyancy, as Hysing et al.'s
+    // does until t ≈ 0.9; the summary carries the extremes of the rows.
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/rising-bubble.ron"))
+            .unwrap();
+    let scene = Scene::parse("rising-bubble.ron", &text).unwrap();
+    let scene = scene.set("resolution=20").unwrap().set("end_time=0.3").unwrap();
+    let setup = scene.build(None).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let summary = Runner::start(setup, "rising-bubble.ron", tmp.path(), false, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    let csv = std::fs::read_to_string(tmp.path().join("diagnostics.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let rows: Vec<Vec<f64>> =
+        csv.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let (x, y, u, c) =
+        (col("bubble_x"), col("bubble_y"), col("bubble_rise_velocity"), col("bubble_circularity"));
+    assert!((rows[0][c] - 1.0).abs() < 0.05, "circularity at the start {}", rows[0][c]);
+    assert!((rows[0][y] - 0.5).abs() < 1e-3, "centroid at the start {}", rows[0][y]);
+    for w in rows.windows(2) {
+        assert!((w[1][x] - 0.5).abs() < 1e-6, "the bubble left the axis: x = {}", w[1][x]);
+        assert!(w[1][y] > w[0][y] && w[1][u] > w[0][u], "not rising ever faster: {:?} then {:?}", w[0], w[1]);
+    }
+    let b = summary.bubble.expect("a bubble diagnostic gives a bubble summary");
+    let last = rows.last().unwrap();
+    assert_eq!(b.max_rise_velocity, (last[u], last[0]));
+    assert_eq!(b.final_centroid_y, (last[y], last[0]));
+}

@@ -165,9 +165,16 @@ fn overrides_change_nested_fields_and_refuse_unknown_paths() {
     use tripsph_io::scene::{Shape, Shifting};
     assert_eq!(
         scene.set("solver.shifting=fickian(coefficient: 2.5)").unwrap().solver.shifting,
-        Shifting::Fickian { coefficient: 2.5 }
+        Shifting::Fickian { coefficient: 2.5, across_interfaces: false }
     );
-    assert_eq!(scene.set("solver.shifting=xu()").unwrap().solver.shifting, Shifting::Xu { beta: 0.04 });
+    assert_eq!(
+        scene.set("solver.shifting=xu()").unwrap().solver.shifting,
+        Shifting::Xu { beta: 0.04, across_interfaces: false }
+    );
+    assert_eq!(
+        scene.set("solver.shifting=xu(across_interfaces: true)").unwrap().solver.shifting,
+        Shifting::Xu { beta: 0.04, across_interfaces: true }
+    );
     let moved = scene.set("regions.0.shape=circle(centre: (0.4, 0.5), radius: 0.1)").unwrap();
     assert_eq!(moved.regions[0].shape, Shape::Circle { centre: (0.4, 0.5), radius: 0.1 });
     assert!(scene.set("solver.shifting=fickian(coefficent: 2.5)").is_err(), "a misspelt field");

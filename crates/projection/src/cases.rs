@@ -32,7 +32,7 @@ pub fn taylor_green(n: usize, reynolds: f64) -> (Physics, Numerics, ParticleStat
         phases: vec![PhaseProperties { density: 1.0, viscosity: nu }],
         gravity: None,
         walls: WallSides::NONE,
-        slip: SlipCondition::NoSlip,
+        slip: SlipCondition::NoSlip.into(),
         wall_pressure: PressureCondition::Dirichlet,
     };
     let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);
@@ -58,7 +58,7 @@ pub fn poiseuille(n: usize, length: f64) -> (Physics, Numerics, ParticleState) {
         phases: vec![PhaseProperties { density: 1.0, viscosity: 1.0 }],
         gravity: Some(Vec2::new(8.0, 0.0)),
         walls: WallSides::BOTTOM_TOP,
-        slip: SlipCondition::NoSlip,
+        slip: SlipCondition::NoSlip.into(),
         wall_pressure: PressureCondition::Neumann,
     };
     let pos = square_lattice([0.0, 0.0], [length, 1.0], dx);
@@ -95,7 +95,7 @@ pub fn stratified(n: usize, heavy: f64, nu: f64) -> (Physics, Numerics, Particle
         ],
         gravity: Some(Vec2::new(0.0, -1.0)),
         walls: WallSides::ALL,
-        slip: SlipCondition::NoSlip,
+        slip: SlipCondition::NoSlip.into(),
         wall_pressure: PressureCondition::Neumann,
     };
     let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);
@@ -141,7 +141,7 @@ fn paper_box(n: usize, n_phases: usize, paint: impl Fn(Vec2) -> u8) -> (Physics,
         phases: vec![PhaseProperties { density: 1.0, viscosity: 1.0 }; n_phases],
         gravity: None,
         walls: WallSides::ALL,
-        slip: SlipCondition::NoSlip,
+        slip: SlipCondition::NoSlip.into(),
         wall_pressure: PressureCondition::Dirichlet,
     };
     let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);

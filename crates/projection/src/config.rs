@@ -7,7 +7,7 @@
 use crate::linear::{Method, Preconditioner, SolverParams};
 use crate::pair_density::PairDensity;
 use crate::state::PhaseProperties;
-use crate::walls::{PressureCondition, SlipCondition, WallSides};
+use crate::walls::{PressureCondition, WallSides, WallSlip};
 use serde::{Deserialize, Serialize};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::{PressureLaplacianForm, Vec2};
@@ -24,8 +24,8 @@ pub struct Physics {
     pub gravity: Option<Vec2>,
     /// Which sides of the box are solid walls.
     pub walls: WallSides,
-    /// Velocity condition at the walls.
-    pub slip: SlipCondition,
+    /// Velocity condition at the walls, side by side.
+    pub slip: WallSlip,
     /// Pressure condition at the walls.
     pub wall_pressure: PressureCondition,
 }
@@ -192,7 +192,11 @@ pub enum ShiftingKind {
 pub struct ShiftingSettings {
     /// Which law.
     pub kind: ShiftingKind,
-    /// Remove the interface-normal part of the shift near an interface, so phases do not mix.
+    /// Remove the interface-normal part of the shift near an interface (any particle with a
+    /// neighbour of another phase), so phases do not mix. It also leaves gaps along an interface
+    /// unfilled: the relaxing square drop (100², t = 1) opens holes of 1.47 Δx with it and none
+    /// above 0.77 without, the rising bubble (40 across) 1.36 against 0.93; but the 100² crude
+    /// lens ends at −0.22 % with it and −0.43 % without (docs/decisions.md).
     pub tangential_at_interfaces: bool,
     /// Correct the velocity to the shifted position to first order, v += (∇v)·δr.
     pub correct_velocity: bool,

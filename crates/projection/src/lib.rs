@@ -49,4 +49,4 @@ pub use tension::SurfaceTension;
 pub use timestep::{Limit, TimeStepLimits};
 pub use tripsph_multiphase_tension as multiphase_tension;
 pub use viscosity::harmonic_mean;
-pub use walls::{PressureCondition, SlipCondition, WallSides};
+pub use walls::{PressureCondition, SlipCondition, WallSides, WallSlip};

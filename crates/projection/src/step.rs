@@ -238,6 +238,8 @@ pub struct Simulation {
     warnings: Vec<String>,
     /// Δt of the first step, to detect a collapsing adaptive step (a run blowing up slowly).
     first_dt: Option<f64>,
+    /// The slip condition of every wall particle, from the side it lies beyond.
+    wall_slip: Vec<crate::SlipCondition>,
     /// 1/(A ψ₀), ψ₀ the kernel summed over the fluid's infinite lattice ([`Numerics::lattice`])
     /// and A its cell area: what 1/ψ is, relative to A, for any particle whose support the
     /// lattice fills. The walls continue the same lattice.
@@ -457,7 +459,13 @@ impl Simulation {
         if numerics.reorder_every.is_some() {
             workspace.reorder.reserve(state.n_fluid);
         }
+        let domain = physics.domain;
+        let wall_slip = state.position[state.n_fluid..]
+            .iter()
+            .map(|&p| physics.slip.at(p, domain.min, domain.max))
+            .collect();
         Ok(Self {
+            wall_slip,
             pressure_solver: LinearSolver::new(numerics.pressure.solver),
             viscosity_solver: LinearSolver::new(numerics.viscosity.solver),
             physics,
@@ -748,7 +756,7 @@ impl Simulation {
                     out,
                 )
             };
-        walls.apply_velocity(&mut self.state, self.physics.slip);
+        walls.apply_velocity(&mut self.state, &self.wall_slip);
         timings.operators = t.elapsed();
 
         // A start under gravity with no pressure (a fresh scene, or a restart at rest) would
@@ -882,7 +890,7 @@ impl Simulation {
                         acceleration: acc_total,
                         v_n,
                         walls,
-                        slip: self.physics.slip,
+                        slip: &self.wall_slip,
                     };
                     let [ix, iy] = system
                         .solve(

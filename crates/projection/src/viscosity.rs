@@ -9,6 +9,7 @@
 
 use crate::assembly::{CsrStorage, fluid_matrix_into};
 use crate::linear::CsMat;
+use crate::walls::SlipCondition;
 use rayon::prelude::*;
 use tripsph_operators::{Discretisation, Vec2, reserve_headroom, split_rows_mut};
 
@@ -55,16 +56,17 @@ pub fn explicit_acceleration(
 /// unknowns. It does not depend on the velocities, so a step assembles it once for both
 /// components and every wall pass.
 ///
-/// With `mirror_walls` (no-slip walls, whose velocity is minus the average of the fluid next to
-/// them) the diagonal also carries Σ_walls c_iw: the mirror's share v_w ≈ −v_i is taken
-/// implicitly and only the remainder v_w + v_i lags ([`ImplicitRhs::update_wall_rows`] adds it). The matrix stays
-/// symmetric, and the wall passes then contract much faster at large viscous diffusion numbers.
+/// With `mirror_walls`, the slip condition of every wall particle, the diagonal also carries
+/// c_iw of each no-slip wall (whose velocity is minus the average of the fluid next to it): the
+/// mirror's share v_w ≈ −v_i is taken implicitly and only the remainder v_w + v_i lags
+/// ([`ImplicitRhs::update_wall_rows`] adds it). The matrix stays symmetric, and the wall passes
+/// then contract much faster at large viscous diffusion numbers.
 pub(crate) fn implicit_matrix(
     disc: &Discretisation<'_>,
     c: &[f64],
     mass: &[f64],
     dt: f64,
-    mirror_walls: bool,
+    mirror_walls: Option<&[SlipCondition]>,
     storage: &mut CsrStorage,
     rows: &mut Vec<()>,
 ) -> CsMat<f64> {
@@ -76,7 +78,7 @@ pub(crate) fn implicit_matrix(
             diag += c[k];
             if j < n {
                 row.push(j, -c[k]);
-            } else if mirror_walls {
+            } else if mirror_walls.is_some_and(|slip| slip[j - n] == SlipCondition::NoSlip) {
                 diag += c[k];
             }
         }
@@ -127,13 +129,14 @@ impl ImplicitRhs {
 
     /// Rewrites the rows next to a wall in `out` (from [`ImplicitRhs::wall_free`]) for the wall
     /// velocities in `velocity[n..]`. With `mirrored`, the current iterate of the fluid
-    /// velocities for a matrix built with `mirror_walls`, the lagged part is c_iw (v_w + v_i).
+    /// velocities and the walls' slip conditions for a matrix built with `mirror_walls`, the
+    /// lagged part of a no-slip wall is c_iw (v_w + v_i).
     pub fn update_wall_rows(
         &mut self,
         disc: &Discretisation<'_>,
         c: &[f64],
         velocity: &[Vec2],
-        mirrored: Option<[&[f64]; 2]>,
+        mirrored: Option<([&[f64]; 2], &[SlipCondition])>,
         out: [&mut Vec<f64>; 2],
     ) {
         let n = disc.n_updated;
@@ -142,11 +145,12 @@ impl ImplicitRhs {
         self.wall_values.clear();
         self.wall_values.par_extend(self.wall_rows.par_iter().map(|&i| {
             let mut b = base[i];
-            let own = mirrored.map_or(Vec2::zeros(), |[x, y]| Vec2::new(x[i], y[i]));
+            let own = mirrored.map_or(Vec2::zeros(), |([x, y], _)| Vec2::new(x[i], y[i]));
             for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
                 let j = j as usize;
                 if j >= n {
-                    b += (velocity[j] + own) * c[k];
+                    let mirror = mirrored.is_some_and(|(_, slip)| slip[j - n] == SlipCondition::NoSlip);
+                    b += if mirror { velocity[j] + own } else { velocity[j] } * c[k];
                 }
             }
             b

@@ -52,8 +52,8 @@ pub(crate) struct ImplicitViscosity<'a> {
     pub v_n: &'a [Vec2],
     /// The walls' fluid stencils.
     pub walls: &'a WallStencils,
-    /// The walls' slip condition.
-    pub slip: SlipCondition,
+    /// The slip condition of every wall particle.
+    pub slip: &'a [SlipCondition],
 }
 
 impl ImplicitViscosity<'_> {
@@ -80,13 +80,13 @@ impl ImplicitViscosity<'_> {
         // The matrix is the same for both components and every pass (the walls enter the
         // right-hand side only): one assembly, one preconditioner. At no-slip walls it carries
         // the mirror's own share, and the right-hand side then lags only the remainder.
-        let mirrored_walls = self.slip == SlipCondition::NoSlip;
+        let mirrored_walls = self.slip.contains(&SlipCondition::NoSlip);
         let matrix = viscosity::implicit_matrix(
             self.disc,
             self.coefficients,
             self.mass,
             self.dt,
-            mirrored_walls,
+            mirrored_walls.then_some(self.slip),
             storage,
             unit_rows,
         );
@@ -114,7 +114,7 @@ impl ImplicitViscosity<'_> {
             }
             used.clear();
             used.extend_from_slice(&state.velocity[nf..]);
-            let mirrored = mirrored_walls.then_some([&x[..], &y[..]]);
+            let mirrored = mirrored_walls.then_some(([&x[..], &y[..]], self.slip));
             rhs.update_wall_rows(
                 self.disc,
                 self.coefficients,

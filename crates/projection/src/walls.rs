@@ -33,6 +33,51 @@ pub enum PressureCondition {
     Neumann,
 }
 
+/// The velocity condition of each side of the box (a scene may make the side walls free-slip and
+/// the floor and lid no-slip, as the rising-bubble benchmark does).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct WallSlip {
+    /// x = x_min
+    pub left: SlipCondition,
+    /// x = x_max
+    pub right: SlipCondition,
+    /// y = y_min
+    pub bottom: SlipCondition,
+    /// y = y_max
+    pub top: SlipCondition,
+}
+
+impl WallSlip {
+    /// The same condition on every side.
+    pub const fn uniform(slip: SlipCondition) -> Self {
+        Self { left: slip, right: slip, bottom: slip, top: slip }
+    }
+
+    /// The condition of a wall particle at `p` outside the box [`min`, `max`]: that of the side
+    /// it lies beyond; a corner particle, beyond two sides, is no-slip if either side is.
+    pub fn at(&self, p: Vec2, min: [f64; 2], max: [f64; 2]) -> SlipCondition {
+        let beyond = [
+            (p.x < min[0], self.left),
+            (p.x > max[0], self.right),
+            (p.y < min[1], self.bottom),
+            (p.y > max[1], self.top),
+        ];
+        let mut sides = beyond.iter().filter(|(out, _)| *out).map(|&(_, c)| c);
+        let first = sides.next().unwrap_or(SlipCondition::NoSlip);
+        if sides.chain([first]).any(|c| c == SlipCondition::NoSlip) {
+            SlipCondition::NoSlip
+        } else {
+            SlipCondition::FreeSlip
+        }
+    }
+}
+
+impl From<SlipCondition> for WallSlip {
+    fn from(slip: SlipCondition) -> Self {
+        Self::uniform(slip)
+    }
+}
+
 /// Which sides of the box carry walls.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct WallSides {
@@ -222,10 +267,11 @@ impl WallStencils {
         self.offsets[w]..self.offsets[w + 1]
     }
 
-    /// Sets wall velocities from the slip condition (static walls).
-    pub fn apply_velocity(&self, state: &mut ParticleState, slip: SlipCondition) {
+    /// Sets wall velocities from each wall particle's slip condition (static walls); `slip` has
+    /// one entry per wall particle.
+    pub fn apply_velocity(&self, state: &mut ParticleState, slip: &[SlipCondition]) {
         let n_fluid = state.n_fluid;
-        for w in 0..state.n_wall() {
+        for (w, &slip) in slip.iter().enumerate().take(state.n_wall()) {
             let mut avg = Vec2::zeros();
             for k in self.row(w) {
                 avg += state.velocity[self.fluid[k] as usize] * self.weight[k];
@@ -257,6 +303,20 @@ mod tests {
         let channel = box_walls([0.0, 0.0], [1.0, 0.5], 0.1, 2, WallSides::BOTTOM_TOP).unwrap();
         assert_eq!(channel.position.len(), 2 * 2 * 10);
         assert!(box_walls([0.0, 0.0], [1.05, 1.0], 0.1, 2, WallSides::ALL).is_none());
+    }
+
+    #[test]
+    fn a_wall_particle_takes_its_sides_condition_and_a_corner_the_stricter() {
+        use SlipCondition::{FreeSlip, NoSlip};
+        let slip = WallSlip { left: FreeSlip, right: FreeSlip, bottom: NoSlip, top: FreeSlip };
+        let (min, max) = ([0.0, 0.0], [1.0, 2.0]);
+        assert_eq!(slip.at(Vec2::new(-0.05, 1.0), min, max), FreeSlip);
+        assert_eq!(slip.at(Vec2::new(1.05, 1.0), min, max), FreeSlip);
+        assert_eq!(slip.at(Vec2::new(0.5, -0.05), min, max), NoSlip);
+        assert_eq!(slip.at(Vec2::new(0.5, 2.05), min, max), FreeSlip);
+        assert_eq!(slip.at(Vec2::new(-0.05, -0.05), min, max), NoSlip);
+        assert_eq!(slip.at(Vec2::new(1.05, 2.05), min, max), FreeSlip);
+        assert_eq!(WallSlip::from(NoSlip).at(Vec2::new(1.05, 2.05), min, max), NoSlip);
     }
 
     #[test]

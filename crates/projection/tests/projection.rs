@@ -370,7 +370,7 @@ fn free_slip_walls_exert_no_shear() {
     // Body-force-driven channel with free-slip plates: no wall drag, so every particle
     // accelerates as u = g t and the profile stays flat. No-slip plates, for contrast, slow the
     // fluid next to them.
-    let run = |slip: SlipCondition| {
+    let run = |slip: WallSlip| {
         let (mut physics, mut numerics, state) = poiseuille(20, 0.6);
         physics.slip = slip;
         numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
@@ -381,14 +381,46 @@ fn free_slip_walls_exert_no_shear() {
         let (lo, hi) = u.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
         (lo, hi, 8.0 * s.time)
     };
-    let (lo, hi, exact) = run(SlipCondition::FreeSlip);
+    let (lo, hi, exact) = run(SlipCondition::FreeSlip.into());
     eprintln!("free slip: u in [{lo}, {hi}], g t = {exact}");
     // Explicit viscosity keeps the profile flat to round-off; the implicit solve reaches the
     // wall velocities by three fixed-point passes, whose remainder is a drag of 8e-5 u here.
     let tol = 2e-4 * exact;
     assert!((hi - exact).abs() < tol && (lo - exact).abs() < tol, "[{lo}, {hi}] vs {exact}");
-    let (lo, _, exact) = run(SlipCondition::NoSlip);
+    let (lo, _, exact) = run(SlipCondition::NoSlip.into());
     assert!(lo < 0.5 * exact, "no-slip walls must slow the fluid next to them: {lo} vs {exact}");
+}
+
+#[test]
+fn each_side_keeps_its_own_slip_condition() {
+    // The channel of `free_slip_walls_exert_no_shear` with a no-slip floor and a free-slip lid:
+    // the fluid next to the floor is held back as between two no-slip plates, while the row
+    // under the lid accelerates almost freely (the viscous front from the floor, √(νt) = 0.22,
+    // has not reached it by t = 0.05), and the profile rises monotonically from the floor.
+    let (mut physics, mut numerics, state) = poiseuille(20, 0.6);
+    physics.slip = WallSlip { top: SlipCondition::FreeSlip, ..SlipCondition::NoSlip.into() };
+    numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    run_to(&mut sim, 0.05, |_, _| {});
+    let s = sim.state();
+    let exact = 8.0 * s.time;
+    let dx = 1.0 / 20.0;
+    let row_mean = |y: f64| {
+        let row: Vec<f64> = (0..s.n_fluid)
+            .filter(|&i| (s.position[i].y - y).abs() < 0.5 * dx)
+            .map(|i| s.velocity[i].x)
+            .collect();
+        row.iter().sum::<f64>() / row.len() as f64
+    };
+    let (floor, lid) = (row_mean(0.5 * dx), row_mean(1.0 - 0.5 * dx));
+    eprintln!("floor row {floor:.4}, lid row {lid:.4}, g t = {exact:.4}");
+    assert!(floor < 0.5 * exact, "the no-slip floor must hold the fluid back: {floor} vs {exact}");
+    assert!(
+        lid > 0.95 * exact && lid <= exact * (1.0 + 1e-3),
+        "the free-slip lid must not: {lid} vs {exact}"
+    );
+    let rows: Vec<f64> = (0..20).map(|k| row_mean((k as f64 + 0.5) * dx)).collect();
+    assert!(rows.windows(2).all(|w| w[1] >= w[0] - 1e-9 * exact), "profile {rows:?}");
 }
 
 /// The unit box's hexagonal lattice as the scenes lay it at 40 particles across: 40 × 46
@@ -444,7 +476,7 @@ fn a_fluid_at_rest_on_the_hexagonal_lattice_stays_at_rest_between_walls() {
         phases: vec![PhaseProperties { density: 1.0, viscosity: 0.01 }],
         gravity: None,
         walls: WallSides::ALL,
-        slip: SlipCondition::NoSlip,
+        slip: SlipCondition::NoSlip.into(),
         wall_pressure: PressureCondition::Dirichlet,
     };
     let mut numerics = Numerics::with_spacing(1.0 / 40.0);

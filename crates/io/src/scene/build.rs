@@ -37,6 +37,11 @@ pub enum DiagnosticPlan {
         /// The drop phase.
         phase: usize,
     },
+    /// A bubble of this phase.
+    Bubble {
+        /// The bubble phase.
+        phase: usize,
+    },
 }
 
 /// A scene made ready to run.
@@ -777,7 +782,7 @@ impl Scene {
                 .collect(),
             gravity: self.gravity.map(|g| Vec2::new(g.0, g.1)),
             walls,
-            slip: self.walls.slip,
+            slip: self.walls.slip.sides(),
             wall_pressure: self.walls.pressure,
         };
         let mut numerics = self.numerics(dx, &ctx)?;
@@ -928,6 +933,9 @@ impl Scene {
                 },
                 Diagnostic::Drop { phase } => {
                     DiagnosticPlan::Drop { phase: phase_index(phase, field("phase"))? }
+                }
+                Diagnostic::Bubble { phase } => {
+                    DiagnosticPlan::Bubble { phase: phase_index(phase, field("phase"))? }
                 }
             });
         }
@@ -1146,7 +1154,7 @@ impl Scene {
         n.viscosity.solver.rel_tol = s.viscous_tolerance;
         n.shifting = match s.shifting {
             Shifting::Off => None,
-            Shifting::Xu { beta } => {
+            Shifting::Xu { beta, across_interfaces } => {
                 if !(beta.is_finite() && (0.0..=1.0).contains(&beta)) {
                     return Err(ctx.invalid(
                         "solver.shifting",
@@ -1154,9 +1162,13 @@ impl Scene {
                         None,
                     ));
                 }
-                Some(ShiftingSettings { kind: ShiftingKind::Xu { beta }, ..ShiftingSettings::default() })
+                Some(ShiftingSettings {
+                    kind: ShiftingKind::Xu { beta },
+                    tangential_at_interfaces: !across_interfaces,
+                    ..ShiftingSettings::default()
+                })
             }
-            Shifting::Fickian { coefficient } => {
+            Shifting::Fickian { coefficient, across_interfaces } => {
                 if !(coefficient.is_finite() && (0.0..=20.0).contains(&coefficient)) {
                     return Err(ctx.invalid(
                         "solver.shifting",
@@ -1166,6 +1178,7 @@ impl Scene {
                 }
                 Some(ShiftingSettings {
                     kind: ShiftingKind::Fickian { coefficient },
+                    tangential_at_interfaces: !across_interfaces,
                     ..ShiftingSettings::default()
                 })
             }

@@ -254,15 +254,57 @@ pub enum Sides {
 pub struct WallSpec {
     /// Sides with walls. Default `all`.
     pub sides: Sides,
-    /// Velocity condition. Default `no_slip`.
-    pub slip: SlipCondition,
+    /// Velocity condition: `no_slip` (the default), `free_slip`, or per side,
+    /// `sides(left: free_slip, right: free_slip)` (a side not named is no-slip).
+    pub slip: Slip,
     /// Pressure condition. Default `dirichlet` (p = 0, the paper's).
     pub pressure: PressureCondition,
 }
 
 impl Default for WallSpec {
     fn default() -> Self {
-        Self { sides: Sides::All, slip: SlipCondition::NoSlip, pressure: PressureCondition::Dirichlet }
+        Self { sides: Sides::All, slip: Slip::NoSlip, pressure: PressureCondition::Dirichlet }
+    }
+}
+
+/// The walls' velocity condition, for every side or side by side.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Slip {
+    /// Zero velocity at every wall.
+    NoSlip,
+    /// Zero normal velocity and zero shear at every wall.
+    FreeSlip,
+    /// Side by side; a side not named is no-slip. A corner is no-slip if either of its sides is.
+    Sides {
+        /// x = x_min.
+        #[serde(default = "no_slip")]
+        left: SlipCondition,
+        /// x = x_max.
+        #[serde(default = "no_slip")]
+        right: SlipCondition,
+        /// y = y_min.
+        #[serde(default = "no_slip")]
+        bottom: SlipCondition,
+        /// y = y_max.
+        #[serde(default = "no_slip")]
+        top: SlipCondition,
+    },
+}
+
+fn no_slip() -> SlipCondition {
+    SlipCondition::NoSlip
+}
+
+impl Slip {
+    /// The condition of each side.
+    pub fn sides(&self) -> tripsph_projection::WallSlip {
+        use tripsph_projection::WallSlip;
+        match *self {
+            Slip::NoSlip => WallSlip::uniform(SlipCondition::NoSlip),
+            Slip::FreeSlip => WallSlip::uniform(SlipCondition::FreeSlip),
+            Slip::Sides { left, right, bottom, top } => WallSlip { left, right, bottom, top },
+        }
     }
 }
 
@@ -359,12 +401,19 @@ pub enum Shifting {
         /// β. Default 0.04.
         #[serde(default = "default_beta")]
         beta: f64,
+        /// Keep the interface-normal part of the shift near an interface (docs/decisions.md).
+        /// Default false: only the tangential part is kept there.
+        #[serde(default)]
+        across_interfaces: bool,
     },
     /// Lind et al. (2012).
     Fickian {
         /// A. Default 2.
         #[serde(default = "default_fickian")]
         coefficient: f64,
+        /// As for `xu`. Default false.
+        #[serde(default)]
+        across_interfaces: bool,
     },
 }
 
@@ -488,7 +537,7 @@ impl Default for SolverSpec {
             viscosity: Viscosity::Implicit,
             viscous_preconditioner: ViscousPreconditioner::Auto,
             viscous_tolerance: 1e-8,
-            shifting: Shifting::Xu { beta: 0.04 },
+            shifting: Shifting::Xu { beta: 0.04, across_interfaces: false },
             time_step: TimeStep::default(),
         }
     }
@@ -649,6 +698,16 @@ pub enum Diagnostic {
     /// Laplace's γ/R, spurious capillary number.
     Drop {
         /// The drop phase.
+        phase: String,
+    },
+    /// A bubble (or drop) of `phase` moving through the others, measured as Hysing et al.
+    /// (2009) define their benchmark: the centroid (`bubble_x`, `bubble_y`) and mean vertical
+    /// velocity (`bubble_rise_velocity`) over the phase's area, and the circularity
+    /// πd_a/P_b (`bubble_circularity`), d_a the diameter of the circle of the same area and
+    /// P_b the perimeter ∫|∇C̃| dA. That perimeter falls short by O((h/R)²), so a round bubble
+    /// reads 1.034 at R/Δx = 5 and 1.006 at 10.
+    Bubble {
+        /// The bubble phase.
         phase: String,
     },
 }
