@@ -28,7 +28,7 @@ commands:
              name studies to run only those (kernels, operators, projection, capillary);
              arguments after -- go to each study's example, e.g.
              `cargo xtask validate capillary -- drop lens` (the capillary parts: drop, diamond,
-             lens, asymmetric, oscillation, resolution, figures, --fast for the coarse
+             lens, asymmetric, oscillation, density, bubble, resolution, figures, --fast for the coarse
              versions, --resume to reuse finished runs and continue interrupted ones; the
              projection parts: taylor-green, poiseuille, rest, trade-offs)
   bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]

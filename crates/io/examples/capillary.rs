@@ -626,12 +626,103 @@ fn oscillation_study(r: &mut Report, fast: bool) {
     }
 }
 
+/// Hysing et al.'s (2009) reference for test case 1: least circularity, fastest mean rise,
+/// centroid at t = 3 (theory.md §3).
+const BUBBLE_REFERENCE: [(&str, &str, f64); 3] = [
+    ("least circularity", "bubble_circularity", 0.9013),
+    ("fastest mean rise velocity", "bubble_rise_velocity", 0.2417),
+    ("centroid at t = 3", "bubble_y", 1.0813),
+];
+
+/// The rising bubble at two resolutions against the benchmark's reference, the goal 1 % at 80
+/// across, and the observed order of each error.
+fn bubble_study(r: &mut Report, fast: bool) {
+    println!("\nRising bubble, Hysing et al. (2009) test case 1 (cases/rising-bubble.ron)");
+    let mut errors: Vec<[f64; 3]> = Vec::new();
+    let levels = if fast { [20, 40] } else { [40, 80] };
+    for n in levels {
+        let (t, _) = run("rising-bubble.ron", &format!("bubble-{n}"), &[format!("resolution={n}")]);
+        let mut e = [0.0; 3];
+        for (k, (what, column, reference)) in BUBBLE_REFERENCE.iter().enumerate() {
+            let values = t.col(column);
+            let got = match k {
+                0 => values.iter().copied().filter(|v| v.is_finite()).fold(f64::INFINITY, f64::min),
+                1 => values.iter().copied().filter(|v| v.is_finite()).fold(f64::NEG_INFINITY, f64::max),
+                _ => t.last(column),
+            };
+            e[k] = (got / reference - 1.0) * 100.0;
+            let goal = n == 80;
+            r.check(
+                &format!("{n} across: {what}"),
+                format!("{got:.4} vs {reference:.4} ({:+.2} %)", e[k]),
+                if goal { "≤ 1 %" } else { "" },
+                goal.then_some(e[k].abs() <= 1.0),
+            );
+        }
+        r.check(
+            &format!("{n} across: largest hole"),
+            format!("{:.2} Δx", t.col("max_void").iter().copied().fold(0.0, f64::max)),
+            "≤ 1 Δx",
+            Some(t.col("max_void").iter().all(|&v| v <= 1.0)),
+        );
+        errors.push(e);
+    }
+    for (k, (what, _, _)) in BUBBLE_REFERENCE.iter().enumerate() {
+        let (a, b) = (errors[0][k], errors[1][k]);
+        if a * b > 0.0 && b.abs() < a.abs() {
+            println!("  {what}: observed order {:.2}", (a / b).log2());
+        } else {
+            println!("  {what}: error {a:+.2} % → {b:+.2} %, not converging");
+        }
+    }
+}
+
+/// The static drop of `drop_study` at R/Δx = 10 with density ratios across the interface.
+fn density_study(r: &mut Report, fast: bool) {
+    let n = if fast { 25 } else { 50 };
+    println!("\nStatic drop across a density jump ({n}², R = 0.2, γ = μ = 1, Δp at t = {DROP_LAPLACE_TIME})");
+    for ratio in [0.1, 10.0, 0.001, 1000.0] {
+        let (t, _) = run(
+            "static-drop.ron",
+            &format!("density-{n}-{ratio}"),
+            &[
+                format!("resolution={n}"),
+                format!("phases.1.density={ratio}"),
+                format!("end_time={DROP_LAPLACE_TIME}"),
+            ],
+        );
+        let (dp, lap) = (t.last("drop_pressure_jump"), t.last("drop_laplace"));
+        let err = (dp / lap - 1.0) * 100.0;
+        r.check(
+            &format!("drop density / outer = {ratio}: Δp vs γ/R"),
+            format!("{dp:.4} vs {lap:.4} ({err:+.2} %)"),
+            "",
+            None,
+        );
+        r.check(
+            &format!("drop density / outer = {ratio}: largest hole"),
+            format!("{:.2} Δx", t.col("max_void").iter().copied().fold(0.0, f64::max)),
+            "≤ 1 Δx",
+            Some(t.col("max_void").iter().all(|&v| v <= 1.0)),
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let fast = args.iter().any(|a| a == "--fast");
     let only: Vec<&str> = args.iter().filter(|a| !a.starts_with("--")).map(String::as_str).collect();
-    const STUDIES: [&str; 7] =
-        ["drop", "diamond", "lens", "asymmetric", "oscillation", "resolution", "figures"];
+    const STUDIES: [&str; 9] = [
+        "drop",
+        "density",
+        "diamond",
+        "lens",
+        "asymmetric",
+        "oscillation",
+        "bubble",
+        "resolution",
+        "figures",
+    ];
     RESUME.store(args.iter().any(|a| a == "--resume"), std::sync::atomic::Ordering::Relaxed);
     if let Some(unknown) = only.iter().find(|s| !STUDIES.contains(s)) {
         eprintln!("unknown capillary study `{unknown}`; the studies are {}", STUDIES.join(", "));
@@ -641,6 +732,9 @@ fn main() {
     let mut r = Report { failed: Vec::new() };
     if wants("drop") {
         drop_study(&mut r, fast);
+    }
+    if wants("density") {
+        density_study(&mut r, fast);
     }
     let diamond_dir = root().join("target/validation/diamond");
     // The relaxed lens starts from this run's diamond, at the same resolution.
@@ -658,6 +752,9 @@ fn main() {
     }
     if wants("oscillation") {
         oscillation_study(&mut r, fast);
+    }
+    if wants("bubble") {
+        bubble_study(&mut r, fast);
     }
     if wants("resolution") {
         resolution_study(&mut r, fast);
