@@ -491,6 +491,49 @@ impl Simulation {
         &self.warnings
     }
 
+    /// Calls `f` with what an interface force sees in a step (lists, volumes, correction
+    /// tensors, densities and pair densities), built at the current positions: for the force
+    /// fields of the outputs written before the first step. The step's buffers are untouched.
+    pub fn with_force_context<T>(&self, f: impl FnOnce(&ForceContext<'_>) -> T) -> Result<T, SearchError> {
+        let mut search = NeighborSearch::new(self.physics.domain, self.kernel.support_radius())?;
+        let lists = search.build(&self.state.position)?;
+        let pairs = PairTable::new(&self.state.position, &self.physics.domain, &lists, &self.kernel);
+        let volumes = tripsph_operators::volumes(&number_density(&lists, &pairs));
+        let disc = Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid);
+        let corr = GradientCorrection::new(&disc);
+        let mut walls = WallStencils::default();
+        walls.update(&self.state, &lists, &pairs);
+        let phases = &self.physics.phases;
+        let mut density = Vec::new();
+        particle_values_into(&self.state, &walls, |p| phases[p as usize].density, Some(1.0), &mut density);
+        let mut inv_pair = Vec::new();
+        if !self.plan.uniform_density {
+            let settings = PairDensitySettings {
+                n_phases: phases.len(),
+                form: self.numerics.pressure.laplacian,
+                pair: self.numerics.pressure.pair_density,
+                spacing: self.numerics.dx,
+            };
+            inverse_pair_density_into(
+                &disc,
+                &self.state.phase,
+                &density,
+                settings,
+                &mut inv_pair,
+                &mut Vec::new(),
+            );
+        }
+        let ctx = ForceContext {
+            state: &self.state,
+            disc: &disc,
+            corr: &corr,
+            kernel: &self.kernel,
+            density: &density,
+            inv_pair_density: (!self.plan.uniform_density).then_some(&inv_pair[..]),
+        };
+        Ok(f(&ctx))
+    }
+
     /// The current state.
     pub fn state(&self) -> &ParticleState {
         &self.state
@@ -712,24 +755,8 @@ impl Simulation {
         walls.update(&self.state, &self.lists, &self.pairs);
         let walls = &*walls;
         let phases = &self.physics.phases;
-        density.clear();
-        viscosity_field.clear();
-        density.reserve(n_all);
-        viscosity_field.reserve(n_all);
-        for &p in &self.state.phase[..nf] {
-            density.push(phases[p as usize].density);
-            viscosity_field.push(phases[p as usize].viscosity);
-        }
-        for w in 0..self.state.n_wall() {
-            let (mut rho, mut mu) = (0.0, 0.0);
-            for k in walls.row(w) {
-                let f = walls.fluid[k] as usize;
-                rho += walls.weight[k] * density[f];
-                mu += walls.weight[k] * viscosity_field[f];
-            }
-            density.push(if rho > 0.0 { rho } else { 1.0 });
-            viscosity_field.push(mu);
-        }
+        particle_values_into(&self.state, walls, |p| phases[p as usize].density, Some(1.0), density);
+        particle_values_into(&self.state, walls, |p| phases[p as usize].viscosity, None, viscosity_field);
         let density = &density[..];
         mass.clear();
         mass.extend((0..nf).map(|i| density[i] * self.state.reference_volume[i]));
@@ -1104,6 +1131,32 @@ impl Simulation {
 
 /// Wall pressures for output: zero under Dirichlet, the Shepard average of what the fluid
 /// neighbours see under Neumann.
+/// A per-phase value of every particle into `out`: the fluid particles' from their phase, each
+/// wall particle's the Shepard average of its fluid neighbours' (or `lonely` where it has none,
+/// else 0).
+fn particle_values_into(
+    state: &ParticleState,
+    walls: &WallStencils,
+    value: impl Fn(crate::PhaseId) -> f64,
+    lonely: Option<f64>,
+    out: &mut Vec<f64>,
+) {
+    let nf = state.n_fluid;
+    out.clear();
+    out.reserve(state.len());
+    out.extend(state.phase[..nf].iter().map(|&p| value(p)));
+    for w in 0..state.n_wall() {
+        let mut sum = 0.0;
+        for k in walls.row(w) {
+            sum += walls.weight[k] * out[walls.fluid[k] as usize];
+        }
+        out.push(match lonely {
+            Some(v) if sum <= 0.0 => v,
+            _ => sum,
+        });
+    }
+}
+
 fn set_wall_pressures(state: &mut ParticleState, physics: &Physics, walls: &WallStencils) {
     let nf = state.n_fluid;
     let g = physics.gravity.unwrap_or_else(Vec2::zeros);

@@ -7,7 +7,6 @@ use tripsph_multiphase_tension::{
     Csf, CsfParams, CsfWorkspace, DensityWeights, InterfaceFields, TensionError, TensionTable,
 };
 use tripsph_neighbor_search::SearchError;
-use tripsph_operators::GradientCorrection;
 use tripsph_operators::Vec2;
 
 /// Phase-specific CSF surface tension as an interface force.
@@ -54,13 +53,14 @@ impl SurfaceTension {
     pub fn fields_now(&self, sim: &Simulation) -> Result<InterfaceFields, SearchError> {
         let mut fields = InterfaceFields::default();
         let mut workspace = CsfWorkspace::default();
-        sim.with_discretisation(|disc| {
-            let corr = GradientCorrection::new(disc);
-            self.csf.compute_with(
-                disc,
-                &corr,
-                &sim.state().phase,
-                sim.kernel().h(),
+        sim.with_force_context(|ctx| {
+            let weights = density_weights(ctx);
+            self.csf.compute_weighted(
+                ctx.disc,
+                ctx.corr,
+                &ctx.state.phase,
+                ctx.kernel.h(),
+                weights,
                 &mut fields,
                 &mut workspace,
             );
@@ -71,9 +71,7 @@ impl SurfaceTension {
 
 impl InterfaceForce for SurfaceTension {
     fn force(&mut self, ctx: &ForceContext<'_>, out: &mut [Vec2]) {
-        let weights = ctx
-            .inv_pair_density
-            .map(|inv_pair_density| DensityWeights { density: ctx.density, inv_pair_density });
+        let weights = density_weights(ctx);
         self.csf.compute_weighted(
             ctx.disc,
             ctx.corr,
@@ -89,4 +87,9 @@ impl InterfaceForce for SurfaceTension {
     fn capillary_time_scale(&self) -> f64 {
         self.capillary
     }
+}
+
+/// The pair weighting of the force across a density jump, where the densities differ.
+fn density_weights<'a>(ctx: &ForceContext<'a>) -> Option<DensityWeights<'a>> {
+    ctx.inv_pair_density.map(|inv_pair_density| DensityWeights { density: ctx.density, inv_pair_density })
 }
