@@ -255,9 +255,9 @@ fn laplace_holds_across_a_density_jump() {
     // The force's colour gradient is weighed pair by pair as the pressure gradient is, so the
     // jump γ/R balances it whatever the density ratio, and the error shrinks as the drop
     // settles. Measured (32², R/Δx = 8; t = 0.1, then 0.3): a bubble of density ratio 0.1
-    // +4.6 %, then +2.5 %, max|v| 1.1e-2; a drop of ratio 10 +10.8 %, then +9.9 % (+7.6 % at
-    // 40²), max|v| 5.9e-3. The plain force f_i/ρ_i drifted away instead: +8.1 % then +8.7 %
-    // (2.7e-2), and −3.1 % then −7.1 % (1.8e-2), −26 % at 50² by t = 0.5. The bounds are the
+    // +4.6 %, then +2.5 %, max|v| 1.1e-2; a drop of ratio 10 +10.8 %, then +9.9 %, max|v|
+    // 5.7e-3. The plain force f_i/ρ_i drifted away instead: +8.3 % then +10.8 % (3.2e-2), and
+    // −3.2 % then −7.6 % (1.9e-2), −26 % at 50² by t = 0.5. The bounds are the
     // measured values with a margin of a quarter to a third, the currents' below half the plain
     // force's.
     for (ratio, bound, speed_bound) in [(0.1, 0.035, 1.4e-2), (10.0, 0.125, 8e-3)] {
