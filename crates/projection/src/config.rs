@@ -195,7 +195,7 @@ pub struct ShiftingSettings {
     /// Remove the interface-normal part of the shift near an interface (any particle with a
     /// neighbour of another phase), so phases do not mix. It also leaves gaps along an interface
     /// unfilled: the relaxing square drop (100², t = 1) opens holes of 1.47 Δx with it and none
-    /// above 0.77 without, the rising bubble (40 across) 1.36 against 0.97; but the 100² crude
+    /// above 0.77 without, the rising bubble (40 across) 1.56 against 0.95; but the 100² crude
     /// lens ends at −0.22 % with it and −0.43 % without (docs/decisions.md).
     pub tangential_at_interfaces: bool,
     /// Correct the velocity to the shifted position to first order, v += (∇v)·δr.
