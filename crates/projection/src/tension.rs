@@ -53,34 +53,14 @@ impl SurfaceTension {
     pub fn fields_now(&self, sim: &Simulation) -> Result<InterfaceFields, SearchError> {
         let mut fields = InterfaceFields::default();
         let mut workspace = CsfWorkspace::default();
-        sim.with_force_context(|ctx| {
-            let weights = density_weights(ctx);
-            self.csf.compute_weighted(
-                ctx.disc,
-                ctx.corr,
-                &ctx.state.phase,
-                ctx.kernel.h(),
-                weights,
-                &mut fields,
-                &mut workspace,
-            );
-        })?;
+        sim.with_force_context(|ctx| compute(&self.csf, ctx, &mut fields, &mut workspace))?;
         Ok(fields)
     }
 }
 
 impl InterfaceForce for SurfaceTension {
     fn force(&mut self, ctx: &ForceContext<'_>, out: &mut [Vec2]) {
-        let weights = density_weights(ctx);
-        self.csf.compute_weighted(
-            ctx.disc,
-            ctx.corr,
-            &ctx.state.phase,
-            ctx.kernel.h(),
-            weights,
-            &mut self.fields,
-            &mut self.workspace,
-        );
+        compute(&self.csf, ctx, &mut self.fields, &mut self.workspace);
         out.copy_from_slice(&self.fields.force);
     }
 
@@ -89,7 +69,10 @@ impl InterfaceForce for SurfaceTension {
     }
 }
 
-/// The pair weighting of the force across a density jump, where the densities differ.
-fn density_weights<'a>(ctx: &ForceContext<'a>) -> Option<DensityWeights<'a>> {
-    ctx.inv_pair_density.map(|inv_pair_density| DensityWeights { density: ctx.density, inv_pair_density })
+/// The model's fields in `ctx`, the force weighed pair by pair where the densities differ.
+fn compute(csf: &Csf, ctx: &ForceContext<'_>, fields: &mut InterfaceFields, workspace: &mut CsfWorkspace) {
+    let weights = ctx
+        .inv_pair_density
+        .map(|inv_pair_density| DensityWeights { density: ctx.density, inv_pair_density });
+    csf.compute_weighted(ctx.disc, ctx.corr, &ctx.state.phase, ctx.kernel.h(), weights, fields, workspace);
 }
