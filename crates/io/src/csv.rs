@@ -82,7 +82,8 @@ impl CsvWriter {
                 path.display()
             )));
         };
-        let mut rows = Vec::with_capacity(keep);
+        // `keep` comes from the checkpoint, which may be damaged: the file's own lines bound it.
+        let mut rows = Vec::with_capacity(keep.min(text.lines().count()));
         let mut kept = header.clone() + "\n";
         for line in lines.take(keep) {
             let row: std::result::Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();

@@ -315,6 +315,21 @@ fn damage(v: &mut serde_json::Value, how: usize) {
     }
 }
 
+/// A checkpoint that claims billions of diagnostics rows (a case the fuzzer found, which once
+/// aborted on the allocation) is resumed from the rows the file has, without reserving the claim.
+#[test]
+fn a_checkpoint_claiming_more_rows_than_the_file_has_allocates_only_what_is_there() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let mut cp = checkpoint_of_a_stopped_run(&dir);
+    let rows = cp.pointer_mut("/schedule/diagnostics_rows").expect("the checkpoint counts its rows");
+    *rows = serde_json::json!(4_000_000_000u64);
+    std::fs::write(dir.join("checkpoint.json"), serde_json::to_vec(&cp).unwrap()).unwrap();
+    if let Ok(mut runner) = Runner::resume(&dir, BuildInfo::default()) {
+        let _ = runner.run(&mut quiet());
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
 
