@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tripsph_neighbor_search::largest_void;
-use tripsph_operators::{GradientCorrection, Vec2, corrected_gradient, number_density, shepard_at};
+use tripsph_operators::{
+    Discretisation, GradientCorrection, Vec2, corrected_gradient, number_density, shepard_at,
+};
 use tripsph_projection::multiphase_tension::diagnostics as idiag;
 use tripsph_projection::multiphase_tension::theory::{LensTheory, laplace_jump};
 use tripsph_projection::{InterfaceForce, ParticleState, Simulation, StepError, StepTimings};
@@ -639,15 +641,8 @@ impl Runner {
                 });
             }
         }
-        let void = self.columns.iter().position(|c| c == "max_void");
-        let largest_void = void.and_then(|k| {
-            self.rows
-                .iter()
-                .filter(|r| r[k].is_finite())
-                .map(|r| (r[k], r[0]))
-                .max_by(|a, b| a.0.total_cmp(&b.0))
-        });
         let column = |name: &str| self.columns.iter().position(|c| c == name);
+        // The largest (sign 1) or least (sign −1) finite value of column k over the rows, and when.
         let extreme = |k: usize, sign: f64| {
             self.rows
                 .iter()
@@ -655,6 +650,7 @@ impl Runner {
                 .map(|r| (r[k], r[0]))
                 .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
         };
+        let largest_void = column("max_void").and_then(|k| extreme(k, 1.0));
         let bubble = match (column("bubble_circularity"), column("bubble_rise_velocity"), column("bubble_y"))
         {
             (Some(c), Some(v), Some(y)) => match (extreme(c, -1.0), extreme(v, 1.0)) {
@@ -1261,17 +1257,13 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                     let areas = idiag::phase_areas(&s.phase, &s.reference_volume[..nf], n_phases);
                     let corr = GradientCorrection::new(disc);
                     for (a, area) in areas.iter().enumerate() {
-                        let c = idiag::smoothed_colour(disc, &s.phase, a);
-                        let mut full = c.clone();
-                        full.resize(s.len(), 0.0);
-                        let g = corrected_gradient(disc, &corr, &full);
                         row.push(*area);
                         // Σ 1/ψ: the area the phase's particles actually fill, which
                         // incompressibility should keep at `area`.
                         row.push(
                             (0..nf).filter(|&i| s.phase[i] as usize == a).map(|i| disc.volumes[i]).sum(),
                         );
-                        row.push(idiag::interface_length(&g, &disc.volumes[..nf]));
+                        row.push(perimeter(disc, &corr, s, a));
                     }
                 }
                 DiagnosticPlan::Lens { top, bottom, lens } => {
@@ -1320,13 +1312,8 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                     row.extend(local.iter().flatten().map(|a| a.to_degrees()));
                 }
                 DiagnosticPlan::Bubble { phase } => {
-                    let c = idiag::smoothed_colour(disc, &s.phase, phase);
-                    let mut full = c;
-                    full.resize(s.len(), 0.0);
                     let corr = GradientCorrection::new(disc);
-                    let g = corrected_gradient(disc, &corr, &full);
-                    let perimeter = idiag::interface_length(&g, &disc.volumes[..nf]);
-                    row.extend(bubble_measures(s, phase, perimeter));
+                    row.extend(bubble_measures(s, phase, perimeter(disc, &corr, s, phase)));
                 }
                 DiagnosticPlan::Drop { phase } => {
                     let mut pts = Vec::new();
@@ -1368,6 +1355,14 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
     });
     row.resize(columns(setup).len(), f64::NAN);
     row
+}
+
+/// The perimeter of `phase`, ∫|∇C̃| dA over the fluid particles, with C̃ its smoothed colour.
+fn perimeter(disc: &Discretisation<'_>, corr: &GradientCorrection, s: &ParticleState, phase: usize) -> f64 {
+    let mut colour = idiag::smoothed_colour(disc, &s.phase, phase);
+    colour.resize(s.len(), 0.0);
+    let g = corrected_gradient(disc, corr, &colour);
+    idiag::interface_length(&g, &disc.volumes[..s.n_fluid])
 }
 
 /// The columns of a bubble diagnostic, in the order [`bubble_measures`] gives them.

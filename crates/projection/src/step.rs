@@ -495,10 +495,7 @@ impl Simulation {
     /// tensors, densities and pair densities), built at the current positions: for the force
     /// fields of the outputs written before the first step. The step's buffers are untouched.
     pub fn with_force_context<T>(&self, f: impl FnOnce(&ForceContext<'_>) -> T) -> Result<T, SearchError> {
-        let mut search = NeighborSearch::new(self.physics.domain, self.kernel.support_radius())?;
-        let lists = search.build(&self.state.position)?;
-        let pairs = PairTable::new(&self.state.position, &self.physics.domain, &lists, &self.kernel);
-        let volumes = tripsph_operators::volumes(&number_density(&lists, &pairs));
+        let (lists, pairs, volumes) = self.fresh_pairs()?;
         let disc = Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid);
         let corr = GradientCorrection::new(&disc);
         let mut walls = WallStencils::default();
@@ -543,11 +540,18 @@ impl Simulation {
     /// positions, fluid rows updated and walls as boundary: what diagnostics such as interface
     /// fits need between steps. Builds its own lists; the step's buffers are untouched.
     pub fn with_discretisation<T>(&self, f: impl FnOnce(&Discretisation<'_>) -> T) -> Result<T, SearchError> {
+        let (lists, pairs, volumes) = self.fresh_pairs()?;
+        Ok(f(&Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid)))
+    }
+
+    /// Lists, kernel pairs and volumes 1/ψ built afresh at the current positions, apart from
+    /// the step's own.
+    fn fresh_pairs(&self) -> Result<(NeighborList, PairTable, Vec<f64>), SearchError> {
         let mut search = NeighborSearch::new(self.physics.domain, self.kernel.support_radius())?;
         let lists = search.build(&self.state.position)?;
         let pairs = PairTable::new(&self.state.position, &self.physics.domain, &lists, &self.kernel);
         let volumes = tripsph_operators::volumes(&number_density(&lists, &pairs));
-        Ok(f(&Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid)))
+        Ok((lists, pairs, volumes))
     }
 
     /// The current state, for initial conditions and tests. The next step rebuilds the
@@ -1129,8 +1133,6 @@ impl Simulation {
     }
 }
 
-/// Wall pressures for output: zero under Dirichlet, the Shepard average of what the fluid
-/// neighbours see under Neumann.
 /// A per-phase value of every particle into `out`: the fluid particles' from their phase, each
 /// wall particle's the Shepard average of its fluid neighbours' (or `lonely` where it has none,
 /// else 0).
@@ -1157,6 +1159,8 @@ fn particle_values_into(
     }
 }
 
+/// Wall pressures for output: zero under Dirichlet, the Shepard average of what the fluid
+/// neighbours see under Neumann.
 fn set_wall_pressures(state: &mut ParticleState, physics: &Physics, walls: &WallStencils) {
     let nf = state.n_fluid;
     let g = physics.gravity.unwrap_or_else(Vec2::zeros);
