@@ -132,10 +132,10 @@ fn run_suite(src: &Path, target: &Path, extra: &[String]) -> Result<Suite> {
 }
 
 /// Parses `step/NAME/N: total T ms = search a + operators b + ...; PPE iterations p, viscous
-/// iterations v (x+y) per step`.
+/// iterations v (x+y) per step`, or the same line of `step_threads/NAME/THREADS`.
 fn parse_split(line: &str) -> Option<(String, Split)> {
     let (id, rest) = line.split_once(": total ")?;
-    if !id.starts_with("step/") {
+    if !(id.starts_with("step/") || id.starts_with("step_threads/")) {
         return None;
     }
     let (total, rest) = rest.split_once(" ms = ")?;
@@ -292,5 +292,9 @@ mod tests {
             vec![("PPE iterations".to_string(), 18.4), ("viscous iterations".to_string(), 6.0)]
         );
         assert!(parse_split("Benchmarking step/cg_amg/10000: Warming up").is_none());
+        // The thread-count group prints its split too, one line per thread count.
+        let threads = line.replacen("step/cg_amg/10000", "step_threads/cg_amg_10000/1", 1);
+        assert_eq!(parse_split(&threads).expect("parses").0, "step_threads/cg_amg_10000/1");
+        assert!(parse_split(&line.replacen("step/", "stepper/", 1)).is_none());
     }
 }

@@ -6,6 +6,13 @@
 //!
 //! `step_threads` times the default configuration at 10⁴ particles on one and on two threads.
 //!
+//! Every sample times the same steps: a simulation is started from a state that has run
+//! [`DEVELOPED`] steps (the lattice has given way to the disorder shifting keeps, and the solver
+//! counts have settled), takes one untimed step (first-step sizing, preconditioner build), and
+//! then [`TIMED`] steps, one rebuild period of the preconditioners, are timed. Stepping one
+//! simulation on and on instead would time later and later states, whose cost grows with the
+//! disorder, by as many steps as criterion happens to take.
+//!
 //! The steps run inside a rayon pool, as `tripsph run` runs them: a parallel loop started from
 //! outside a pool is injected into the global one and its caller blocks on a latch, which cost
 //! about a fifth of the step at 10⁴ particles (hundreds of small parallel loops a step, each
@@ -14,7 +21,12 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use tripsph_projection::cases::taylor_green;
 use tripsph_projection::linear::{Method, Preconditioner};
-use tripsph_projection::{Simulation, StepTimings};
+use tripsph_projection::{Numerics, ParticleState, Physics, Simulation, StepTimings};
+
+/// Steps run before the timed ones start.
+const DEVELOPED: usize = 20;
+/// Steps timed per sample: one rebuild period of the preconditioners (the default of five).
+const TIMED: u32 = 5;
 
 fn configs() -> [(&'static str, Method, Preconditioner); 5] {
     [
@@ -26,16 +38,46 @@ fn configs() -> [(&'static str, Method, Preconditioner); 5] {
     ]
 }
 
-fn simulation(n: usize, method: Method, pre: Preconditioner) -> Simulation {
+/// The Taylor–Green set-up with `n`² particles after [`DEVELOPED`] steps.
+fn developed(n: usize, method: Method, pre: Preconditioner) -> (Physics, Numerics, ParticleState) {
     let (physics, mut numerics, state) = taylor_green(n, 100.0);
     numerics.pressure.solver.method = method;
     numerics.pressure.solver.preconditioner = pre;
-    let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
-    // Two warm-up steps so the pressure warm start and the particle arrangement are typical.
-    for _ in 0..2 {
+    let mut sim = Simulation::new(physics.clone(), numerics.clone(), state).expect("valid case");
+    for _ in 0..DEVELOPED {
         sim.step().expect("stable");
     }
+    (physics, numerics, sim.state().clone())
+}
+
+/// A simulation started from `case` that has taken its untimed first step.
+fn started(case: &(Physics, Numerics, ParticleState)) -> Simulation {
+    let (physics, numerics, state) = case.clone();
+    let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
+    sim.step().expect("stable");
     sim
+}
+
+/// Criterion's routine: each iteration starts afresh from `case` and times [`TIMED`] steps,
+/// counted as one step each (the mean).
+fn time_steps(
+    b: &mut criterion::Bencher<'_>,
+    pool: &rayon::ThreadPool,
+    case: &(Physics, Numerics, ParticleState),
+) {
+    b.iter_custom(|iterations| {
+        let mut total = std::time::Duration::ZERO;
+        for _ in 0..iterations.div_ceil(u64::from(TIMED)) {
+            let mut sim = pool.install(|| started(case));
+            let t = std::time::Instant::now();
+            for _ in 0..TIMED {
+                pool.install(|| sim.step().expect("stable"));
+            }
+            total += t.elapsed();
+        }
+        // Whole rounds of TIMED steps were run; scale to the iterations asked for.
+        total.mul_f64(iterations as f64 / (iterations.div_ceil(u64::from(TIMED)) * u64::from(TIMED)) as f64)
+    })
 }
 
 fn ms(d: std::time::Duration, steps: u32) -> f64 {
@@ -64,37 +106,40 @@ fn bench_step(c: &mut Criterion) {
             if filter.as_ref().is_some_and(|f| !format!("step/{name}/{particles}").contains(f.as_str())) {
                 continue;
             }
-            let mut sim = pool.install(|| simulation(n, method, pre));
-            // The split, averaged over a few steps outside criterion's timing loop.
-            let steps = 5;
-            let mut total = StepTimings::default();
-            let (mut p_iters, mut v_iters) = (0, 0);
-            for _ in 0..steps {
-                let info = pool.install(|| sim.step().expect("stable"));
-                total += info.timings;
-                p_iters += info.pressure.iterations;
-                v_iters += info.viscosity.map_or(0, |v| v[0].iterations + v[1].iterations);
-            }
-            eprintln!(
-                "step/{name}/{particles}: total {:.2} ms = search {:.2} + operators {:.2} + interface force {:.2} + viscosity {:.2} + assembly {:.2} + pressure solve {:.2} + corrector {:.2} + shifting {:.2}; PPE iterations {:.1}, viscous iterations {:.1} (x+y) per step",
-                ms(total.total, steps),
-                ms(total.neighbor_search, steps),
-                ms(total.operators, steps),
-                ms(total.interface_force, steps),
-                ms(total.viscosity, steps),
-                ms(total.assembly, steps),
-                ms(total.pressure_solve, steps),
-                ms(total.corrector, steps),
-                ms(total.shifting, steps),
-                p_iters as f64 / f64::from(steps),
-                v_iters as f64 / f64::from(steps),
-            );
-            group.bench_function(BenchmarkId::new(name, particles), |b| {
-                b.iter(|| pool.install(|| sim.step().expect("stable")))
-            });
+            let case = pool.install(|| developed(n, method, pre));
+            split(&format!("step/{name}/{particles}"), &pool, &case);
+            group.bench_function(BenchmarkId::new(name, particles), |b| time_steps(b, &pool, &case));
         }
     }
     group.finish();
+}
+
+/// Prints the split of [`TIMED`] steps from `case` into the step's stages, with the solver
+/// iteration counts, as one line that `cargo xtask bench` reads.
+fn split(id: &str, pool: &rayon::ThreadPool, case: &(Physics, Numerics, ParticleState)) {
+    let mut sim = pool.install(|| started(case));
+    let mut total = StepTimings::default();
+    let (mut p_iters, mut v_iters) = (0, 0);
+    for _ in 0..TIMED {
+        let info = pool.install(|| sim.step().expect("stable"));
+        total += info.timings;
+        p_iters += info.pressure.iterations;
+        v_iters += info.viscosity.map_or(0, |v| v[0].iterations + v[1].iterations);
+    }
+    eprintln!(
+        "{id}: total {:.2} ms = search {:.2} + operators {:.2} + interface force {:.2} + viscosity {:.2} + assembly {:.2} + pressure solve {:.2} + corrector {:.2} + shifting {:.2}; PPE iterations {:.1}, viscous iterations {:.1} (x+y) per step",
+        ms(total.total, TIMED),
+        ms(total.neighbor_search, TIMED),
+        ms(total.operators, TIMED),
+        ms(total.interface_force, TIMED),
+        ms(total.viscosity, TIMED),
+        ms(total.assembly, TIMED),
+        ms(total.pressure_solve, TIMED),
+        ms(total.corrector, TIMED),
+        ms(total.shifting, TIMED),
+        p_iters as f64 / f64::from(TIMED),
+        v_iters as f64 / f64::from(TIMED),
+    );
 }
 
 /// The default step (CG + AMG) at 10⁴ particles on one and on two worker threads, in the same
@@ -103,12 +148,11 @@ fn bench_threads(c: &mut Criterion) {
     let mut group = c.benchmark_group("step_threads");
     group.sample_size(10);
     group.throughput(Throughput::Elements(100 * 100));
+    let case = developed(100, Method::ConjugateGradient, Preconditioner::Amg);
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
-        let mut sim = pool.install(|| simulation(100, Method::ConjugateGradient, Preconditioner::Amg));
-        group.bench_function(BenchmarkId::new("cg_amg_10000", threads), |b| {
-            b.iter(|| pool.install(|| sim.step().expect("stable")))
-        });
+        split(&format!("step_threads/cg_amg_10000/{threads}"), &pool, &case);
+        group.bench_function(BenchmarkId::new("cg_amg_10000", threads), |b| time_steps(b, &pool, &case));
     }
     group.finish();
 }
