@@ -195,8 +195,9 @@ fn render(after: &Suite, before: Option<&Suite>, rev: Option<&str>) -> String {
     }
     if !after.splits.is_empty() {
         out.push_str(
-            "\n## The projection step by stage\n\nMean of five steps after two warm-up steps \
-             (Taylor–Green vortex, implicit viscosity, Xu shifting), ms per step, as the step's \
+            "\n## The projection step by stage\n\nMean of the five steps every sample times (Taylor–Green \
+             vortex, implicit viscosity, Xu shifting; from the state 20 steps in, after one untimed \
+             step), ms per step, as the step's \
              own timers report it.\n",
         );
         for (id, split) in &after.splits {
