@@ -242,18 +242,23 @@ pub fn report(setup: &SceneSetup, file: &str, trial: &Result<Trial, String>) -> 
             let _ = writeln!(out, "  {k:<7} {v:.4}  ({what})");
         }
     }
+    let _ = writeln!(out, "\nterms each step computes (a scene pays only for these):");
+    for (term, what) in terms(setup) {
+        let _ = writeln!(out, "  {term:<16} {what}");
+    }
     let memory = setup.memory_estimate / 2f64.powi(20);
     match trial {
         Ok(t) => {
             let _ = writeln!(
                 out,
-                "\ncost: about {:.0} steps {} × {:.1} ms a step (steps {}–{} timed here, {} threads), and {:.0} snapshots, {:.0} diagnostics rows and {:.0} checkpoints ({} in all) ≈ {}; memory ~{memory:.0} MiB",
+                "\ncost: about {:.0} steps {} × {:.1} ms a step (steps {}–{} timed here, {} {}), and {:.0} snapshots, {:.0} diagnostics rows and {:.0} checkpoints ({} in all) ≈ {}; memory ~{memory:.0} MiB",
                 f.steps,
                 f.step_source,
                 t.seconds_per_step * 1e3,
                 TRIAL_WARM_UP + 1,
                 TRIAL_WARM_UP + t.steps,
                 t.threads,
+                if t.threads == 1 { "thread" } else { "threads" },
                 f.plan.snapshots,
                 f.plan.diagnostics_rows,
                 f.plan.checkpoints,
@@ -274,6 +279,96 @@ pub fn report(setup: &SceneSetup, file: &str, trial: &Result<Trial, String>) -> 
     }
     let _ = writeln!(out, "\nthe scene with every default:\n{}", setup.scene.to_ron());
     out
+}
+
+/// The plan of terms, one line each: the step's passes and solves as the simulation was built,
+/// and the tension model's colour fields.
+fn terms(setup: &SceneSetup) -> Vec<(&'static str, String)> {
+    use tripsph_projection::ShiftingKind;
+    use tripsph_projection::linear::{Method, Preconditioner, SolverParams};
+    let t = setup.simulation.terms();
+    let solver = |s: &SolverParams| {
+        let pre = match s.preconditioner {
+            Preconditioner::None => "no preconditioner",
+            Preconditioner::Jacobi => "Jacobi",
+            Preconditioner::Ilu0 => "ILU(0)",
+            Preconditioner::Amg => "AMG",
+            Preconditioner::Auto => "Jacobi or AMG by the matrix's dominance",
+        };
+        match s.method {
+            Method::Direct => s.method.to_string(),
+            _ => format!("{} + {pre}, tolerance {:e}", s.method, s.rel_tol),
+        }
+    };
+    let none = |why: &str| format!("none ({why})");
+    let walls = setup.simulation.state().n_wall();
+    vec![
+        ("neighbours", "search, kernel pairs, volumes, correction tensors".to_string()),
+        (
+            "walls",
+            if t.walls {
+                format!("{walls} wall particles: stencils, mirrored velocities, pressures")
+            } else {
+                none("no wall particles")
+            },
+        ),
+        (
+            "body force",
+            t.body_force.map_or_else(|| none("no gravity"), |g| format!("g = ({}, {})", g.x, g.y)),
+        ),
+        (
+            "viscosity",
+            match (t.viscosity, &t.viscous_solver) {
+                (None, _) => none("every phase inviscid"),
+                (Some(tripsph_projection::ViscosityMode::Explicit), _) => "explicit".to_string(),
+                (Some(_), Some(s)) => format!("implicit, x and y in one solve: {}", solver(s)),
+                (Some(_), None) => "implicit".to_string(),
+            },
+        ),
+        (
+            "interface force",
+            match &setup.tension {
+                None => none("no tension"),
+                Some(model) => {
+                    let colours: Vec<&str> =
+                        model.csf().colour_phases().iter().map(|&a| setup.phase_names[a].as_str()).collect();
+                    let weighting = if t.density_weighted_force {
+                        "; pairs weighted by density (the densities differ)"
+                    } else {
+                        ""
+                    };
+                    let fields = if colours.len() == 1 { "colour field" } else { "colour fields" };
+                    format!("CSF, {} {fields} ({}){weighting}", colours.len(), colours.join(", "))
+                }
+            },
+        ),
+        (
+            "pressure",
+            format!(
+                "{} projection: {}",
+                if t.incremental_pressure { "incremental" } else { "plain" },
+                solver(&t.pressure_solver)
+            ),
+        ),
+        (
+            "shifting",
+            t.shifting.map_or_else(
+                || none("off"),
+                |s| {
+                    let law = match s.kind {
+                        ShiftingKind::Xu { beta } => format!("Xu, β = {beta}"),
+                        ShiftingKind::Fickian { coefficient } => format!("Fickian, A = {coefficient}"),
+                    };
+                    let interfaces = if s.tangential_at_interfaces {
+                        "tangential only next to interfaces"
+                    } else {
+                        "across interfaces too"
+                    };
+                    format!("{law}, {interfaces}")
+                },
+            ),
+        ),
+    ]
 }
 
 /// The same facts as JSON.
@@ -297,6 +392,7 @@ pub fn json(setup: &SceneSetup, trial: &Result<Trial, String>) -> serde_json::Va
         "memory_bytes": setup.memory_estimate,
         "dimensionless": f.numbers.iter().map(|(k, v, _)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "lenses": f.lenses.iter().map(|(n, l, a)| serde_json::json!({"phase": n, "area": a, "diameter": l.diameter, "angles_deg": l.angles.phase_angles().map(f64::to_degrees)})).collect::<Vec<_>>(),
+        "terms": terms(setup).into_iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "warnings": setup.warnings,
         "scene": setup.scene.to_ron(),
     })

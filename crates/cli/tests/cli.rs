@@ -34,12 +34,18 @@ fn check_reports_limits_tensions_and_the_lens_prediction() {
         "h_over_dx",
         "2450 steps at the binding limit",
         "ms a step (steps 2–6 timed here",
+        "terms each step computes",
+        "CSF, 3 colour fields (top, bottom, lens)",
+        "body force       none (no gravity)",
+        "incremental projection: conjugate gradient + AMG",
     ] {
         assert!(s.contains(want), "`{want}` missing from:\n{s}");
     }
     let json = tripsph(&["check", case("static-drop.ron").to_str().unwrap(), "--json"], tmp.path());
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("valid JSON");
     assert_eq!(v["binding_limit"], "capillary");
+    assert_eq!(v["terms"]["interface force"], "CSF, 1 colour field (outer)");
+    assert_eq!(v["terms"]["shifting"], "Xu, β = 0.04, tangential only next to interfaces");
     let (per_step, total) =
         (v["seconds_per_step"].as_f64().unwrap(), v["estimated_seconds"].as_f64().unwrap());
     let output = v["estimated_output_seconds"].as_f64().unwrap();

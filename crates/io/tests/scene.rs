@@ -485,3 +485,19 @@ fn a_fixed_step_is_kept_and_outputs_land_on_the_nearest_step() {
     assert_eq!(plan.steps, 25.0, "0.1 / 4e-3 steps, not split by the output cadence");
     assert_eq!(plan.snapshots, 11.0, "t = 0 and one at the step nearest each 0.01");
 }
+
+/// The tension model is built only when a pair carries tension, and computes only the colours
+/// that carry phase-specific tension: none for one phase, one for two (C² = 1 − C¹).
+#[test]
+fn a_scene_builds_only_the_tension_it_names() {
+    let one_phase =
+        r#"(domain: (max: (1.0, 1.0)), resolution: 20, phases: [(name: "water")], end_time: 0.1)"#;
+    assert!(build(one_phase).unwrap().tension.is_none());
+    let untensioned = DROP.replace(r#"tension: {"outer": {"drop": 1.0}},"#, "");
+    assert!(build(&untensioned).unwrap().tension.is_none());
+    let drop = build(DROP).unwrap();
+    assert_eq!(drop.tension.as_ref().map(|t| t.csf().colour_phases().len()), Some(1));
+    let lens = Scene::read(&cases_dir().join("lens-quick.ron")).unwrap().0;
+    let lens = lens.build(None).unwrap();
+    assert_eq!(lens.tension.as_ref().map(|t| t.csf().colour_phases().len()), Some(3));
+}

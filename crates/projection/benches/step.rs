@@ -65,18 +65,24 @@ fn time_steps(
     pool: &rayon::ThreadPool,
     case: &(Physics, Numerics, ParticleState),
 ) {
-    b.iter_custom(|iterations| {
-        let mut total = std::time::Duration::ZERO;
-        for _ in 0..iterations.div_ceil(u64::from(TIMED)) {
-            let mut sim = pool.install(|| started(case));
-            let t = std::time::Instant::now();
-            for _ in 0..TIMED {
-                pool.install(|| sim.step().expect("stable"));
-            }
-            total += t.elapsed();
+    time_rounds(b, || {
+        let mut sim = pool.install(|| started(case));
+        let t = std::time::Instant::now();
+        for _ in 0..TIMED {
+            pool.install(|| sim.step().expect("stable"));
         }
-        // Whole rounds of TIMED steps were run; scale to the iterations asked for.
-        total.mul_f64(iterations as f64 / (iterations.div_ceil(u64::from(TIMED)) * u64::from(TIMED)) as f64)
+        t.elapsed()
+    })
+}
+
+/// Runs `round` (which times [`TIMED`] steps and returns their wall time) as often as
+/// criterion's iteration count asks, counting each step as one iteration.
+fn time_rounds(b: &mut criterion::Bencher<'_>, mut round: impl FnMut() -> std::time::Duration) {
+    b.iter_custom(|iterations| {
+        let rounds = iterations.div_ceil(u64::from(TIMED));
+        let total: std::time::Duration = (0..rounds).map(|_| round()).sum();
+        // Whole rounds were run; scale to the iterations asked for.
+        total.mul_f64(iterations as f64 / (rounds * u64::from(TIMED)) as f64)
     })
 }
 
@@ -157,5 +163,48 @@ fn bench_threads(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step, bench_threads);
+/// What a scene that uses less physics costs: the Taylor–Green step at 10⁴ particles as one
+/// phase, as two phases of the same fluid (half the particles relabelled), and as those two
+/// phases with a tension model whose table is all zero handed in. The plan of terms should make
+/// the three cost the same: no colour, no interface force, no density weighting.
+fn bench_terms(c: &mut Criterion) {
+    use tripsph_projection::multiphase_tension::{CsfParams, TensionTable};
+    use tripsph_projection::{InterfaceForce, SurfaceTension};
+    let mut group = c.benchmark_group("step_terms");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(100 * 100));
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("a thread pool");
+    let one = pool.install(|| developed(100, Method::ConjugateGradient, Preconditioner::Amg));
+    let mut two = one.clone();
+    let fluid = two.0.phases[0];
+    two.0.phases = vec![fluid, fluid];
+    for (p, phase) in two.2.position.iter().zip(two.2.phase.iter_mut()) {
+        *phase = u8::from(p.x > 0.5);
+    }
+    let tension = || {
+        SurfaceTension::new(TensionTable::new(2), CsfParams::default(), &[fluid.density; 2], two.1.dx)
+            .expect("an all-zero table is well posed")
+    };
+    for (name, case, with_model) in
+        [("one_phase", &one, false), ("two_phases", &two, false), ("two_phases_zero_tension", &two, true)]
+    {
+        group.bench_function(name, |b| {
+            time_rounds(b, || {
+                let mut model = with_model.then(tension);
+                let mut sim = pool.install(|| started(case));
+                let t = std::time::Instant::now();
+                pool.install(|| {
+                    for _ in 0..TIMED {
+                        let force = model.as_mut().map(|m| m as &mut dyn InterfaceForce);
+                        sim.step_with(force).expect("stable");
+                    }
+                });
+                t.elapsed()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_threads, bench_terms);
 criterion_main!(benches);

@@ -44,7 +44,9 @@ pub use pair_density::PairDensity;
 pub use pressure::{PressureSystem, WallPressure, assemble as assemble_pressure_system, pressure_gradient};
 pub use shifting::{MAX_SHIFT_OVER_DX, displacement as shifting_displacement};
 pub use state::{ParticleState, PhaseId, PhaseProperties, ReorderScratch};
-pub use step::{ForceContext, InterfaceForce, SetupError, Simulation, StepError, StepInfo, StepTimings};
+pub use step::{
+    ForceContext, InterfaceForce, SetupError, Simulation, StepError, StepInfo, StepTimings, Terms,
+};
 pub use tension::SurfaceTension;
 pub use timestep::{Limit, TimeStepLimits};
 pub use tripsph_multiphase_tension as multiphase_tension;

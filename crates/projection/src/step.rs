@@ -17,9 +17,11 @@
 //! shifting unless asked for.
 
 use crate::assembly::CsrStorage;
-use crate::config::{DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ReferenceLattice, ViscosityMode};
+use crate::config::{
+    DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ReferenceLattice, ShiftingSettings, ViscosityMode,
+};
 use crate::diagnostics::{Integrals, integrals};
-use crate::linear::{LinearSolver, Method, SolveError, SolveInfo};
+use crate::linear::{LinearSolver, Method, SolveError, SolveInfo, SolverParams};
 use crate::pair_density::{PairDensity, PairDensitySettings, inverse_pair_density_into};
 use crate::pressure::{self, WallPressure};
 use crate::shifting;
@@ -114,6 +116,29 @@ pub struct StepInfo {
     pub max_speed: f64,
     /// Time spent per part.
     pub timings: StepTimings,
+}
+
+/// The terms a step computes and the linear solves it runs, fixed when the simulation is built:
+/// a scene pays only for the physics it uses ([`Simulation::terms`]; `tripsph check` prints it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Terms {
+    /// The body force, or `None`: no body-force pass and no start-up hydrostatic solve.
+    pub body_force: Option<Vec2>,
+    /// How viscosity enters, or `None` when every phase is inviscid: no viscous pass, no solve.
+    pub viscosity: Option<ViscosityMode>,
+    /// The implicit viscous solve (x and y together), when viscosity is implicit.
+    pub viscous_solver: Option<SolverParams>,
+    /// The pressure solve, as the step runs it (a non-symmetric matrix has had CG replaced).
+    pub pressure_solver: SolverParams,
+    /// The PPE solves for the change of pressure (incremental projection).
+    pub incremental_pressure: bool,
+    /// An interface force is summed pair by pair with the weights ρ_i/ρ̄_ij that balance the
+    /// pressure gradient: only when the phases' densities differ.
+    pub density_weighted_force: bool,
+    /// Particle shifting, if any.
+    pub shifting: Option<ShiftingSettings>,
+    /// Wall particles: their stencils, mirrored velocities and pressures each step.
+    pub walls: bool,
 }
 
 /// Why a simulation could not be set up.
@@ -573,6 +598,22 @@ impl Simulation {
     pub fn rebuilds_preconditioners(&self) -> bool {
         self.refresh_preconditioners
             || self.state.step.is_multiple_of(self.numerics.preconditioner_every.max(1))
+    }
+
+    /// The terms each step computes and the solves it runs.
+    pub fn terms(&self) -> Terms {
+        let viscosity = self.plan.viscous.then_some(self.numerics.viscosity.mode);
+        Terms {
+            body_force: self.plan.gravity,
+            viscosity,
+            viscous_solver: (viscosity == Some(ViscosityMode::Implicit))
+                .then_some(self.numerics.viscosity.solver),
+            pressure_solver: self.numerics.pressure.solver,
+            incremental_pressure: self.numerics.pressure.incremental,
+            density_weighted_force: !self.plan.uniform_density,
+            shifting: self.numerics.shifting,
+            walls: self.state.n_wall() > 0,
+        }
     }
 
     /// The physics.

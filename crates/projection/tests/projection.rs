@@ -490,3 +490,36 @@ fn a_fluid_at_rest_on_the_hexagonal_lattice_stays_at_rest_between_walls() {
     }
     assert!(worst < 1e-10, "{worst:e}");
 }
+
+/// A scene pays only for the physics it uses: the plan of terms follows the set-up, and a term
+/// that is off leaves no trace in what the step reports.
+#[test]
+fn a_step_computes_only_the_terms_its_scene_needs() {
+    // One phase, periodic, no gravity: viscous and shifted, nothing else.
+    let (physics, numerics, state) = taylor_green(16, 100.0);
+    let sim = Simulation::new(physics.clone(), numerics.clone(), state.clone()).unwrap();
+    let terms = sim.terms();
+    assert_eq!(terms.body_force, None);
+    assert_eq!(terms.viscosity, Some(ViscosityMode::Implicit));
+    assert!(terms.viscous_solver.is_some());
+    assert!(!terms.density_weighted_force && !terms.walls && !terms.incremental_pressure);
+    assert!(terms.shifting.is_some());
+
+    // Inviscid: no viscous pass and no viscous solve.
+    let mut inviscid = physics;
+    inviscid.phases[0].viscosity = 0.0;
+    let mut sim = Simulation::new(inviscid, numerics, state).unwrap();
+    assert_eq!(sim.terms().viscosity, None);
+    assert_eq!(sim.terms().viscous_solver, None);
+    let info = sim.step().unwrap();
+    assert!(info.viscosity.is_none(), "an inviscid phase solved a viscous system");
+
+    // Two layers of different density under gravity in a walled box: body force, walls, and
+    // the interface force's density weighting; equal densities need no weighting.
+    let (physics, numerics, state) = stratified(16, 2.0, 0.1);
+    let terms = Simulation::new(physics, numerics, state).unwrap().terms();
+    assert_eq!(terms.body_force, Some(Vec2::new(0.0, -1.0)));
+    assert!(terms.walls && terms.density_weighted_force);
+    let (physics, numerics, state) = stratified(16, 1.0, 0.1);
+    assert!(!Simulation::new(physics, numerics, state).unwrap().terms().density_weighted_force);
+}
