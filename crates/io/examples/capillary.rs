@@ -7,6 +7,9 @@
 //! - `drop`: static drop, Laplace's law at R/Δx = 10, 20 and 40 and the observed order, and the
 //!   spurious currents at R/Δx = 20 once relaxed, with the settings that relax it (see
 //!   [`DROP_RELAXED_END`]);
+//! - `density`: the drop at R/Δx = 10 with density ratios 0.1, 10, 0.001 and 1000;
+//! - `laplace-number`: the drop at R/Δx = 20 at La = 120, 1 200 and 12 000 (μ down to 0.0058) to
+//!   t = 5: spurious capillary number, Laplace jump, holes (see [`LOW_VISCOSITY_SETTINGS`]);
 //! - `diamond`: the paper's diamond relaxing to a circle (area and circularity);
 //! - `lens`: the lens from the diamond's relaxed circle and from the crude circle (diameter and
 //!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
@@ -17,6 +20,7 @@
 //!   bottom|lens; the second is not symmetric about the flat interface), measured alike;
 //! - `oscillation`: the mode-2 drop at μ = 0.05 and 0.025, period and damping against the exact
 //!   viscous normal mode (Lamb's period in the inviscid limit);
+//! - `bubble`: the rising bubble of Hysing et al. (2009), case 1, at 40 and 80 across;
 //! - `resolution`: the crude lens at 50², 100² and 200² to t = 7 (the 200² run takes several
 //!   hours on two cores), each measured as in `lens`, and the observed order of the diameter
 //!   error; `--fast` runs 50² and 100² to t = 2;
@@ -677,6 +681,72 @@ fn bubble_study(r: &mut Report, fast: bool) {
     }
 }
 
+/// The Laplace numbers La = γρD/μ² of the low-viscosity sweep (Popinet 2009): μ = √(γρD/La)
+/// with D = 0.4, from 0.058 down to 0.0058.
+const LAPLACE_NUMBERS: [f64; 3] = [120.0, 1200.0, 12000.0];
+
+/// The settings of the low-viscosity drops: the currents are undamped there, so the two that
+/// lower the curvature's imbalance (docs/measurements.md, "Low viscosity") are what keeps them
+/// small.
+const LOW_VISCOSITY_SETTINGS: [&str; 2] = ["solver.incremental_pressure=true", "csf.smooth_curvature=true"];
+
+/// How long the low-viscosity drops run: about 55 capillary times √(ρR³/γ) at R = 0.2.
+const LOW_VISCOSITY_END: f64 = 5.0;
+
+/// The static drop at R/Δx = 20 over the Laplace number: stable to t = 5, the spurious capillary
+/// number Ca = μ max|v|/γ at most 1e-3 over the last time unit and no larger than over the
+/// second, the Laplace jump within 1 % (the mean over the last time unit), no hole.
+fn laplace_number_study(r: &mut Report, fast: bool) {
+    let (n, end) = if fast { (50, 1.0) } else { (100, LOW_VISCOSITY_END) };
+    println!(
+        "\nStatic drop over the Laplace number ({n}², R = 0.2, γ = ρ = 1, to t = {end}; settings: {})",
+        LOW_VISCOSITY_SETTINGS.join(", ")
+    );
+    for la in LAPLACE_NUMBERS {
+        let mu = (0.4 / la).sqrt();
+        let mut set = vec![
+            format!("resolution={n}"),
+            format!("end_time={end}"),
+            format!("phases.0.viscosity={mu}"),
+            format!("phases.1.viscosity={mu}"),
+        ];
+        set.extend(LOW_VISCOSITY_SETTINGS.iter().map(|s| s.to_string()));
+        let (t, _) = run("static-drop.ron", &format!("laplace-number-{n}-{la}"), &set);
+        let time = t.col("time");
+        let ca = t.col("drop_capillary_number");
+        let worst = |from: f64, to: f64| {
+            time.iter()
+                .zip(&ca)
+                .filter(|(t, _)| (from..=to).contains(*t))
+                .map(|(_, c)| *c)
+                .fold(0.0, f64::max)
+        };
+        let (second, last) = (worst(1.0, 2.0), worst(end - 1.0, end));
+        let goal = !fast;
+        r.check(
+            &format!("La = {la}: Ca over the last time unit"),
+            format!("{last:.2e} (over [1, 2]: {second:.2e})"),
+            "≤ 1e-3, not rising",
+            goal.then_some(last <= 1e-3 && (end <= 2.0 || last <= second)),
+        );
+        let (dp, lap) = (t.col("drop_pressure_jump"), t.col("drop_laplace"));
+        let ratio: Vec<f64> = dp.iter().zip(&lap).map(|(d, l)| d / l).collect();
+        let err = (window_mean(&time, &ratio, end - 1.0, end) - 1.0) * 100.0;
+        r.check(
+            &format!("La = {la}: Δp vs γ/R, mean over the last time unit"),
+            format!("{err:+.2} %"),
+            "within 1 %",
+            goal.then_some(err.abs() <= 1.0),
+        );
+        r.check(
+            &format!("La = {la}: largest hole"),
+            format!("{:.2} Δx", t.col("max_void").iter().copied().fold(0.0, f64::max)),
+            "≤ 1 Δx",
+            Some(t.col("max_void").iter().all(|&v| v <= 1.0)),
+        );
+    }
+}
+
 /// The static drop of `drop_study` at R/Δx = 10 with density ratios across the interface.
 fn density_study(r: &mut Report, fast: bool) {
     let n = if fast { 25 } else { 50 };
@@ -712,9 +782,10 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let fast = args.iter().any(|a| a == "--fast");
     let only: Vec<&str> = args.iter().filter(|a| !a.starts_with("--")).map(String::as_str).collect();
-    const STUDIES: [&str; 9] = [
+    const STUDIES: [&str; 10] = [
         "drop",
         "density",
+        "laplace-number",
         "diamond",
         "lens",
         "asymmetric",
@@ -735,6 +806,9 @@ fn main() {
     }
     if wants("density") {
         density_study(&mut r, fast);
+    }
+    if wants("laplace-number") {
+        laplace_number_study(&mut r, fast);
     }
     let diamond_dir = root().join("target/validation/diamond");
     // The relaxed lens starts from this run's diamond, at the same resolution.
