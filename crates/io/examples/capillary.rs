@@ -146,6 +146,11 @@ fn earlier(dir: &Path, scene: &str, start_state: Option<&Path>) -> Earlier {
 
 /// Runs `case` (a file in cases/) with overrides into target/validation/`name`.
 fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
+    try_run(case, name, set).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// [`run`], with the scene's refusal or the solver's stop as the answer instead of a panic.
+fn try_run(case: &str, name: &str, set: &[String]) -> Result<(Table, PathBuf), String> {
     let path = root().join("cases").join(case);
     let (mut scene, text) = Scene::read(&path).unwrap_or_else(|e| panic!("{e}"));
     for s in set {
@@ -159,7 +164,7 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
     let start = std::time::Instant::now();
     let build = BuildInfo { version: env!("CARGO_PKG_VERSION").into(), commit: None };
     let source = Source { file: path.display().to_string(), text };
-    let setup = scene.build(Some(&source)).unwrap_or_else(|e| panic!("{e:?}"));
+    let setup = scene.build(Some(&source)).map_err(|e| e.to_string())?;
     let ran_here = RAN.lock().expect("not poisoned").iter().any(|n| n == name);
     // The folder records the scene with its defaults resolved, as the setup holds it.
     let found = if ran_here || RESUME.load(std::sync::atomic::Ordering::Relaxed) {
@@ -170,17 +175,15 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
     let mut runner = match found {
         Earlier::Finished => {
             println!("  [{name}: reused the finished run in {}]", dir.display());
-            return (Table::read(&dir), dir);
+            return Ok((Table::read(&dir), dir));
         }
         Earlier::Interrupted => {
             println!("  [{name}: continuing from the checkpoint in {}]", dir.display());
-            Runner::resume(&dir, build).unwrap_or_else(|e| panic!("{e}"))
+            Runner::resume(&dir, build).map_err(|e| e.to_string())?
         }
-        Earlier::None => {
-            Runner::start(setup, &source.file, &dir, true, build).unwrap_or_else(|e| panic!("{e}"))
-        }
+        Earlier::None => Runner::start(setup, &source.file, &dir, true, build).map_err(|e| e.to_string())?,
     };
-    let summary = runner.run(&mut Quiet).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let summary = runner.run(&mut Quiet).map_err(|e| e.to_string())?;
     RAN.lock().expect("not poisoned").push(name.to_string());
     println!(
         "  [{name}: {} steps, {:.0} s wall, outputs in {}]",
@@ -188,7 +191,7 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
         start.elapsed().as_secs_f64(),
         dir.display()
     );
-    (Table::read(&dir), dir)
+    Ok((Table::read(&dir), dir))
 }
 
 /// How long the static drop at R/Δx = 20 runs to measure its currents once relaxed, and with which
@@ -747,6 +750,314 @@ fn laplace_number_study(r: &mut Report, fast: bool) {
     }
 }
 
+/// What a run at the extremes came to (the stability map's classes).
+#[derive(Clone, Debug)]
+enum Verdict {
+    /// Within the case's tolerance.
+    Accurate,
+    /// Ran to the end, flagged no garbage, but missed the tolerance by what is stated.
+    Inaccurate,
+    /// The scene was refused or the solver stopped, and said why.
+    Stopped(String),
+    /// Ran to the end with holes, lost area, non-physical speeds or a diverged measure, and
+    /// did not stop: every such cell is a detector missing.
+    Garbage(String),
+}
+
+impl Verdict {
+    fn name(&self) -> &'static str {
+        match self {
+            Verdict::Accurate => "accurate",
+            Verdict::Inaccurate => "inaccurate",
+            Verdict::Stopped(_) => "stopped",
+            Verdict::Garbage(_) => "GARBAGE",
+        }
+    }
+    fn colour(&self) -> [u8; 3] {
+        match self {
+            Verdict::Accurate => [0, 158, 115],
+            Verdict::Inaccurate => [240, 228, 66],
+            Verdict::Stopped(_) => [86, 180, 233],
+            Verdict::Garbage(_) => [213, 94, 0],
+        }
+    }
+}
+
+/// Tolerances of the static drop's cells: the Laplace jump (the mean over the last fifth of
+/// the run) within 2 %, the painted drop's area kept within 1 %, no hole above 1 Δx.
+const EXTREME_LAPLACE_TOLERANCE: f64 = 2.0;
+const EXTREME_AREA_TOLERANCE: f64 = 1.0;
+/// Beyond these a run that went on is garbage: a tenth of the area gone, holes of 1.5 Δx (a
+/// particle missing from a lattice leaves 1.1 Δx), or a speed above the capillary speed
+/// √(γ/(ρR)) of a drop that should be at rest. A wrong Laplace jump is an inaccuracy, not
+/// garbage: at R/Δx = 5 the scene's defaults err by +13 % with nothing else wrong.
+const GARBAGE_AREA: f64 = 10.0;
+const GARBAGE_VOID: f64 = 1.5;
+
+/// One cell of a sweep: its label, verdict and figures.
+struct Cell {
+    label: String,
+    verdict: Verdict,
+    figures: String,
+}
+
+/// A static drop (cases/static-drop.ron, R = 0.2) run for five capillary times √(ρ̄R³/γ) with
+/// `set`, measured against Laplace's law and classified.
+fn drop_cell(name: &str, n: usize, density: [f64; 2], gamma: f64, set: &[String]) -> (Verdict, String) {
+    let radius = 0.2;
+    let mean_density = 0.5 * (density[0] + density[1]);
+    let end = 5.0 * (mean_density * radius * radius * radius / gamma).sqrt();
+    let mut all = vec![
+        format!("resolution={n}"),
+        format!("end_time={end}"),
+        format!("output.every={}", end / 5.0),
+        // Coarse enough that no factor of the step sweep is capped by the rows' cadence.
+        format!("output.diagnostics_every={}", end / 20.0),
+        format!("output.checkpoint_every={end}"),
+        "output.png=false".into(),
+        format!("phases.0.density={}", density[0]),
+        format!("phases.1.density={}", density[1]),
+        format!("tension.outer.drop={gamma}"),
+    ];
+    all.extend(set.iter().cloned());
+    let t = match try_run("static-drop.ron", &format!("extremes/{name}"), &all) {
+        Ok((t, _)) => t,
+        Err(e) => return (Verdict::Stopped(e.lines().next().unwrap_or_default().to_string()), String::new()),
+    };
+    let time = t.col("time");
+    let from = 0.8 * end;
+    let late = |c: &str| -> Vec<f64> {
+        time.iter().zip(t.col(c)).filter(|(t, _)| **t >= from - 1e-12).map(|(_, v)| v).collect()
+    };
+    // A row whose drop could not be measured (too few particles across it) is left out; the
+    // solver's own state is what must never be NaN.
+    let (dp, lap) = (late("drop_pressure_jump"), late("drop_laplace"));
+    let jumps: Vec<f64> = dp.iter().zip(&lap).map(|(d, l)| d / l).filter(|j| j.is_finite()).collect();
+    let err = (jumps.iter().sum::<f64>() / jumps.len() as f64 - 1.0) * 100.0;
+    let radii = t.col("drop_radius");
+    let area = ((radii.last().copied().unwrap_or(f64::NAN) / radii[0]).powi(2) - 1.0) * 100.0;
+    let void = t.col("max_void").iter().copied().fold(0.0, f64::max);
+    let speed = t.col("max_speed").iter().copied().fold(0.0, f64::max);
+    let capillary_speed = (gamma / (density[0].min(density[1]) * radius)).sqrt();
+    let ca = late("drop_capillary_number").iter().copied().fold(0.0, f64::max);
+    let figures = format!(
+        "Δp {err:+.1} %, area {area:+.2} %, hole {void:.2} Δx, max|v| {:.2} of √(γ/ρR), Ca {ca:.1e}",
+        speed / capillary_speed
+    );
+    let state_diverged = t.col("max_speed").iter().chain(&t.col("kinetic_energy")).any(|v| !v.is_finite());
+    let verdict = if state_diverged {
+        Verdict::Garbage("the velocity diverged (NaN)".into())
+    } else if void > GARBAGE_VOID {
+        Verdict::Garbage(format!("holes of {void:.2} Δx"))
+    } else if area.abs() > GARBAGE_AREA {
+        Verdict::Garbage(format!("{area:+.1} % of the drop's area"))
+    } else if speed > capillary_speed {
+        Verdict::Garbage(format!("speeds of {:.1} √(γ/ρR) in a drop at rest", speed / capillary_speed))
+    } else if err.abs() <= EXTREME_LAPLACE_TOLERANCE && area.abs() <= EXTREME_AREA_TOLERANCE && void <= 1.0 {
+        Verdict::Accurate
+    } else {
+        Verdict::Inaccurate
+    };
+    (verdict, figures)
+}
+
+/// The stability map: the static drop at 50² (R/Δx = 10) across the density ratio and the
+/// Laplace number, the viscosity ratio, the tension's magnitude, the capillary step factor and
+/// the resolution; the lens with a spreading phase. Writes docs/stability.md and
+/// docs/stability-density-laplace.png; fails when a cell is silent garbage.
+fn extremes_study(r: &mut Report, fast: bool) {
+    let n = if fast { 25 } else { 50 };
+    println!("\nStability map (static drop R = 0.2 at {n}², five capillary times; the scene's defaults)");
+    let mut sweeps: Vec<(String, Vec<Cell>)> = Vec::new();
+    let mut map = Vec::new();
+    // Density ratio × Laplace number (μ on both sides from La = γρ_outer D/μ²).
+    let ratios: [f64; 5] = [0.001, 0.1, 1.0, 10.0, 1000.0];
+    let laplace: [f64; 3] = [0.4, 120.0, 12000.0];
+    let mut cells = Vec::new();
+    for &la in &laplace {
+        let mu = (0.4 / la).sqrt();
+        for &ratio in &ratios {
+            let set = [format!("phases.0.viscosity={mu}"), format!("phases.1.viscosity={mu}")];
+            let (verdict, figures) =
+                drop_cell(&format!("density-{ratio}-la-{la}"), n, [1.0, ratio], 1.0, &set);
+            map.push((la, ratio, verdict.clone()));
+            cells.push(Cell { label: format!("ρ_drop/ρ_outer = {ratio}, La = {la}"), verdict, figures });
+        }
+    }
+    sweeps.push(("Density ratio × Laplace number (μ equal on both sides)".into(), cells));
+    let mut cells = Vec::new();
+    for ratio in [0.01, 100.0] {
+        let set = [format!("phases.1.viscosity={ratio}")];
+        let (verdict, figures) = drop_cell(&format!("viscosity-{ratio}"), n, [1.0, 1.0], 1.0, &set);
+        cells.push(Cell { label: format!("μ_drop/μ_outer = {ratio} (μ_outer = 1)"), verdict, figures });
+    }
+    sweeps.push(("Viscosity ratio".into(), cells));
+    let mut cells = Vec::new();
+    for gamma in [1e-3, 1e-1, 1e1, 1e3] {
+        let (verdict, figures) = drop_cell(&format!("tension-{gamma}"), n, [1.0, 1.0], gamma, &[]);
+        cells.push(Cell { label: format!("γ = {gamma:e} (ρ = μ = 1)"), verdict, figures });
+    }
+    sweeps.push(("Tension magnitude".into(), cells));
+    let mut cells = Vec::new();
+    for incremental in [false, true] {
+        for factor in [0.5, 2.0, 4.0, 8.0, 16.0] {
+            let set = [
+                format!("solver.time_step=adaptive(capillary: {factor})"),
+                format!("solver.incremental_pressure={incremental}"),
+            ];
+            let projection = if incremental { "incremental" } else { "plain" };
+            let (verdict, figures) =
+                drop_cell(&format!("step-{projection}-{factor}"), n, [1.0, 1.0], 1.0, &set);
+            cells.push(Cell {
+                label: format!("capillary factor {factor}, {projection} projection"),
+                verdict,
+                figures,
+            });
+        }
+    }
+    sweeps.push(("Capillary step factor".into(), cells));
+    let mut cells = Vec::new();
+    for m in if fast { vec![10, 20] } else { vec![20, 100] } {
+        let (verdict, figures) = drop_cell(&format!("resolution-{m}"), m, [1.0, 1.0], 1.0, &[]);
+        cells.push(Cell { label: format!("{m}² (R/Δx = {:.0})", 0.2 * m as f64), verdict, figures });
+    }
+    sweeps.push(("Resolution".into(), cells));
+    sweeps.push(("Spreading".into(), vec![spreading_cell(n)]));
+
+    let mut md = String::from(
+        "# Stability map\n\nWritten by `cargo xtask validate capillary -- extremes` from its runs (in \
+         `target/validation/extremes/`). Each cell is one run, classified as **accurate** (within \
+         the case's tolerance), **inaccurate** (ran, no garbage, tolerance missed: the figures say \
+         by how much), **stopped** (the scene was refused or the solver stopped, with its reason) \
+         or **garbage** (ran to the end with holes, lost area, non-physical speeds or a diverged \
+         measure, and did not stop).\n\n",
+    );
+    md.push_str(&format!(
+        "The drop cells: a static drop of radius 0.2 in the unit box with walls, {n}² (R/Δx = {}), \
+         γ = ρ = μ = 1 unless the row says otherwise, run for five capillary times √(ρ̄R³/γ) with \
+         the scene's defaults. Accurate: the Laplace jump (mean over the last fifth of the run) \
+         within {EXTREME_LAPLACE_TOLERANCE} % of γ/R, the drop's area within \
+         {EXTREME_AREA_TOLERANCE} %, no hole above 1 Δx. Garbage: a NaN velocity, \
+         {GARBAGE_AREA} % of the area gone, holes above {GARBAGE_VOID} Δx, or a speed above the \
+         capillary speed √(γ/(ρR)). The figures: the Laplace error, the area's change, the \
+         largest hole, the largest speed over the capillary speed, and the spurious capillary \
+         number μ max|v|/γ over the last fifth.\n",
+        0.2 * n as f64
+    ));
+    let mut garbage = Vec::new();
+    for (title, cells) in &sweeps {
+        println!("  {title}");
+        md.push_str(&format!("\n## {title}\n\n| case | verdict | figures |\n|---|---|---|\n"));
+        for c in cells {
+            let reason = match &c.verdict {
+                Verdict::Stopped(why) | Verdict::Garbage(why) => format!(" ({why})"),
+                _ => String::new(),
+            };
+            println!("    {:<52} {:<10} {}{reason}", c.label, c.verdict.name(), c.figures);
+            md.push_str(&format!("| {} | {}{reason} | {} |\n", c.label, c.verdict.name(), c.figures));
+            if matches!(c.verdict, Verdict::Garbage(_)) {
+                garbage.push(c.label.clone());
+            }
+        }
+    }
+    md.push_str("\n![density ratio × Laplace number](stability-density-laplace.png)\n");
+    let docs = root().join("docs");
+    if !fast {
+        std::fs::write(docs.join("stability.md"), &md).expect("docs/stability.md is writable");
+        draw_map(&map, &ratios, &laplace)
+            .write(docs.join("stability-density-laplace.png"))
+            .expect("the map is writable");
+    }
+    r.check(
+        "stability map: cells that ran to the end as garbage",
+        if garbage.is_empty() { "none".into() } else { garbage.join("; ") },
+        "none",
+        Some(garbage.is_empty()),
+    );
+}
+
+/// The density × Laplace-number map as a picture: one coloured square a cell, the verdict's
+/// colour, labelled by axis.
+fn draw_map(map: &[(f64, f64, Verdict)], ratios: &[f64], laplace: &[f64]) -> picture::Canvas {
+    let (cell, left, top) = (110i64, 150i64, 60i64);
+    let width = left + cell * ratios.len() as i64 + 20;
+    let height = top + cell * laplace.len() as i64 + 120;
+    let mut c = picture::Canvas::new(width as u32, height as u32);
+    c.text(10, 10, "static drop: density ratio x Laplace number", 2, [0, 0, 0]);
+    for (la, ratio, verdict) in map {
+        let i = ratios.iter().position(|r| r == ratio).unwrap_or(0) as i64;
+        let j = laplace.iter().position(|l| l == la).unwrap_or(0) as i64;
+        let (x, y) = (left + i * cell, top + (laplace.len() as i64 - 1 - j) * cell);
+        c.rect(x + 2, y + 2, x + cell - 2, y + cell - 2, verdict.colour());
+        c.text(x + 8, y + cell / 2 - 4, verdict.name(), 1, [0, 0, 0]);
+    }
+    for (i, r) in ratios.iter().enumerate() {
+        c.text(
+            left + i as i64 * cell + 8,
+            top + cell * laplace.len() as i64 + 8,
+            &format!("{r}"),
+            2,
+            [0, 0, 0],
+        );
+    }
+    c.text(left, top + cell * laplace.len() as i64 + 34, "rho_drop / rho_outer", 2, [0, 0, 0]);
+    for (j, la) in laplace.iter().enumerate() {
+        c.text(
+            10,
+            top + (laplace.len() - 1 - j) as i64 * cell + cell / 2 - 8,
+            &format!("La {la}"),
+            2,
+            [0, 0, 0],
+        );
+    }
+    let legend = [
+        Verdict::Accurate,
+        Verdict::Inaccurate,
+        Verdict::Stopped(String::new()),
+        Verdict::Garbage(String::new()),
+    ];
+    for (k, v) in legend.iter().enumerate() {
+        let x = 10 + k as i64 * 140;
+        let y = height - 40;
+        c.rect(x, y, x + 16, y + 16, v.colour());
+        c.text(x + 22, y + 4, v.name(), 1, [0, 0, 0]);
+    }
+    c
+}
+
+/// The lens with a phase of negative phase-specific tension (γ(top, bottom) = 1, γ(top, lens)
+/// = γ(bottom, lens) = 0.3, so γ^lens = −0.2): the lens spreads into a film between the layers.
+/// Accurate when it stays whole (area within 1 %) and opens no hole.
+fn spreading_cell(n: usize) -> Cell {
+    let set = [
+        format!("resolution={n}"),
+        "tension.top.lens=0.3".to_string(),
+        "tension.bottom.lens=0.3".to_string(),
+        "end_time=1.0".to_string(),
+        "output.png=false".into(),
+    ];
+    let label = "lens, γ^lens = −0.2 (γ = 1, 0.3, 0.3)".to_string();
+    let (verdict, figures) = match try_run("lens-quick.ron", "extremes/spreading", &set) {
+        Err(e) => (Verdict::Stopped(e.lines().next().unwrap_or_default().to_string()), String::new()),
+        Ok((t, _)) => {
+            let void = t.col("max_void").iter().copied().fold(0.0, f64::max);
+            let areas = t.col("lens_area");
+            let area = (areas.last().copied().unwrap_or(f64::NAN) / areas[0] - 1.0) * 100.0;
+            let speed = t.col("max_speed").iter().copied().fold(0.0, f64::max);
+            let figures = format!("area {area:+.2} %, hole {void:.2} Δx, max|v| {speed:.2e}");
+            let verdict = if !area.is_finite() || void > GARBAGE_VOID || area.abs() > GARBAGE_AREA {
+                Verdict::Garbage(figures.clone())
+            } else if void <= 1.0 && area.abs() <= EXTREME_AREA_TOLERANCE {
+                Verdict::Accurate
+            } else {
+                Verdict::Inaccurate
+            };
+            (verdict, figures)
+        }
+    };
+    Cell { label, verdict, figures }
+}
+
 /// The static drop of `drop_study` at R/Δx = 10 with density ratios across the interface.
 fn density_study(r: &mut Report, fast: bool) {
     let n = if fast { 25 } else { 50 };
@@ -782,7 +1093,8 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let fast = args.iter().any(|a| a == "--fast");
     let only: Vec<&str> = args.iter().filter(|a| !a.starts_with("--")).map(String::as_str).collect();
-    const STUDIES: [&str; 10] = [
+    const STUDIES: [&str; 11] = [
+        "extremes",
         "drop",
         "density",
         "laplace-number",
@@ -809,6 +1121,9 @@ fn main() {
     }
     if wants("laplace-number") {
         laplace_number_study(&mut r, fast);
+    }
+    if only.contains(&"extremes") {
+        extremes_study(&mut r, fast);
     }
     let diamond_dir = root().join("target/validation/diamond");
     // The relaxed lens starts from this run's diamond, at the same resolution.
