@@ -784,8 +784,11 @@ impl Verdict {
 }
 
 /// Tolerances of the static drop's cells: the Laplace jump (the mean over the last fifth of
-/// the run) within 2 %, the painted drop's area kept within 1 %, no hole above 1 Δx.
-const EXTREME_LAPLACE_TOLERANCE: f64 = 2.0;
+/// the run) within 2.5 %, the painted drop's area kept within 1 %, no hole above 1 Δx. The
+/// scene's defaults err by +2.0 … +2.1 % at R/Δx = 10, the map's resolution (the `drop` study and
+/// the map's reference cell), so a cell is accurate when it does no worse than half a point
+/// beyond that; at R/Δx = 20 the same defaults are within 0.1 %.
+const EXTREME_LAPLACE_TOLERANCE: f64 = 2.5;
 const EXTREME_AREA_TOLERANCE: f64 = 1.0;
 /// Beyond these a run that went on is garbage: a tenth of the area gone, holes of 1.5 Δx (a
 /// particle missing from a lattice leaves 1.1 Δx), or a speed above the capillary speed
@@ -954,7 +957,17 @@ fn extremes_study(r: &mut Report, fast: bool) {
                 _ => String::new(),
             };
             println!("    {:<52} {:<10} {}{reason}", c.label, c.verdict.name(), c.figures);
-            md.push_str(&format!("| {} | {}{reason} | {} |\n", c.label, c.verdict.name(), c.figures));
+            // The table keeps the diagnosis, not the hint after it; a `|` would end a cell.
+            let short = reason.split("; ").next().unwrap_or_default();
+            let short = if short.len() < reason.len() { format!("{short})") } else { short.to_string() };
+            let cell = |text: &str| text.replace('|', "\\|");
+            md.push_str(&format!(
+                "| {} | {}{} | {} |\n",
+                cell(&c.label),
+                c.verdict.name(),
+                cell(&short),
+                cell(&c.figures)
+            ));
             if matches!(c.verdict, Verdict::Garbage(_)) {
                 garbage.push(c.label.clone());
             }
