@@ -274,11 +274,61 @@ pub fn report(setup: &SceneSetup, file: &str, trial: &Result<Trial, String>) -> 
             );
         }
     }
-    for w in &setup.warnings {
+    for w in setup.warnings.iter().chain(&outside_the_map(setup, &f)) {
         let _ = writeln!(out, "warning: {w}");
     }
     let _ = writeln!(out, "\nthe scene with every default:\n{}", setup.scene.to_ron());
     out
+}
+
+/// Ohnesorge numbers below this are the low-viscosity corner of the stability map: at
+/// Oh = 0.13 and 0.013 (Laplace numbers 120 and 12 000 on the diameter) the static drop with the
+/// plain projection and the unsmoothed curvature keeps spurious currents of Ca ≈ 3e-3 with
+/// holes of 1.0–1.3 Δx; with the incremental projection and the smoothed curvature, Ca stays
+/// near 2e-4 … 8e-4 without holes to La = 12 000 (R/Δx = 20, docs/measurements.md).
+const LOW_OHNESORGE: f64 = 0.2;
+/// Density and viscosity ratios beyond this lie outside the map's accurate cells: at 1000 : 1
+/// the drop's run diverges, at 1 : 1000 it errs by 8.5 % or opens holes, and the viscosity
+/// ratios 100 and 0.01 err by +10.4 % or open holes (docs/stability.md, R/Δx = 10).
+const MAPPED_RATIO: f64 = 10.0;
+
+/// Warnings, one per axis, where the scene lies outside what the stability map
+/// (docs/stability.md) has shown accurate for its settings.
+fn outside_the_map(setup: &SceneSetup, f: &Facts) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if setup.tension.is_none() {
+        return warnings;
+    }
+    let phases = &setup.simulation.physics().phases;
+    let ratio = |values: Vec<f64>| {
+        let (lo, hi) = values.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        hi / lo
+    };
+    let density = ratio(phases.iter().map(|p| p.density).collect());
+    if density > MAPPED_RATIO {
+        warnings.push(format!(
+            "density ratio {density:.3e}: beyond {MAPPED_RATIO} : 1 the stability map has no accurate cell (a drop at 1000 : 1 diverges, a bubble at 1 : 1000 errs by 8.5 % or opens holes; docs/stability.md)"
+        ));
+    }
+    let viscous: Vec<f64> = phases.iter().map(|p| p.viscosity).filter(|&m| m > 0.0).collect();
+    let viscosity = ratio(viscous);
+    if viscosity > MAPPED_RATIO {
+        warnings.push(format!(
+            "viscosity ratio {viscosity:.3e}: beyond {MAPPED_RATIO} : 1 the stability map has no accurate cell (the drop at 100 : 1 errs by +10.4 %, at 1 : 100 it opens holes; docs/stability.md)"
+        ));
+    }
+    let numerics = setup.simulation.numerics();
+    let settled = numerics.pressure.incremental
+        && setup.tension.as_ref().is_some_and(|t| t.csf().params().smooth_curvature);
+    if let Some((_, oh, _)) = f.numbers.iter().find(|(k, _, _)| k == "Oh")
+        && *oh < LOW_OHNESORGE
+        && !settled
+    {
+        warnings.push(format!(
+            "Oh = {oh:.3}: in the stability map's low-viscosity drops (Oh = 0.13 and 0.013, at rest) the plain projection with the unsmoothed curvature keeps spurious currents of Ca ≈ 3e-3 and opens holes of 1.0–1.3 Δx; solver.incremental_pressure = true with csf.smooth_curvature = true holds them near 2e-4 … 8e-4 without holes (docs/measurements.md), though it moves an oscillating drop's period 1.7 points away from the exact mode at Oh = 0.11"
+        ));
+    }
+    warnings
 }
 
 /// The plan of terms, one line each: the step's passes and solves as the simulation was built,
@@ -393,7 +443,7 @@ pub fn json(setup: &SceneSetup, trial: &Result<Trial, String>) -> serde_json::Va
         "dimensionless": f.numbers.iter().map(|(k, v, _)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "lenses": f.lenses.iter().map(|(n, l, a)| serde_json::json!({"phase": n, "area": a, "diameter": l.diameter, "angles_deg": l.angles.phase_angles().map(f64::to_degrees)})).collect::<Vec<_>>(),
         "terms": terms(setup).into_iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
-        "warnings": setup.warnings,
+        "warnings": setup.warnings.iter().cloned().chain(outside_the_map(setup, &f)).collect::<Vec<_>>(),
         "scene": setup.scene.to_ron(),
     })
 }

@@ -184,3 +184,30 @@ fn threads_beyond_the_cores_are_capped_and_a_batch_job_sees_progress_lines() {
         serde_json::from_slice(&std::fs::read(tmp.path().join("over/manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["threads"].as_u64(), Some(cores as u64 + 3));
 }
+
+/// `tripsph check` says when a scene lies outside what the stability map has shown accurate,
+/// naming the axis, and is silent inside it.
+#[test]
+fn check_warns_outside_the_stability_map() {
+    let tmp = tempfile::tempdir().unwrap();
+    let drop = case("static-drop.ron");
+    let warnings = |set: &[&str]| {
+        let mut args = vec!["check", drop.to_str().unwrap(), "--json", "--threads", "1", "--set", "resolution=20"];
+        for s in set {
+            args.extend(["--set", s]);
+        }
+        let out = tripsph(&args, tmp.path());
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+        v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect::<Vec<_>>()
+    };
+    assert!(warnings(&[]).is_empty(), "the paper's regime is inside the map");
+    let low = ["phases.0.viscosity=0.01", "phases.1.viscosity=0.01"];
+    assert!(warnings(&low).iter().any(|w| w.starts_with("Oh = 0.022")), "{:?}", warnings(&low));
+    let settled = [low[0], low[1], "solver.incremental_pressure=true", "csf.smooth_curvature=true"];
+    assert!(warnings(&settled).iter().all(|w| !w.starts_with("Oh")), "{:?}", warnings(&settled));
+    let heavy = warnings(&["phases.1.density=1000"]);
+    assert!(heavy.iter().any(|w| w.starts_with("density ratio")), "{heavy:?}");
+    let viscous = warnings(&["phases.1.viscosity=100"]);
+    assert!(viscous.iter().any(|w| w.starts_with("viscosity ratio")), "{viscous:?}");
+}
