@@ -283,9 +283,10 @@ pub fn report(setup: &SceneSetup, file: &str, trial: &Result<Trial, String>) -> 
 
 /// Ohnesorge numbers below this are the low-viscosity corner of the stability map: at
 /// Oh = 0.13 and 0.013 (Laplace numbers 120 and 12 000 on the diameter) the static drop with the
-/// plain projection and the unsmoothed curvature keeps spurious currents of Ca ≈ 3e-3 with
-/// holes of 1.0–1.3 Δx; with the incremental projection and the smoothed curvature, Ca stays
-/// near 2e-4 … 8e-4 without holes to La = 12 000 (R/Δx = 20, docs/measurements.md).
+/// plain projection and the unsmoothed curvature keeps spurious currents of Ca ≈ 4e-3 with
+/// holes of 1.1–1.3 Δx; with the incremental projection and the smoothed curvature Ca stays
+/// near 2e-4 … 1e-3, and falls to 1e-4 with the relaxed drop's normals and extended curvature
+/// too (R/Δx = 20, docs/measurements.md).
 const LOW_OHNESORGE: f64 = 0.2;
 /// Density and viscosity ratios beyond this lie outside the map's accurate cells: at 1000 : 1
 /// the drop's run diverges, at 1 : 1000 it errs by 8.5 % or opens holes, and the viscosity
@@ -325,7 +326,7 @@ fn outside_the_map(setup: &SceneSetup, f: &Facts) -> Vec<String> {
         && !settled
     {
         warnings.push(format!(
-            "Oh = {oh:.3}: in the stability map's low-viscosity drops (Oh = 0.13 and 0.013, at rest) the plain projection with the unsmoothed curvature keeps spurious currents of Ca ≈ 3e-3 and opens holes of 1.0–1.3 Δx; solver.incremental_pressure = true with csf.smooth_curvature = true holds them near 2e-4 … 8e-4 without holes (docs/measurements.md), though it moves an oscillating drop's period 1.7 points away from the exact mode at Oh = 0.11"
+            "Oh = {oh:.3}: in the stability map's low-viscosity drops (Oh = 0.13 and 0.013, at rest) the plain projection with the unsmoothed curvature keeps spurious currents of Ca ≈ 4e-3 and opens holes of 1.1–1.3 Δx; solver.incremental_pressure = true with csf.smooth_curvature = true holds them near 2e-4 … 1e-3, and with csf.normal_smoothing = 2 and csf.extend_curvature = true as well they fall to 1e-4 (docs/measurements.md); the incremental projection moves an oscillating drop's period 1.7 points away from the exact mode at Oh = 0.11"
         ));
     }
     warnings

@@ -192,7 +192,8 @@ fn check_warns_outside_the_stability_map() {
     let tmp = tempfile::tempdir().unwrap();
     let drop = case("static-drop.ron");
     let warnings = |set: &[&str]| {
-        let mut args = vec!["check", drop.to_str().unwrap(), "--json", "--threads", "1", "--set", "resolution=20"];
+        let mut args =
+            vec!["check", drop.to_str().unwrap(), "--json", "--threads", "1", "--set", "resolution=20"];
         for s in set {
             args.extend(["--set", s]);
         }

@@ -9,7 +9,7 @@
 //!   [`DROP_RELAXED_END`]);
 //! - `density`: the drop at R/Δx = 10 with density ratios 0.1, 10, 0.001 and 1000;
 //! - `laplace-number`: the drop at R/Δx = 20 at La = 120, 1 200 and 12 000 (μ down to 0.0058) to
-//!   t = 5: spurious capillary number, Laplace jump, holes (see [`LOW_VISCOSITY_SETTINGS`]);
+//!   t = 5, with the relaxed drop's settings: spurious capillary number, Laplace jump, holes;
 //! - `diamond`: the paper's diamond relaxing to a circle (area and circularity);
 //! - `lens`: the lens from the diamond's relaxed circle and from the crude circle (diameter and
 //!   junction angles against the corrected eq. 13 and Neumann), the paper's fig. 4 as
@@ -688,11 +688,6 @@ fn bubble_study(r: &mut Report, fast: bool) {
 /// with D = 0.4, from 0.058 down to 0.0058.
 const LAPLACE_NUMBERS: [f64; 3] = [120.0, 1200.0, 12000.0];
 
-/// The settings of the low-viscosity drops: the currents are undamped there, so the two that
-/// lower the curvature's imbalance (docs/measurements.md, "Low viscosity") are what keeps them
-/// small.
-const LOW_VISCOSITY_SETTINGS: [&str; 2] = ["solver.incremental_pressure=true", "csf.smooth_curvature=true"];
-
 /// How long the low-viscosity drops run: about 55 capillary times √(ρR³/γ) at R = 0.2.
 const LOW_VISCOSITY_END: f64 = 5.0;
 
@@ -702,8 +697,8 @@ const LOW_VISCOSITY_END: f64 = 5.0;
 fn laplace_number_study(r: &mut Report, fast: bool) {
     let (n, end) = if fast { (50, 1.0) } else { (100, LOW_VISCOSITY_END) };
     println!(
-        "\nStatic drop over the Laplace number ({n}², R = 0.2, γ = ρ = 1, to t = {end}; settings: {})",
-        LOW_VISCOSITY_SETTINGS.join(", ")
+        "\nStatic drop over the Laplace number ({n}², R = 0.2, γ = ρ = 1, to t = {end}; the relaxed drop's settings: {})",
+        DROP_RELAXED_SETTINGS.join(", ")
     );
     for la in LAPLACE_NUMBERS {
         let mu = (0.4 / la).sqrt();
@@ -713,7 +708,9 @@ fn laplace_number_study(r: &mut Report, fast: bool) {
             format!("phases.0.viscosity={mu}"),
             format!("phases.1.viscosity={mu}"),
         ];
-        set.extend(LOW_VISCOSITY_SETTINGS.iter().map(|s| s.to_string()));
+        // The currents are undamped at low viscosity; the settings that lower the curvature's
+        // imbalance are what keeps them small (docs/measurements.md, "Low viscosity").
+        set.extend(DROP_RELAXED_SETTINGS.iter().map(|s| s.to_string()));
         let (t, _) = run("static-drop.ron", &format!("laplace-number-{n}-{la}"), &set);
         let time = t.col("time");
         let ca = t.col("drop_capillary_number");
