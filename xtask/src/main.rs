@@ -28,9 +28,10 @@ commands:
              name studies to run only those (kernels, operators, projection, capillary);
              arguments after -- go to each study's example, e.g.
              `cargo xtask validate capillary -- drop lens` (the capillary parts: drop, diamond,
-             lens, asymmetric, oscillation, density, bubble, resolution, figures, --fast for the coarse
-             versions, --resume to reuse finished runs and continue interrupted ones; the
-             projection parts: taylor-green, poiseuille, rest, trade-offs)
+             lens, asymmetric, oscillation, density, laplace-number, bubble, resolution, figures,
+             and, only when named, extremes (the stability map into docs/stability.md); --fast
+             for the coarse versions, --resume to reuse finished runs and continue interrupted
+             ones; the projection parts: taylor-green, poiseuille, rest, trade-offs)
   bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]
              run all criterion benchmarks and write target/bench-summary.md and
              docs/benchmarks.md: medians and the projection step's split by stage; with
