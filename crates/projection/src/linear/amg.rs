@@ -51,15 +51,6 @@ const JACOBI_WEIGHT: f64 = 0.8;
 /// 10⁴ particles, CG to 1e-8, ω = 0.8): 32.6 iterations with V, 15.9 with W, for about 1.3×
 /// the work per cycle.
 const COARSE_ITERATIONS: usize = 2;
-/// The hierarchy is built from the matrix with its weak couplings lumped into the diagonal: an
-/// entry with |a_ij| < WEAK_COUPLING √(a_ii a_jj) is dropped from both rows and added to the
-/// diagonals (row sums, symmetry and diagonal dominance kept; each row keeps its strongest
-/// coupling, so no row is left empty). The SPH pressure matrix has about 48 entries a row, most
-/// of them from the kernel's outer ring and small: at 0.02 the finest level keeps 27 % of its
-/// entries, and the CG + AMG iterations of the Taylor–Green PPE at 10⁴ particles (10 steps) are
-/// 204 instead of 208; 0.04 keeps 21 % for 214, 0.08 keeps 10 % for 611. CG still runs on the
-/// whole matrix, so the answer meets the same tolerance; only the cycle is cheaper.
-const WEAK_COUPLING: f64 = 0.02;
 /// Marks an unknown that has no aggregate (left to the smoother) or is not yet assigned.
 const NONE: usize = usize::MAX;
 
@@ -192,19 +183,6 @@ pub(crate) struct Amg {
     lu: DenseLu,
     /// ω / a_ii of a coarsest level that could not be factored (stalled coarsening).
     coarsest_smoother: Vec<f64>,
-    /// The caller's matrix with its weak couplings lumped ([`WEAK_COUPLING`]): the finest level.
-    finest: Csr,
-    /// Scratch of [`lump_weak_couplings`].
-    lumping: Lumping,
-}
-
-/// Scratch of [`lump_weak_couplings`], kept between setups.
-#[derive(Debug, Default)]
-struct Lumping {
-    /// a_ii of each row.
-    diagonal: Vec<f64>,
-    /// The column of each row's strongest off-diagonal coupling (the row itself if none).
-    strongest: Vec<usize>,
 }
 
 impl Amg {
@@ -219,18 +197,8 @@ impl Amg {
         std::iter::once(fine).chain(self.coarse[..self.depth].iter().map(|c| c.n)).collect()
     }
 
-    /// Builds the hierarchy for `a` (its weak couplings lumped, see [`WEAK_COUPLING`]), reusing
-    /// the storage of earlier builds.
+    /// Builds the hierarchy for `a`, reusing the storage of earlier builds.
     pub(crate) fn setup(&mut self, a: CsrView<'_>) -> Result<(), SetupError> {
-        let mut finest = std::mem::take(&mut self.finest);
-        lump_weak_couplings(a, WEAK_COUPLING, &mut finest, &mut self.lumping);
-        let built = self.setup_from(finest.view());
-        self.finest = finest;
-        built
-    }
-
-    /// Builds the hierarchy with `a` as its finest level.
-    fn setup_from(&mut self, a: CsrView<'_>) -> Result<(), SetupError> {
         let Self { depth, coarse, transfer, pair_matrix, pair_transfer, matching, galerkin: scratch, .. } =
             self;
         *depth = 0;
@@ -316,64 +284,6 @@ impl Amg {
             r,
             z,
         );
-    }
-}
-
-/// Copies `a` into `out` with every coupling |a_ij| < θ √(a_ii a_jj) added to the diagonal
-/// instead, except each row's strongest: the rule is symmetric in i and j, so a symmetric `a`
-/// gives a symmetric `out`, with the same row sums. Columns stay in `a`'s order.
-fn lump_weak_couplings(a: CsrView<'_>, theta: f64, out: &mut Csr, scratch: &mut Lumping) {
-    let n = a.n_rows;
-    let Lumping { diagonal, strongest } = scratch;
-    reserve_headroom(diagonal, n);
-    diagonal.resize(n, 0.0);
-    reserve_headroom(strongest, n);
-    strongest.resize(n, 0);
-    diagonal.par_iter_mut().zip(strongest.par_iter_mut()).enumerate().with_min_len(CHUNK / 8).for_each(
-        |(i, (d, s))| {
-            let range = a.row_range(i);
-            let (mut best, mut column) = (0.0, i);
-            *d = 0.0;
-            for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
-                if j == i {
-                    *d = v;
-                } else if v.abs() > best {
-                    (best, column) = (v.abs(), j);
-                }
-            }
-            *s = column;
-        },
-    );
-    out.n = n;
-    out.indptr.clear();
-    reserve_headroom(&mut out.indptr, n + 1);
-    out.indptr.push(0);
-    out.indices.clear();
-    reserve_headroom(&mut out.indices, a.indices.len());
-    out.data.clear();
-    reserve_headroom(&mut out.data, a.data.len());
-    for i in 0..n {
-        let range = a.row_range(i);
-        let (mut lumped, mut diagonal_at) = (0.0, None);
-        for (&j, &v) in a.indices[range.clone()].iter().zip(&a.data[range]) {
-            let weak = j != i
-                && strongest[i] != j
-                && strongest[j] != i
-                && v.abs() < theta * (diagonal[i] * diagonal[j]).abs().sqrt();
-            if weak {
-                lumped += v;
-                continue;
-            }
-            if j == i {
-                diagonal_at = Some(out.data.len());
-            }
-            out.indices.push(j);
-            out.data.push(v);
-        }
-        if let Some(k) = diagonal_at {
-            out.data[k] += lumped;
-        }
-        out.indptr.push(out.data.len());
     }
 }
 
@@ -933,115 +843,6 @@ mod tests {
         // Rounding in a few dozen SpMVs and the LU: relative 1e-12 is generous.
         assert!((ubv - vbu).abs() <= 1e-12 * ubv.abs().max(vbu.abs()), "{ubv} vs {vbu}");
         assert!(dot(&u, &bu) > 0.0 && dot(&v, &bv) > 0.0);
-    }
-
-    /// The five-point Poisson matrix with weak diagonal couplings −`weak` added (the diagonal
-    /// grows by their sum, so interior rows still sum to zero), as an SPH stencil's outer ring.
-    fn poisson_with_weak_ring(nx: usize, weak: f64) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
-        let n = nx * nx;
-        let (mut indptr, mut indices, mut data) = (vec![0], Vec::new(), Vec::new());
-        for i in 0..n {
-            let (ix, iy) = ((i % nx) as i64, (i / nx) as i64);
-            let mut row = Vec::new();
-            for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
-                let (x, y) = (ix + dx, iy + dy);
-                if (0..nx as i64).contains(&x) && (0..nx as i64).contains(&y) {
-                    let v = if dx == 0 || dy == 0 { -1.0 } else { -weak };
-                    row.push(((y * nx as i64 + x) as usize, v));
-                }
-            }
-            let diagonal = 4.0 + 4.0 * weak;
-            row.push((i, diagonal));
-            row.sort_by_key(|e| e.0);
-            for (j, v) in row {
-                indices.push(j);
-                data.push(v);
-            }
-            indptr.push(indices.len());
-        }
-        (indptr, indices, data)
-    }
-
-    #[test]
-    fn weak_couplings_are_lumped_symmetrically_keeping_row_sums() {
-        let nx = 12;
-        let n = nx * nx;
-        let m = poisson_with_weak_ring(nx, 0.01);
-        let a = view(n, &m);
-        let mut out = Csr::default();
-        lump_weak_couplings(a, WEAK_COUPLING, &mut out, &mut Lumping::default());
-        let lumped = out.view();
-        let entry = |m: CsrView<'_>, i: usize, j: usize| {
-            m.row_range(i).find(|&k| m.indices[k] == j).map(|k| m.data[k])
-        };
-        for i in 0..n {
-            let sum = |m: CsrView<'_>| m.row_range(i).map(|k| m.data[k]).sum::<f64>();
-            assert!((sum(a) - sum(lumped)).abs() < 1e-14, "row {i}'s sum changed");
-            // The −1 couplings stay, the −0.01 ones go; what stays is symmetric.
-            for k in lumped.row_range(i) {
-                let j = lumped.indices[k];
-                assert_eq!(entry(lumped, j, i), Some(lumped.data[k]), "({i}, {j}) without its mirror");
-                assert!(j == i || lumped.data[k] == -1.0, "weak ({i}, {j}) kept");
-            }
-            let strong = a.row_range(i).filter(|&k| a.data[k] == -1.0).count();
-            assert_eq!(lumped.row_range(i).len(), strong + 1, "row {i} lost a strong coupling");
-        }
-        // A row whose couplings are all weak keeps its strongest one: no row is left alone.
-        let chain = (
-            vec![0, 2, 5, 7],
-            vec![0, 1, 0, 1, 2, 1, 2],
-            vec![1.0, -0.001, -0.001, 1.0, -0.001, -0.001, 1.0],
-        );
-        lump_weak_couplings(view(3, &chain), WEAK_COUPLING, &mut out, &mut Lumping::default());
-        for i in 0..3 {
-            assert!(out.indptr[i + 1] - out.indptr[i] >= 2, "row {i} kept only its diagonal: {out:?}");
-        }
-    }
-
-    #[test]
-    fn lumping_the_weak_ring_costs_no_iterations() {
-        // CG with the cycle built from the lumped matrix meets the tolerance on the whole one in
-        // the iterations the cycle of the whole matrix needs (13 both, measured); one more is
-        // allowed for rounding.
-        let nx = 48;
-        let n = nx * nx;
-        let m = poisson_with_weak_ring(nx, 0.01);
-        let a = view(n, &m);
-        let b = wiggle(n, 0.4);
-        let iterations = |amg: &mut Amg| {
-            let (mut x, mut r, mut z, mut p, mut q) =
-                (vec![0.0; n], b.clone(), vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-            let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
-            let norm_b = dot(&b, &b).sqrt();
-            amg.apply(a, &r, &mut z);
-            p.copy_from_slice(&z);
-            let mut rz = dot(&r, &z);
-            for k in 1..200 {
-                super::super::parallel::spmv_view(a, &p, &mut q);
-                let alpha = rz / dot(&p, &q);
-                for i in 0..n {
-                    x[i] += alpha * p[i];
-                    r[i] -= alpha * q[i];
-                }
-                if dot(&r, &r).sqrt() <= 1e-8 * norm_b {
-                    return k;
-                }
-                amg.apply(a, &r, &mut z);
-                let rz_new = dot(&r, &z);
-                for i in 0..n {
-                    p[i] = z[i] + rz_new / rz * p[i];
-                }
-                rz = rz_new;
-            }
-            200
-        };
-        let mut lumped = Amg::default();
-        lumped.setup(a).unwrap();
-        let mut whole = Amg::default();
-        whole.setup_from(a).unwrap();
-        let (with, without) = (iterations(&mut lumped), iterations(&mut whole));
-        assert!(lumped.finest.indices.len() < a.indices.len() * 2 / 3, "nothing was lumped");
-        assert!(with <= without + 1, "lumped {with} iterations against {without}");
     }
 
     #[test]
