@@ -98,6 +98,29 @@ impl Table {
     fn last(&self, name: &str) -> f64 {
         *self.col(name).last().unwrap_or(&f64::NAN)
     }
+    /// The largest value of a column over the rows with time in [from, to] (0 when none).
+    fn window_max(&self, name: &str, from: f64, to: f64) -> f64 {
+        self.col("time")
+            .iter()
+            .zip(self.col(name))
+            .filter(|&(&t, _)| t >= from - 1e-9 && t <= to + 1e-9)
+            .map(|(_, v)| v)
+            .fold(0.0, f64::max)
+    }
+    /// The largest value of a column over the whole run.
+    fn max(&self, name: &str) -> f64 {
+        self.window_max(name, f64::NEG_INFINITY, f64::INFINITY)
+    }
+}
+
+/// The check every study makes of its runs: no hole above 1 Δx in any row.
+fn hole_check(r: &mut Report, label: &str, t: &Table) {
+    r.check(
+        &format!("{label}: largest hole"),
+        format!("{:.2} Δx", t.max("max_void")),
+        "≤ 1 Δx",
+        Some(t.col("max_void").iter().all(|&v| v <= 1.0)),
+    );
 }
 
 /// Whether `--resume` was given: finished runs of the same scene are reused and interrupted ones
@@ -265,13 +288,7 @@ fn relaxed_drop(r: &mut Report, n: usize, fast: bool) {
     println!("  relaxed drop: {}", DROP_RELAXED_SETTINGS.join(" "));
     let (t, _) = run("static-drop.ron", &format!("drop-{n}-relaxed"), &set);
     // The worst Ca over the last half time unit, so one quiet output does not pass it.
-    let ca = t
-        .col("time")
-        .iter()
-        .zip(t.col("drop_capillary_number"))
-        .filter(|&(&x, _)| x >= end - 0.5 - 1e-9)
-        .map(|(_, c)| c)
-        .fold(0.0, f64::max);
+    let ca = t.window_max("drop_capillary_number", end - 0.5, f64::INFINITY);
     let (dp, lap) = (t.last("drop_pressure_jump"), t.last("drop_laplace"));
     r.check(
         &format!("relaxed: Δp vs γ/R at t = {end}"),
@@ -666,12 +683,7 @@ fn bubble_study(r: &mut Report, fast: bool) {
                 goal.then_some(e[k].abs() <= 1.0),
             );
         }
-        r.check(
-            &format!("{n} across: largest hole"),
-            format!("{:.2} Δx", t.col("max_void").iter().copied().fold(0.0, f64::max)),
-            "≤ 1 Δx",
-            Some(t.col("max_void").iter().all(|&v| v <= 1.0)),
-        );
+        hole_check(r, &format!("{n} across"), &t);
         errors.push(e);
     }
     for (k, (what, _, _)) in BUBBLE_REFERENCE.iter().enumerate() {
@@ -688,6 +700,11 @@ fn bubble_study(r: &mut Report, fast: bool) {
 /// with D = 0.4, from 0.058 down to 0.0058.
 const LAPLACE_NUMBERS: [f64; 3] = [120.0, 1200.0, 12000.0];
 
+/// μ for the Laplace number La = γρD/μ² of the drop of diameter 0.4 with γ = ρ = 1.
+fn viscosity_for_laplace(la: f64) -> f64 {
+    (0.4 / la).sqrt()
+}
+
 /// How long the low-viscosity drops run: about 55 capillary times √(ρR³/γ) at R = 0.2.
 const LOW_VISCOSITY_END: f64 = 5.0;
 
@@ -701,7 +718,7 @@ fn laplace_number_study(r: &mut Report, fast: bool) {
         DROP_RELAXED_SETTINGS.join(", ")
     );
     for la in LAPLACE_NUMBERS {
-        let mu = (0.4 / la).sqrt();
+        let mu = viscosity_for_laplace(la);
         let mut set = vec![
             format!("resolution={n}"),
             format!("end_time={end}"),
@@ -713,14 +730,7 @@ fn laplace_number_study(r: &mut Report, fast: bool) {
         set.extend(DROP_RELAXED_SETTINGS.iter().map(|s| s.to_string()));
         let (t, _) = run("static-drop.ron", &format!("laplace-number-{n}-{la}"), &set);
         let time = t.col("time");
-        let ca = t.col("drop_capillary_number");
-        let worst = |from: f64, to: f64| {
-            time.iter()
-                .zip(&ca)
-                .filter(|(t, _)| (from..=to).contains(*t))
-                .map(|(_, c)| *c)
-                .fold(0.0, f64::max)
-        };
+        let worst = |from: f64, to: f64| t.window_max("drop_capillary_number", from, to);
         let (second, last) = (worst(1.0, 2.0), worst(end - 1.0, end));
         let goal = !fast;
         r.check(
@@ -738,12 +748,7 @@ fn laplace_number_study(r: &mut Report, fast: bool) {
             "within 1 %",
             goal.then_some(err.abs() <= 1.0),
         );
-        r.check(
-            &format!("La = {la}: largest hole"),
-            format!("{:.2} Δx", t.col("max_void").iter().copied().fold(0.0, f64::max)),
-            "≤ 1 Δx",
-            Some(t.col("max_void").iter().all(|&v| v <= 1.0)),
-        );
+        hole_check(r, &format!("La = {la}"), &t);
     }
 }
 
@@ -762,6 +767,10 @@ enum Verdict {
 }
 
 impl Verdict {
+    /// A run that was refused or stopped: the first line of its error.
+    fn stopped(error: &str) -> Self {
+        Verdict::Stopped(error.lines().next().unwrap_or_default().to_string())
+    }
     fn name(&self) -> &'static str {
         match self {
             Verdict::Accurate => "accurate",
@@ -822,7 +831,7 @@ fn drop_cell(name: &str, n: usize, density: [f64; 2], gamma: f64, set: &[String]
     all.extend(set.iter().cloned());
     let t = match try_run("static-drop.ron", &format!("extremes/{name}"), &all) {
         Ok((t, _)) => t,
-        Err(e) => return (Verdict::Stopped(e.lines().next().unwrap_or_default().to_string()), String::new()),
+        Err(e) => return (Verdict::stopped(&e), String::new()),
     };
     let time = t.col("time");
     let from = 0.8 * end;
@@ -836,10 +845,10 @@ fn drop_cell(name: &str, n: usize, density: [f64; 2], gamma: f64, set: &[String]
     let err = (jumps.iter().sum::<f64>() / jumps.len() as f64 - 1.0) * 100.0;
     let radii = t.col("drop_radius");
     let area = ((radii.last().copied().unwrap_or(f64::NAN) / radii[0]).powi(2) - 1.0) * 100.0;
-    let void = t.col("max_void").iter().copied().fold(0.0, f64::max);
-    let speed = t.col("max_speed").iter().copied().fold(0.0, f64::max);
+    let void = t.max("max_void");
+    let speed = t.max("max_speed");
     let capillary_speed = (gamma / (density[0].min(density[1]) * radius)).sqrt();
-    let ca = late("drop_capillary_number").iter().copied().fold(0.0, f64::max);
+    let ca = t.window_max("drop_capillary_number", from, end);
     let figures = format!(
         "Δp {err:+.1} %, area {area:+.2} %, hole {void:.2} Δx, max|v| {:.2} of √(γ/ρR), Ca {ca:.1e}",
         speed / capillary_speed
@@ -875,7 +884,7 @@ fn extremes_study(r: &mut Report, fast: bool) {
     let laplace: [f64; 3] = [0.4, 120.0, 12000.0];
     let mut cells = Vec::new();
     for &la in &laplace {
-        let mu = (0.4 / la).sqrt();
+        let mu = viscosity_for_laplace(la);
         for &ratio in &ratios {
             let set = [format!("phases.0.viscosity={mu}"), format!("phases.1.viscosity={mu}")];
             let (verdict, figures) =
@@ -1048,12 +1057,12 @@ fn spreading_cell(n: usize) -> Cell {
     ];
     let label = "lens, γ^lens = −0.2 (γ = 1, 0.3, 0.3)".to_string();
     let (verdict, figures) = match try_run("lens-quick.ron", "extremes/spreading", &set) {
-        Err(e) => (Verdict::Stopped(e.lines().next().unwrap_or_default().to_string()), String::new()),
+        Err(e) => (Verdict::stopped(&e), String::new()),
         Ok((t, _)) => {
-            let void = t.col("max_void").iter().copied().fold(0.0, f64::max);
+            let void = t.max("max_void");
             let areas = t.col("lens_area");
             let area = (areas.last().copied().unwrap_or(f64::NAN) / areas[0] - 1.0) * 100.0;
-            let speed = t.col("max_speed").iter().copied().fold(0.0, f64::max);
+            let speed = t.max("max_speed");
             let figures = format!("area {area:+.2} %, hole {void:.2} Δx, max|v| {speed:.2e}");
             let verdict = if !area.is_finite() || void > GARBAGE_VOID || area.abs() > GARBAGE_AREA {
                 Verdict::Garbage(figures.clone())
@@ -1090,12 +1099,7 @@ fn density_study(r: &mut Report, fast: bool) {
             "",
             None,
         );
-        r.check(
-            &format!("drop density / outer = {ratio}: largest hole"),
-            format!("{:.2} Δx", t.col("max_void").iter().copied().fold(0.0, f64::max)),
-            "≤ 1 Δx",
-            Some(t.col("max_void").iter().all(|&v| v <= 1.0)),
-        );
+        hole_check(r, &format!("drop density / outer = {ratio}"), &t);
     }
 }
 
