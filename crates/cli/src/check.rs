@@ -336,20 +336,11 @@ fn outside_the_map(setup: &SceneSetup, f: &Facts) -> Vec<String> {
 /// and the tension model's colour fields.
 fn terms(setup: &SceneSetup) -> Vec<(&'static str, String)> {
     use tripsph_projection::ShiftingKind;
-    use tripsph_projection::linear::{Method, Preconditioner, SolverParams};
+    use tripsph_sparse::{Method, SolverParams};
     let t = setup.simulation.terms();
-    let solver = |s: &SolverParams| {
-        let pre = match s.preconditioner {
-            Preconditioner::None => "no preconditioner",
-            Preconditioner::Jacobi => "Jacobi",
-            Preconditioner::Ilu0 => "ILU(0)",
-            Preconditioner::Amg => "AMG",
-            Preconditioner::Auto => "Jacobi or AMG by the matrix's dominance",
-        };
-        match s.method {
-            Method::Direct => s.method.to_string(),
-            _ => format!("{} + {pre}, tolerance {:e}", s.method, s.rel_tol),
-        }
+    let solver = |s: &SolverParams| match s.method {
+        Method::Direct => s.method.to_string(),
+        _ => format!("{} + {}, tolerance {:e}", s.method, s.preconditioner, s.rel_tol),
     };
     let none = |why: &str| format!("none ({why})");
     let walls = setup.simulation.state().n_wall();

@@ -190,7 +190,7 @@ fn overrides_change_nested_fields_and_refuse_unknown_paths() {
 
 #[test]
 fn the_viscous_solver_settings_reach_the_simulation() {
-    use tripsph_projection::linear::Preconditioner;
+    use tripsph_sparse::Preconditioner;
     let viscous = |text: &str| build(text).unwrap().simulation.numerics().viscosity.solver;
     let default = viscous(DROP);
     let library = tripsph_projection::Numerics::with_spacing(0.01).viscosity.solver;

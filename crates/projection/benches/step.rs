@@ -20,8 +20,8 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use tripsph_projection::cases::taylor_green;
-use tripsph_projection::linear::{Method, Preconditioner};
 use tripsph_projection::{Numerics, ParticleState, Physics, Simulation, StepTimings};
+use tripsph_sparse::{Method, Preconditioner};
 
 /// Steps run before the timed ones start.
 const DEVELOPED: usize = 20;

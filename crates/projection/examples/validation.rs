@@ -74,7 +74,7 @@ fn taylor_green_run(n: usize, tune: impl FnOnce(&mut Numerics)) -> Result<(f64, 
 /// The speed–accuracy table: each knob changed alone from the defaults, Taylor–Green 50²,
 /// advection factor 0.1.
 fn trade_offs() {
-    use tripsph_projection::linear::{Method, Preconditioner};
+    use tripsph_sparse::{Method, Preconditioner};
     use tripsph_sph_kernels::KernelKind;
     println!(
         "\nSpeed–accuracy trade-offs, Taylor–Green 50², Re = 100, t = 0 … 0.2, C_adv = 0.1, one knob at a time"

@@ -4,9 +4,9 @@
 //! weights. Rows are filled in parallel, each by one task, so the result does not depend on the
 //! thread count.
 
-use crate::linear::CsMat;
 use rayon::prelude::*;
 use tripsph_operators::{Discretisation, reserve_headroom, split_rows_mut};
+use tripsph_sparse::CsMat;
 
 /// Writes the off-diagonal entries of one row in neighbour order and puts the diagonal in its
 /// sorted place. A pinned row keeps only its diagonal: its pushes are dropped.

@@ -4,13 +4,13 @@
 //! apart so that a sweep over numerics never touches the physics. Defaults are the values the
 //! validation cases were measured with.
 
-use crate::linear::{Method, Preconditioner, SolverParams};
 use crate::pair_density::PairDensity;
 use crate::state::PhaseProperties;
 use crate::walls::{PressureCondition, WallSides, WallSlip};
 use serde::{Deserialize, Serialize};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::{PressureLaplacianForm, Vec2};
+use tripsph_sparse::{Method, Preconditioner, SolverParams};
 use tripsph_sph_kernels::{Kernel, KernelKind};
 
 /// What is being simulated.

@@ -21,7 +21,6 @@ mod assembly;
 pub mod cases;
 mod config;
 pub mod diagnostics;
-pub mod linear;
 pub mod pair_density;
 mod pressure;
 mod shifting;

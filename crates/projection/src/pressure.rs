@@ -26,9 +26,9 @@
 
 use crate::assembly::{CsrStorage, fluid_matrix_into};
 use crate::config::PressureGradient;
-use crate::linear::CsMat;
 use crate::walls::PressureCondition;
 use tripsph_operators::{Discretisation, GradientCorrection, Vec2};
+use tripsph_sparse::CsMat;
 
 /// What a fluid particle sees at a wall particle (see the module docs).
 #[derive(Clone, Copy, Debug)]

@@ -21,7 +21,6 @@ use crate::config::{
     DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ReferenceLattice, ShiftingSettings, ViscosityMode,
 };
 use crate::diagnostics::{Integrals, integrals};
-use crate::linear::{LinearSolver, Method, SolveError, SolveInfo, SolverParams};
 use crate::pair_density::{PairDensity, PairDensitySettings, inverse_pair_density_into};
 use crate::pressure::{self, WallPressure};
 use crate::shifting;
@@ -36,6 +35,7 @@ use tripsph_operators::{
     Discretisation, GradientCorrection, Mat2, PairTable, PressureLaplacianForm, Vec2,
     corrected_vector_gradient_into, number_density, volumes_into,
 };
+use tripsph_sparse::{LinearSolver, Method, SolveError, SolveInfo, SolverParams};
 use tripsph_sph_kernels::{Kernel, KernelError};
 
 /// What an interface force model (surface tension) sees of the step: the state at r* and the

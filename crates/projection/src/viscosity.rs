@@ -8,10 +8,10 @@
 //! start of the step (lagged in the implicit solve: first order in time, like the step itself).
 
 use crate::assembly::{CsrStorage, fluid_matrix_into};
-use crate::linear::CsMat;
 use crate::walls::SlipCondition;
 use rayon::prelude::*;
 use tripsph_operators::{Discretisation, Vec2, reserve_headroom, split_rows_mut};
+use tripsph_sparse::CsMat;
 
 /// Harmonic mean of two viscosities (zero if either is zero).
 #[inline]

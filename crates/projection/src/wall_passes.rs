@@ -12,11 +12,11 @@
 //! step the flow in the box corners went unstable (docs/decisions.md).
 
 use crate::assembly::CsrStorage;
-use crate::linear::{LinearSolver, SolveError, SolveInfo};
 use crate::state::ParticleState;
 use crate::viscosity;
 use crate::walls::{SlipCondition, WallStencils};
 use tripsph_operators::{Discretisation, Vec2};
+use tripsph_sparse::{LinearSolver, SolveError, SolveInfo};
 
 /// Passes before the walls' change may end the iteration (then one final pass at the full
 /// tolerance): the first measured change compares with the walls of the initial guess.

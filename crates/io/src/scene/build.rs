@@ -11,12 +11,12 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
-use tripsph_projection::linear::{Method, Preconditioner};
 use tripsph_projection::multiphase_tension::{CsfParams, CurvatureForm, TensionError, TensionTable};
 use tripsph_projection::{
     Numerics, ParticleState, PhaseProperties, Physics, ReferenceLattice, ShiftingKind, ShiftingSettings,
     Simulation, SurfaceTension, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
 };
+use tripsph_sparse::{Method, Preconditioner};
 
 /// A diagnostic with its phases resolved to indices.
 #[derive(Clone, Debug, PartialEq)]

@@ -9,7 +9,7 @@
 //! is queued by rayon, whose queue allocates now and then.
 
 use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
-use tripsph_projection::linear::{CsMat, LinearSolver, Method, Preconditioner, SolveInfo, SolverParams};
+use tripsph_sparse::{CsMat, LinearSolver, Method, Preconditioner, SolveInfo, SolverParams};
 
 #[global_allocator]
 static GLOBAL: &StatsAlloc<std::alloc::System> = &INSTRUMENTED_SYSTEM;

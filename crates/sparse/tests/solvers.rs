@@ -1,4 +1,4 @@
-//! Behaviour of the sparse linear solvers in `tripsph_projection::linear`, on matrices of the
+//! Behaviour of the sparse linear solvers in `tripsph_sparse`, on matrices of the
 //! kinds the projection step assembles: the 2-D five-point Poisson matrix (Dirichlet, 50² and
 //! 100² unknowns), a non-symmetric convection–diffusion variant, a Poisson matrix with
 //! identity (Dirichlet) rows mixed in, and I − c L for implicit diffusion.
@@ -10,7 +10,7 @@
 //! κ(A) = σ_max / σ_min is estimated by power and inverse-power iteration on AᵀA; the estimate
 //! is a lower bound that converges from below, so the bound is doubled.
 
-use tripsph_projection::linear::{
+use tripsph_sparse::{
     CsMat, LinearSolver, Method, Preconditioner, SolveError, SolveInfo, SolverParams, dot, norm2, spmv,
 };
 
@@ -480,7 +480,7 @@ fn warm_start_reduces_iterations() {
 fn auto_takes_jacobi_for_a_dominant_matrix_and_amg_otherwise() {
     // I − cL with the five-point L: r = 4c/(1 + 4c), so the Gershgorin bound on κ(D⁻¹A) is
     // 1 + 8c: 17 for c = 2 (Jacobi), 161 for c = 20 and ∞ for the Poisson matrix (AMG).
-    use tripsph_projection::linear::AUTO_JACOBI_KAPPA;
+    use tripsph_sparse::AUTO_JACOBI_KAPPA;
     const { assert!(1.0 + 8.0 * 2.0 <= AUTO_JACOBI_KAPPA && 1.0 + 8.0 * 20.0 > AUTO_JACOBI_KAPPA) };
     let expected = [
         (implicit_diffusion(60, 2.0), Preconditioner::Jacobi),
@@ -689,12 +689,19 @@ fn spmv_matches_a_sequential_product() {
 // Parameters
 
 #[test]
-fn params_default_and_round_trip_through_serde() {
+fn params_default_to_bicgstab_with_ilu0() {
     let p = SolverParams::default();
     assert_eq!(
         (p.method, p.preconditioner, p.rel_tol, p.abs_tol, p.max_iter),
         (Method::BiCgStab, Preconditioner::Ilu0, 1e-8, 1e-14, 1000)
     );
+}
+
+/// With the `serde` feature (the workspace's test run enables it through the projection crate).
+#[cfg(feature = "serde")]
+#[test]
+fn params_round_trip_through_serde() {
+    let p = SolverParams::default();
     let json = serde_json::to_string(&p).unwrap_or_default();
     assert_eq!(
         json,

@@ -1,6 +1,8 @@
-//! Sparse linear solvers for the projection step: the pressure Poisson equation (diagonally
-//! dominant, M-matrix-like, sometimes non-symmetric, sometimes with identity rows for Dirichlet
-//! particles) and implicit viscosity (I − Δt ν L, strongly diagonally dominant).
+//! Sparse linear solvers for square CSR matrices ([`sprs::CsMat`]), written for the systems a
+//! particle method solves every time step: pressure Poisson equations (diagonally dominant,
+//! M-matrix-like, sometimes non-symmetric, sometimes with identity rows for Dirichlet unknowns)
+//! and implicit diffusion (I − Δt ν L, strongly diagonally dominant). Nothing in it knows about
+//! particles; any code with such a system can use it alone.
 //!
 //! The shape follows faer: [`SolverParams`] say what to do, [`SolveInfo`] reports what was
 //! done (iterations, final residual), and every [`SolveError`] carries that report. A
@@ -24,7 +26,7 @@
 //! triangular solves are sequential.
 //!
 //! ```
-//! use tripsph_projection::linear::{CsMat, LinearSolver, SolverParams};
+//! use tripsph_sparse::{CsMat, LinearSolver, SolverParams};
 //!
 //! // 1-D Poisson matrix tridiag(−1, 2, −1) of size 3.
 //! let a = CsMat::new(
@@ -39,7 +41,7 @@
 //! let info = solver.solve(&a, &b, &mut x)?;
 //! assert!(info.converged && info.residual <= 1e-8);
 //! assert!(x.iter().all(|xi| (xi - 1.0).abs() < 1e-8));
-//! # Ok::<(), tripsph_projection::linear::SolveError>(())
+//! # Ok::<(), tripsph_sparse::SolveError>(())
 //! ```
 
 mod amg;
@@ -49,19 +51,27 @@ mod parallel;
 mod precond;
 
 use std::fmt;
-use tripsph_operators::reserve_headroom;
 
 pub use parallel::{dot, norm2, spmv};
 pub use sprs::CsMat;
 
+/// Makes room for `len` elements in `v`. Growth reserves a quarter more than asked, so buffers
+/// whose size drifts a little between solves (the coarse levels of a multigrid hierarchy) stop
+/// reallocating after the first few.
+fn reserve_headroom<T>(v: &mut Vec<T>, len: usize) {
+    if v.capacity() < len {
+        v.reserve_exact(len + len / 4 - v.len());
+    }
+}
+
 /// Which algorithm solves the system.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "snake_case"))]
 pub enum Method {
     /// Preconditioned conjugate gradients: symmetric positive definite matrices only.
     ConjugateGradient,
     /// Right-preconditioned BiCGSTAB: general square matrices.
-    #[serde(alias = "bicgstab")]
+    #[cfg_attr(feature = "serde", serde(alias = "bicgstab"))]
     BiCgStab,
     /// Sparse LU (faer) with iterative refinement: any non-singular matrix; ignores the
     /// preconditioner and `max_iter`.
@@ -79,8 +89,8 @@ impl fmt::Display for Method {
 }
 
 /// Which preconditioner M ≈ A the Krylov methods apply (ignored by [`Method::Direct`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "snake_case"))]
 pub enum Preconditioner {
     /// M = I.
     None,
@@ -99,6 +109,18 @@ pub enum Preconditioner {
     /// cheap parallel iterations win while it is small, multigrid's resolution-independent
     /// count once it is large. ILU(0) won in none of the measured cases (see the constant).
     Auto,
+}
+
+impl fmt::Display for Preconditioner {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Preconditioner::None => "no preconditioner",
+            Preconditioner::Jacobi => "Jacobi",
+            Preconditioner::Ilu0 => "ILU(0)",
+            Preconditioner::Amg => "AMG",
+            Preconditioner::Auto => "Jacobi or AMG by the matrix's dominance",
+        })
+    }
 }
 
 /// [`Preconditioner::Auto`] takes Jacobi when the Gershgorin bound on the condition number
@@ -127,8 +149,8 @@ pub const AUTO_JACOBI_KAPPA: f64 = 60.0;
 ///
 /// Missing fields take their [`Default`] values when deserialised, so a scene may name only
 /// what it changes.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default))]
 pub struct SolverParams {
     /// The algorithm.
     pub method: Method,

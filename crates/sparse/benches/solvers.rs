@@ -1,5 +1,7 @@
 //! Criterion benchmarks of the sparse linear solvers on the 2-D five-point Poisson matrix at
-//! 100² and 400² unknowns (10⁴ and 1.6·10⁵), solved from x = 0 to rel_tol 1e-8.
+//! 100² and 400² unknowns (10⁴ and 1.6·10⁵), solved from x = 0 to rel_tol 1e-8, beside faer's
+//! own sparse Cholesky (`faer_cholesky`: symbolic and numeric factorisation and one solve, the
+//! cost of a direct solve of a symmetric system whose pattern is new every time).
 //!
 //! Each configuration's iteration count and final residual are printed once before it is
 //! timed, so the numbers can be quoted next to the medians. A timed solve includes building
@@ -12,7 +14,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
-use tripsph_projection::linear::{CsMat, LinearSolver, Method, Preconditioner, SolverParams};
+use faer::linalg::solvers::SolveCore;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Side};
+use tripsph_sparse::{CsMat, LinearSolver, Method, Preconditioner, SolverParams, norm2, spmv};
 
 /// −h² Δ_h on an nx × nx grid with Dirichlet boundaries: 4 on the diagonal, −1 for neighbours.
 fn poisson(nx: usize) -> CsMat<f64> {
@@ -102,6 +107,30 @@ fn bench_poisson(c: &mut Criterion) {
                 let mut solver = LinearSolver::new(p);
                 black_box(solver.solve(black_box(&a), black_box(&b), &mut x).is_ok())
             })
+        });
+        // faer's sparse Cholesky, called directly. The five-point matrix is symmetric, so its CSR
+        // arrays are its CSC arrays too.
+        let (indptr, indices, data) =
+            (a.indptr().raw_storage().to_vec(), a.indices().to_vec(), a.data().to_vec());
+        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &indptr, None, &indices);
+        let matrix = SparseColMatRef::new(pattern, &data);
+        let solve = || -> Option<Vec<f64>> {
+            let llt = matrix.sp_cholesky(Side::Lower).ok()?;
+            let mut x = b.clone();
+            llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut x, n, 1));
+            Some(x)
+        };
+        match solve() {
+            Some(x) => {
+                let mut ax = vec![0.0; n];
+                spmv(&a, &x, &mut ax);
+                let r = ax.iter().zip(&b).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt();
+                eprintln!("poisson {nx}x{nx} faer_cholesky: relative residual {:.2e}", r / norm2(&b));
+            }
+            None => eprintln!("poisson {nx}x{nx} faer_cholesky: failed"),
+        }
+        group.bench_function(BenchmarkId::from_parameter("faer_cholesky"), |bench| {
+            bench.iter(|| black_box(solve()))
         });
         group.finish();
     }
