@@ -33,8 +33,8 @@ use nalgebra::{Matrix5, Vector5};
 use rayon::prelude::*;
 
 /// Which discretisation of ∇²f to use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "snake_case"))]
 pub enum LaplacianForm {
     /// Morris et al. (1997): 2 Σ_j V_j (f_i − f_j) F_ij (paper eq. 11 with a = δ).
     Standard,
@@ -175,8 +175,8 @@ fn consistent_row(disc: &Discretisation<'_>, h: Real, i: usize, out: &mut [Real]
 }
 
 /// How ∇·(∇p/ρ) weighs a pair of densities (Cummins & Rudman 1999; docs/theory.md §5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "snake_case"))]
 pub enum PressureLaplacianForm {
     /// Σ_j 8 m_j/(ρ_i + ρ_j)² (p_i − p_j) (r_ij·∇_iW_ij)/(r_ij² + η²), m_j = ρ_j V_j: the form of
     /// Cummins & Rudman's paper.
