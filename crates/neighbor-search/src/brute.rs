@@ -4,9 +4,7 @@
 //! so that agreement between the two is evidence rather than tautology. It is public so users can
 //! check the fast search on their own configurations.
 
-use rayon::prelude::*;
-
-use crate::{Domain, MAX_POINTS, NeighborList};
+use crate::{Domain, MAX_POINTS, NeighborList, par};
 
 /// Brute-force O(N^2) reference with the same semantics (for tests and small N; public so users
 /// can check).
@@ -24,25 +22,23 @@ pub fn brute_force<P: Copy + Into<[f64; 2]> + Sync>(
     domain: &Domain,
 ) -> NeighborList {
     assert!(points.len() <= MAX_POINTS, "brute_force: {} points exceed u32 indices", points.len());
-    let wrapped: Vec<[f64; 2]> = points.par_iter().map(|&p| domain.wrap(p.into())).collect();
+    let mut wrapped: Vec<[f64; 2]> = Vec::with_capacity(points.len());
+    par::map_into(points, &mut wrapped, |_, &p| domain.wrap(p.into()));
     let r2 = radius * radius;
     // NaN fails the comparison, so a NaN radius already finds nothing; a negative one would not.
     let searching = radius > 0.0;
-    let rows: Vec<Vec<u32>> = (0..wrapped.len())
-        .into_par_iter()
-        .map(|i| {
-            if !searching {
-                return Vec::new();
-            }
-            let a = wrapped[i];
-            (0..wrapped.len())
-                .filter(|&j| {
-                    let d = domain.displacement(a, wrapped[j]);
-                    j != i && d[0] * d[0] + d[1] * d[1] < r2
-                })
-                .map(|j| j as u32)
-                .collect()
-        })
-        .collect();
+    let rows: Vec<Vec<u32>> = par::map_range(wrapped.len(), |i| {
+        if !searching {
+            return Vec::new();
+        }
+        let a = wrapped[i];
+        (0..wrapped.len())
+            .filter(|&j| {
+                let d = domain.displacement(a, wrapped[j]);
+                j != i && d[0] * d[0] + d[1] * d[1] < r2
+            })
+            .map(|j| j as u32)
+            .collect()
+    });
     NeighborList::from_rows(rows, radius)
 }

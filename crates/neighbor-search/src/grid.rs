@@ -10,9 +10,7 @@
 
 use std::ops::Range;
 
-use rayon::prelude::*;
-
-use crate::{Domain, MAX_POINTS, SearchError};
+use crate::{Domain, MAX_POINTS, SearchError, par};
 
 /// Points per task in the parallel passes over the input.
 const PASS_CHUNK: usize = 4096;
@@ -183,18 +181,20 @@ impl CellGrid {
         if n > MAX_POINTS {
             return Err(SearchError::TooManyPoints { count: n, max: MAX_POINTS });
         }
-        let survey = points
-            .par_chunks(PASS_CHUNK)
-            .enumerate()
-            .map(|(c, chunk)| survey(chunk, c * PASS_CHUNK))
-            .reduce(|| Survey::EMPTY, Survey::merge);
+        let survey = par::map_reduce_chunks(
+            points,
+            PASS_CHUNK,
+            |c, chunk| survey(chunk, c * PASS_CHUNK),
+            || Survey::EMPTY,
+            Survey::merge,
+        );
         if let Some((index, axis, value)) = survey.first_bad {
             return Err(SearchError::NonFiniteCoordinate { index, axis, value });
         }
         let plan = GridPlan::new(domain, radius, survey.lo, survey.hi, n);
 
         self.cell_of.resize(n, 0);
-        self.cell_of.par_chunks_mut(PASS_CHUNK).zip(points.par_chunks(PASS_CHUNK)).for_each(|(ids, pts)| {
+        par::zip_chunks_mut(&mut self.cell_of, points, PASS_CHUNK, |_, ids, pts| {
             for (id, &p) in ids.iter_mut().zip(pts) {
                 // Fits: the plan caps the cell count at u32::MAX.
                 *id = plan.cell_id(domain.wrap(p.into())) as u32;
@@ -229,7 +229,7 @@ impl CellGrid {
             y: &mut self.sorted_y[..],
             id: &mut self.sorted_id[..],
         };
-        let tasks = rayon::current_num_threads().min(n / SCATTER_MIN_POINTS).max(1);
+        let tasks = par::threads().min(n / SCATTER_MIN_POINTS).max(1);
         scatter(points, domain, &self.cell_of, &self.cell_start, whole, tasks);
         Ok(plan)
     }
@@ -279,7 +279,7 @@ fn scatter<P: Copy + Into<[f64; 2]> + Sync>(
     let (id_l, id_r) = part.id.split_at_mut(slots);
     let left = ScatterPart { cells: part.cells.start..mid, cursor: cursor_l, x: x_l, y: y_l, id: id_l };
     let right = ScatterPart { cells: mid..part.cells.end, cursor: cursor_r, x: x_r, y: y_r, id: id_r };
-    rayon::join(
+    par::join(
         || scatter(points, domain, cell_of, cell_start, left, left_tasks),
         || scatter(points, domain, cell_of, cell_start, right, tasks - left_tasks),
     );

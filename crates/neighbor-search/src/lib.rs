@@ -46,6 +46,7 @@ mod error;
 mod grid;
 mod list;
 mod order;
+mod par;
 mod search;
 mod strips;
 mod voids;

@@ -6,9 +6,10 @@
 //! neighbours a few cache lines away. The Hilbert curve keeps consecutive cells adjacent (Hilbert,
 //! 1891); the Z-order (Morton, 1966) is cheaper to compute but jumps at quadrant seams.
 
-use rayon::prelude::*;
+use crate::{Domain, MAX_POINTS, par};
 
-use crate::{Domain, MAX_POINTS};
+/// Points per task when the bounding box of the points is found.
+const BOUNDS_CHUNK: usize = 4096;
 
 /// Orderings for cache locality.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,13 +74,13 @@ pub fn spatial_order_into<P: Copy + Into<[f64; 2]> + Sync>(
 ) {
     assert!(points.len() <= MAX_POINTS, "spatial_order: {} points exceed u32 indices", points.len());
     let OrderScratch { wrapped, keys } = scratch;
-    wrapped.clear();
-    wrapped.par_extend(points.par_iter().map(|&p| domain.wrap(p.into())));
-    let (lo, hi) = wrapped
-        .par_iter()
-        .fold(
-            || ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-            |(mut lo, mut hi), p| {
+    par::map_into(points, wrapped, |_, &p| domain.wrap(p.into()));
+    let empty = || ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let (lo, hi) = par::map_reduce_chunks(
+        wrapped,
+        BOUNDS_CHUNK,
+        |_, chunk| {
+            chunk.iter().fold(empty(), |(mut lo, mut hi), p| {
                 for axis in 0..2 {
                     if p[axis].is_finite() {
                         lo[axis] = lo[axis].min(p[axis]);
@@ -87,12 +88,11 @@ pub fn spatial_order_into<P: Copy + Into<[f64; 2]> + Sync>(
                     }
                 }
                 (lo, hi)
-            },
-        )
-        .reduce(
-            || ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-            |a, b| ([a.0[0].min(b.0[0]), a.0[1].min(b.0[1])], [a.1[0].max(b.1[0]), a.1[1].max(b.1[1])]),
-        );
+            })
+        },
+        empty,
+        |a, b| ([a.0[0].min(b.0[0]), a.0[1].min(b.0[1])], [a.1[0].max(b.1[0]), a.1[1].max(b.1[1])]),
+    );
     let inv_cell = if cell > 0.0 && cell.is_finite() { 1.0 / cell } else { 0.0 };
     let mut origin = [0.0; 2];
     let mut dims = [1u32; 2];
@@ -109,8 +109,7 @@ pub fn spatial_order_into<P: Copy + Into<[f64; 2]> + Sync>(
         dims[axis] = ((span * inv_cell) as u32).saturating_add(1);
     }
     let bits = 32 - (dims[0].max(dims[1]) - 1).leading_zeros();
-    keys.clear();
-    keys.par_extend(wrapped.par_iter().enumerate().map(|(k, p)| {
+    par::map_into(wrapped, keys, |k, p| {
         let cx = (((p[0] - origin[0]) * inv_cell) as u32).min(dims[0] - 1);
         let cy = (((p[1] - origin[1]) * inv_cell) as u32).min(dims[1] - 1);
         let key = match ordering {
@@ -119,10 +118,10 @@ pub fn spatial_order_into<P: Copy + Into<[f64; 2]> + Sync>(
             Ordering::Hilbert => hilbert_index(bits, cx, cy),
         };
         (key, k as u32)
-    }));
+    });
     // The index breaks ties, so the in-place unstable sort gives the stable order (ties keep
     // input order) and the result does not depend on the thread count.
-    keys.par_sort_unstable();
+    par::sort_unstable(keys);
     perm.clear();
     perm.extend(keys.iter().map(|&(_, k)| k));
 }

@@ -8,12 +8,10 @@
 //! per-chunk buffers and are copied into the list while still in cache; all buffers survive
 //! between calls, so a time loop rebuilds without allocating once sizes settle.
 
-use rayon::prelude::*;
-
 use crate::domain::min_image_wrapped;
 use crate::grid::{CellGrid, GridPlan};
 use crate::strips::Strips;
-use crate::{Domain, NeighborList, SearchError};
+use crate::{Domain, NeighborList, SearchError, par};
 
 /// Chunks per wave: enough to balance the threads, few enough that a wave's rows (a few MB at
 /// most) are still in cache when they are copied into the list.
@@ -129,7 +127,7 @@ impl NeighborSearch {
         // Enter the pool once: each parallel pass below would otherwise be injected into the pool
         // from outside and wait on a wake-up, which dominates small builds. Inside a pool (the
         // caller's `install`, say) this runs in place.
-        rayon::scope(|_| self.build_in_pool(points, out))
+        par::in_pool(|| self.build_in_pool(points, out))
     }
 
     /// The body of [`Self::build_into`], run on a pool thread.
@@ -168,11 +166,9 @@ impl NeighborSearch {
             let lo = wave_start * chunk;
             let hi = (lo + wave.len() * chunk).min(n);
             let offsets = &mut out.offsets[1 + lo..1 + hi];
-            offsets.par_chunks_mut(chunk).zip(wave.par_iter_mut()).enumerate().for_each(
-                |(k, (offs, rows))| {
-                    gather.rows(lo + k * chunk, offs, rows);
-                },
-            );
+            par::chunks_with_mut(offsets, chunk, wave, |k, offs, rows| {
+                gather.rows(lo + k * chunk, offs, rows)
+            });
 
             let wave_total: usize = wave.iter().map(|r| r.used).sum();
             let needed = written + wave_total;
@@ -220,7 +216,7 @@ fn copy_rows(rows: &[ChunkRows], offsets: &mut [usize], chunk: usize, base: usiz
     let (rows_l, rows_r) = rows.split_at(mid);
     let (offs_l, offs_r) = offsets.split_at_mut(mid * chunk);
     let (dst_l, dst_r) = dst.split_at_mut(left);
-    rayon::join(
+    par::join(
         || copy_rows(rows_l, offs_l, chunk, base, dst_l),
         || copy_rows(rows_r, offs_r, chunk, base + left, dst_r),
     );

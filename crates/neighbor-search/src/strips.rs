@@ -17,6 +17,7 @@
 use std::ops::Range;
 
 use crate::grid::{CellGrid, GridPlan};
+use crate::par;
 
 /// Strip entries below which a group of cell rows is built by one task.
 const ROWS_TASK_ENTRIES: usize = 16 * 1024;
@@ -122,7 +123,7 @@ impl Builder<'_> {
         let (x_lo, x_hi) = out.x.split_at_mut(split);
         let (y_lo, y_hi) = out.y.split_at_mut(split);
         let (id_lo, id_hi) = out.id.split_at_mut(split);
-        rayon::join(
+        par::join(
             || self.rows(rows.start..mid, RowsOut { x: x_lo, y: y_lo, id: id_lo }),
             || self.rows(mid..rows.end, RowsOut { x: x_hi, y: y_hi, id: id_hi }),
         );
