@@ -4,9 +4,9 @@
 
 use std::fmt::Write as _;
 use tripsph_io::scene::{DiagnosticPlan, SceneSetup};
+use tripsph_multiphase_tension::theory::LensTheory;
+use tripsph_multiphase_tension::{WettingRegime, wetting_regime};
 use tripsph_projection::InterfaceForce;
-use tripsph_projection::multiphase_tension::theory::LensTheory;
-use tripsph_projection::multiphase_tension::{WettingRegime, wetting_regime};
 
 /// Steps the trial takes before it times any: the first one carries the start-up solves and
 /// the first preconditioner setups.

@@ -44,10 +44,8 @@ use std::path::{Path, PathBuf};
 use tripsph_io::picture;
 use tripsph_io::run::{BuildInfo, Observer, Progress, Runner, files};
 use tripsph_io::scene::{Initial, Scene, Source};
-use tripsph_projection::multiphase_tension::diagnostics;
-use tripsph_projection::multiphase_tension::theory::{
-    DropMode, DropModeProblem, Fluid, NeumannAngles, lamb_period,
-};
+use tripsph_multiphase_tension::diagnostics;
+use tripsph_multiphase_tension::theory::{DropMode, DropModeProblem, Fluid, NeumannAngles, lamb_period};
 
 struct Quiet;
 impl Observer for Quiet {

@@ -1,8 +1,10 @@
 //! Everything tripsph reads and writes: scenes (RON, with spanned diagnostics), snapshots,
 //! VTU/PVD collections for ParaView, CSV diagnostics, PNG pictures and atomic checkpoints.
 //!
-//! It depends on `tripsph-projection` (for the state it serialises) and below. It must never hold
-//! physics: it turns files into solver inputs and solver state into files, atomically.
+//! It depends on `tripsph-projection` (for the state it serialises) and `tripsph-multiphase-tension`
+//! (the tension model a scene names), and below. It holds no physics of its own: it turns files
+//! into solver inputs and solver state into files, atomically, and joins the tension model to the
+//! projection step's interface-force hook ([`SurfaceTension`]), the one place that knows both.
 //!
 //! It holds atomic file replacement ([`write_atomic`]), format-neutral [`Snapshot`]s, VTU files
 //! and PVD collections ([`VtuSeries`]), CSV time series ([`CsvWriter`]), PNG pictures, state
@@ -39,6 +41,7 @@ pub mod run;
 pub mod scene;
 pub mod snapshot;
 pub mod state_file;
+mod tension;
 pub mod vtk;
 
 pub use atomic::{write_atomic, write_atomic_with};
@@ -47,4 +50,5 @@ pub use error::{Error, Result};
 pub use scene::{Scene, SceneError, SceneSetup};
 pub use snapshot::{Field, FieldValues, Snapshot};
 pub use state_file::StateFile;
+pub use tension::SurfaceTension;
 pub use vtk::{Encoding, Pvd, PvdEntry, VtuSeries, write_vtu, write_vtu_to};

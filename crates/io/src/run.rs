@@ -19,12 +19,12 @@ use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, StateFile, VtuSeries
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tripsph_multiphase_tension::diagnostics as idiag;
+use tripsph_multiphase_tension::theory::{LensTheory, laplace_jump};
 use tripsph_neighbor_search::largest_void;
 use tripsph_operators::{
     Discretisation, GradientCorrection, Vec2, corrected_gradient, number_density, shepard_at,
 };
-use tripsph_projection::multiphase_tension::diagnostics as idiag;
-use tripsph_projection::multiphase_tension::theory::{LensTheory, laplace_jump};
 use tripsph_projection::{InterfaceForce, ParticleState, Simulation, StepError, StepTimings};
 
 /// File names inside a run folder.

@@ -6,8 +6,8 @@ use std::f64::consts::PI;
 use std::path::Path;
 use tripsph_io::run::{BuildInfo, Observer, Progress, Runner};
 use tripsph_io::scene::{Scene, Source};
-use tripsph_projection::multiphase_tension::diagnostics::first_period;
-use tripsph_projection::multiphase_tension::theory::{DropModeProblem, Fluid, lamb_period};
+use tripsph_multiphase_tension::diagnostics::first_period;
+use tripsph_multiphase_tension::theory::{DropModeProblem, Fluid, lamb_period};
 
 struct Quiet;
 impl Observer for Quiet {

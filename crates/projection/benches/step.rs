@@ -168,8 +168,9 @@ fn bench_threads(c: &mut Criterion) {
 /// phases with a tension model whose table is all zero handed in. The plan of terms should make
 /// the three cost the same: no colour, no interface force, no density weighting.
 fn bench_terms(c: &mut Criterion) {
-    use tripsph_projection::multiphase_tension::{CsfParams, TensionTable};
-    use tripsph_projection::{InterfaceForce, SurfaceTension};
+    use tripsph_io::SurfaceTension;
+    use tripsph_multiphase_tension::{CsfParams, TensionTable};
+    use tripsph_projection::InterfaceForce;
     let mut group = c.benchmark_group("step_terms");
     group.sample_size(10);
     group.throughput(Throughput::Elements(100 * 100));

@@ -8,7 +8,6 @@ use crate::config::{Numerics, Physics};
 use crate::state::{ParticleState, PhaseProperties};
 use crate::walls::{PressureCondition, SlipCondition, WallSides};
 use std::f64::consts::PI;
-use tripsph_multiphase_tension::{CsfParams, TensionTable};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 
@@ -109,8 +108,8 @@ pub fn stratified_pressure(y: f64, heavy: f64) -> f64 {
     if y >= 0.5 { 1.0 - y } else { 0.5 + heavy * (0.5 - y) }
 }
 
-/// A scene with surface tension: what [`crate::Simulation::new`] takes, plus the tension table
-/// for [`crate::SurfaceTension`].
+/// A scene with surface tension: what [`crate::Simulation::new`] takes, plus the pairwise
+/// tensions for a tension model (`tripsph_io::SurfaceTension::for_case` builds one).
 #[derive(Clone, Debug)]
 pub struct CapillaryCase {
     /// Domain, phases, walls.
@@ -119,17 +118,8 @@ pub struct CapillaryCase {
     pub numerics: Numerics,
     /// Initial particles.
     pub state: ParticleState,
-    /// Pairwise tensions.
-    pub tensions: TensionTable,
-}
-
-impl CapillaryCase {
-    /// The tension model of this case with default CSF settings.
-    pub fn surface_tension(&self) -> crate::SurfaceTension {
-        let densities: Vec<f64> = self.physics.phases.iter().map(|p| p.density).collect();
-        crate::SurfaceTension::new(self.tensions.clone(), CsfParams::default(), &densities, self.numerics.dx)
-            .expect("the canned cases have well-posed tensions")
-    }
+    /// Pairwise tensions (a, b, γ_ab); pairs not named have none.
+    pub tensions: Vec<(usize, usize, f64)>,
 }
 
 /// The paper's box: the closed unit square, no-slip walls, p = 0 on the walls, every density
@@ -159,7 +149,7 @@ fn paper_box(n: usize, n_phases: usize, paint: impl Fn(Vec2) -> u8) -> (Physics,
 pub fn static_drop(n: usize, radius: f64) -> CapillaryCase {
     let c = Vec2::new(0.5, 0.5);
     let (physics, numerics, state) = paper_box(n, 2, |p| u8::from((p - c).norm() < radius));
-    let tensions = TensionTable::from_pairs(2, &[(0, 1, 1.0)]).expect("valid");
+    let tensions = vec![(0, 1, 1.0)];
     CapillaryCase { physics, numerics, state, tensions }
 }
 
@@ -174,7 +164,7 @@ pub fn diamond(n: usize) -> CapillaryCase {
     let (physics, numerics, state) = paper_box(n, 3, |p| {
         if (p.x - 0.5).abs() + (p.y - 0.5).abs() < DIAMOND_HALF_DIAGONAL { 2 } else { u8::from(p.y < 0.5) }
     });
-    let tensions = TensionTable::from_pairs(3, &[(0, 2, 1.0), (1, 2, 1.0)]).expect("valid");
+    let tensions = vec![(0, 2, 1.0), (1, 2, 1.0)];
     CapillaryCase { physics, numerics, state, tensions }
 }
 
@@ -185,8 +175,7 @@ pub fn lens(n: usize, gamma: [f64; 3]) -> CapillaryCase {
     let c = Vec2::new(0.5, 0.5);
     let (physics, numerics, state) =
         paper_box(n, 3, |p| if (p - c).norm() < 0.15 { 2 } else { u8::from(p.y < 0.5) });
-    let tensions =
-        TensionTable::from_pairs(3, &[(0, 1, gamma[0]), (0, 2, gamma[1]), (1, 2, gamma[2])]).expect("valid");
+    let tensions = vec![(0, 1, gamma[0]), (0, 2, gamma[1]), (1, 2, gamma[2])];
     CapillaryCase { physics, numerics, state, tensions }
 }
 

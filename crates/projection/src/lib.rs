@@ -7,7 +7,8 @@
 //! sparse methods ([`linear`]), the corrector, wall particles with slip and pressure conditions
 //! ([`walls`]), explicit and implicit viscosity, particle shifting, and the adaptive time step
 //! with its named stability limits. Surface tension enters as an [`InterfaceForce`] supplied by
-//! the caller (the tension model of `tripsph-multiphase-tension`).
+//! the caller (the tension model of `tripsph-multiphase-tension`, adapted in `tripsph-io`); this
+//! crate knows nothing of colours or tension.
 //!
 //! It depends on `tripsph-operators` and the crates below. It must never read or write files,
 //! parse scenes or print: those belong to `tripsph-io` and the command line.
@@ -26,7 +27,6 @@ mod pressure;
 mod shifting;
 mod state;
 mod step;
-mod tension;
 pub mod timestep;
 mod viscosity;
 mod wall_passes;
@@ -46,8 +46,6 @@ pub use state::{ParticleState, PhaseId, PhaseProperties, ReorderScratch};
 pub use step::{
     ForceContext, InterfaceForce, SetupError, Simulation, StepError, StepInfo, StepTimings, Terms,
 };
-pub use tension::SurfaceTension;
 pub use timestep::{Limit, TimeStepLimits};
-pub use tripsph_multiphase_tension as multiphase_tension;
 pub use viscosity::harmonic_mean;
 pub use walls::{PressureCondition, SlipCondition, WallSides, WallSlip};

@@ -9,13 +9,15 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
+use tripsph_multiphase_tension::{CsfParams, CurvatureForm, TensionError, TensionTable};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
-use tripsph_projection::multiphase_tension::{CsfParams, CurvatureForm, TensionError, TensionTable};
 use tripsph_projection::{
     Numerics, ParticleState, PhaseProperties, Physics, ReferenceLattice, ShiftingKind, ShiftingSettings,
-    Simulation, SurfaceTension, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
+    Simulation, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
 };
+
+use crate::SurfaceTension;
 use tripsph_sparse::{Method, Preconditioner};
 
 /// A diagnostic with its phases resolved to indices.

@@ -6,6 +6,7 @@
 
 use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
 use std::alloc::System;
+use tripsph_io::SurfaceTension;
 use tripsph_projection::cases;
 use tripsph_projection::*;
 
@@ -23,7 +24,7 @@ fn steps_after_the_first_allocate_nothing() {
         let steps = (reorder + 2).max(3 * numerics.preconditioner_every + 2);
         let mut sim =
             Simulation::new(case.physics.clone(), case.numerics.clone(), case.state.clone()).unwrap();
-        let mut force = case.surface_tension();
+        let mut force = SurfaceTension::for_case(&case).expect("well-posed tensions");
         sim.step_with(Some(&mut force)).unwrap();
         let mut allocating = Vec::new();
         for _ in 1..steps {

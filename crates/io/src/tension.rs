@@ -1,13 +1,15 @@
-//! The surface-tension model of `tripsph-multiphase-tension` plugged into the step's
+//! The surface-tension model of `tripsph-multiphase-tension` plugged into the projection step's
 //! [`InterfaceForce`] hook: the CSF force evaluated at r* with the step's own lists, volumes and
-//! correction tensors, and the capillary time-step scale of the most restrictive pair.
+//! correction tensors, and the capillary time-step scale of the most restrictive pair. Neither
+//! crate knows the other; this adapter, above both, joins them.
 
-use crate::step::{ForceContext, InterfaceForce, Simulation};
 use tripsph_multiphase_tension::{
     Csf, CsfParams, CsfWorkspace, DensityWeights, InterfaceFields, TensionError, TensionTable,
 };
 use tripsph_neighbor_search::SearchError;
 use tripsph_operators::Vec2;
+use tripsph_projection::cases::CapillaryCase;
+use tripsph_projection::{ForceContext, InterfaceForce, Simulation};
 
 /// Phase-specific CSF surface tension as an interface force.
 #[derive(Clone, Debug)]
@@ -29,6 +31,14 @@ impl SurfaceTension {
         dx: f64,
     ) -> Result<Self, TensionError> {
         Ok(Self::from_csf(Csf::new(table, params)?, densities, dx))
+    }
+
+    /// The model of one of the canned capillary set-ups ([`tripsph_projection::cases`]) with
+    /// default CSF settings.
+    pub fn for_case(case: &CapillaryCase) -> Result<Self, TensionError> {
+        let densities: Vec<f64> = case.physics.phases.iter().map(|p| p.density).collect();
+        let table = TensionTable::from_pairs(case.physics.phases.len(), &case.tensions)?;
+        Self::new(table, CsfParams::default(), &densities, case.numerics.dx)
     }
 
     /// A prepared force model (e.g. [`Csf::general`], the literal Σ_a path, for comparisons).

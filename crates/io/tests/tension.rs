@@ -3,16 +3,17 @@
 //! refused, and bit-identical results for 1 and 2 threads.
 
 use std::f64::consts::PI;
+use tripsph_io::SurfaceTension;
+use tripsph_multiphase_tension::diagnostics::{self, Circle};
+use tripsph_multiphase_tension::{CsfParams, TensionError, TensionTable};
 use tripsph_operators::Vec2;
 use tripsph_projection::cases;
-use tripsph_projection::multiphase_tension::diagnostics::{self, Circle};
-use tripsph_projection::multiphase_tension::{CsfParams, TensionError, TensionTable};
 use tripsph_projection::*;
 use tripsph_projection::{ForceContext, InterfaceForce};
 
 fn run(case: &cases::CapillaryCase, t_end: f64) -> Simulation {
     let mut sim = Simulation::new(case.physics.clone(), case.numerics.clone(), case.state.clone()).unwrap();
-    let mut force = case.surface_tension();
+    let mut force = SurfaceTension::for_case(case).expect("well-posed tensions");
     while sim.state().time < t_end {
         sim.step_with(Some(&mut force)).unwrap();
     }
@@ -90,7 +91,7 @@ fn lens_opens_symmetrically_towards_its_neumann_shape() {
 fn spreading_phase_with_negative_specific_tension_stays_stable() {
     // γ_12 = 1, γ_13 = γ_23 = 0.45: γ^3 = −0.05 < 0 (a spreading lens), Σγ^aγ^b > 0.
     let case = cases::lens(30, [1.0, 0.45, 0.45]);
-    let st = case.surface_tension();
+    let st = SurfaceTension::for_case(&case).expect("well-posed tensions");
     assert!(st.csf().phase_specific()[2] < 0.0);
     let sim = run(&case, 0.3);
     let (vmax, _) = diagnostics::speed_stats(&sim.state().velocity[..sim.state().n_fluid]);
@@ -111,7 +112,7 @@ fn tension_run_is_bit_identical_for_one_and_two_threads() {
             let case = cases::lens(24, [1.0; 3]);
             let mut sim =
                 Simulation::new(case.physics.clone(), case.numerics.clone(), case.state.clone()).unwrap();
-            let mut force = case.surface_tension();
+            let mut force = SurfaceTension::for_case(&case).expect("well-posed tensions");
             for _ in 0..15 {
                 sim.step_with(Some(&mut force)).unwrap();
             }
@@ -153,7 +154,10 @@ fn spurious_speed(corrections: usize, incremental: Option<f64>) -> f64 {
     numerics.pressure.incremental = incremental.is_some();
     numerics.pressure.incremental_weight = incremental.unwrap_or(0.0);
     let mut sim = Simulation::new(case.physics.clone(), numerics, case.state.clone()).unwrap();
-    let mut force = ConstantCurvature { inner: case.surface_tension(), kappa: 4.0 };
+    let mut force = ConstantCurvature {
+        inner: SurfaceTension::for_case(&case).expect("well-posed tensions"),
+        kappa: 4.0,
+    };
     for _ in 0..30 {
         sim.step_with(Some(&mut force)).unwrap();
     }
@@ -211,7 +215,7 @@ fn worst_volume_drift(alpha: f64) -> f64 {
     let mut numerics = case.numerics.clone();
     numerics.pressure.density_invariance = alpha;
     let mut sim = Simulation::new(case.physics.clone(), numerics, case.state.clone()).unwrap();
-    let mut force = case.surface_tension();
+    let mut force = SurfaceTension::for_case(&case).expect("well-posed tensions");
     while sim.state().time < 0.5 {
         sim.step_with(Some(&mut force)).unwrap();
     }
@@ -238,7 +242,7 @@ fn density_ratio_drop(ratio: f64) -> (f64, f64, f64) {
     let mut case = cases::static_drop(32, 0.25);
     case.physics.phases[1].density = ratio;
     let mut sim = Simulation::new(case.physics.clone(), case.numerics.clone(), case.state.clone()).unwrap();
-    let mut force = case.surface_tension();
+    let mut force = SurfaceTension::for_case(&case).expect("well-posed tensions");
     let mut errors = [0.0; 2];
     for (e, t_end) in errors.iter_mut().zip([0.1, 0.3]) {
         while sim.state().time < t_end {
