@@ -501,3 +501,32 @@ fn a_scene_builds_only_the_tension_it_names() {
     let lens = lens.build(None).unwrap();
     assert_eq!(lens.tension.as_ref().map(|t| t.csf().colour_phases().len()), Some(3));
 }
+
+/// A setting's default lives in the library alone: a scene that names no solver or tension
+/// setting builds exactly the library's numerics and tension parameters, for one phase without
+/// walls and for two phases with tension in the walled box.
+#[test]
+fn a_scene_that_names_no_setting_gets_the_librarys_defaults() {
+    let plain = r#"(
+    domain: (max: (1.0, 1.0), periodic: (true, true)),
+    resolution: 20,
+    phases: [(name: "fluid")],
+    walls: (sides: none),
+    end_time: 0.1,
+)"#;
+    let setup = build(plain).unwrap();
+    let numerics = setup.simulation.numerics();
+    assert_eq!(numerics, &tripsph_projection::Numerics::with_spacing(numerics.dx));
+    assert!(setup.tension.is_none());
+
+    let setup = build(DROP).unwrap();
+    let numerics = setup.simulation.numerics();
+    assert_eq!(numerics, &tripsph_projection::Numerics::with_spacing(numerics.dx));
+    let tension = setup.tension.as_ref().expect("the drop has tension");
+    assert_eq!(tension.csf().params(), tripsph_multiphase_tension::CsfParams::default());
+    // What `tripsph check` writes as "the scene with every default" is what the library holds.
+    let written = setup.scene.to_ron();
+    let density_invariance =
+        format!("density_invariance: {:?}", tripsph_projection::DEFAULT_DENSITY_INVARIANCE);
+    assert!(written.contains(&density_invariance), "{written}");
+}

@@ -11,6 +11,17 @@ use std::f64::consts::PI;
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 
+/// The default numerics at spacing `dx` without the density-invariance source, as the
+/// one-phase and layered scenes set it (`cases/taylor-green.ron`, `poiseuille.ron`,
+/// `stratified.ron`): it is there to keep voids from opening at moving interfaces, and in these
+/// flows it only adds its own error (Taylor–Green at 100², advection factor 0.1: decay-rate
+/// error +1.72 % with α = 0.05 against +0.97 % without).
+fn without_density_invariance(dx: f64) -> Numerics {
+    let mut numerics = Numerics::with_spacing(dx);
+    numerics.pressure.density_invariance = 0.0;
+    numerics
+}
+
 /// Cell-centred square lattice filling `[min, max]` at spacing `dx` (n_x × n_y points, row by row).
 pub fn square_lattice(min: [f64; 2], max: [f64; 2], dx: f64) -> Vec<Vec2> {
     let nx = ((max[0] - min[0]) / dx).round() as usize;
@@ -37,7 +48,7 @@ pub fn taylor_green(n: usize, reynolds: f64) -> (Physics, Numerics, ParticleStat
     let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);
     let vel = pos.iter().map(|p| taylor_green_velocity(*p, 0.0, nu)).collect();
     let phase = vec![0; pos.len()];
-    (physics, Numerics::with_spacing(dx), ParticleState::fluid(pos, vel, phase, dx))
+    (physics, without_density_invariance(dx), ParticleState::fluid(pos, vel, phase, dx))
 }
 
 /// The Taylor–Green velocity (U = 1) at time t for kinematic viscosity ν.
@@ -63,7 +74,7 @@ pub fn poiseuille(n: usize, length: f64) -> (Physics, Numerics, ParticleState) {
     let pos = square_lattice([0.0, 0.0], [length, 1.0], dx);
     let vel = vec![Vec2::zeros(); pos.len()];
     let phase = vec![0; pos.len()];
-    (physics, Numerics::with_spacing(dx), ParticleState::fluid(pos, vel, phase, dx))
+    (physics, without_density_invariance(dx), ParticleState::fluid(pos, vel, phase, dx))
 }
 
 /// The Poiseuille transient from rest (Morris, Fox & Zhu 1997), u_max = 1, L = 1, ν = 1:
@@ -100,7 +111,7 @@ pub fn stratified(n: usize, heavy: f64, nu: f64) -> (Physics, Numerics, Particle
     let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);
     let vel = vec![Vec2::zeros(); pos.len()];
     let phase = pos.iter().map(|p| if p.y < 0.5 { 0 } else { 1 }).collect();
-    (physics, Numerics::with_spacing(dx), ParticleState::fluid(pos, vel, phase, dx))
+    (physics, without_density_invariance(dx), ParticleState::fluid(pos, vel, phase, dx))
 }
 
 /// Hydrostatic pressure of [`stratified`] relative to the top of the box: p(y) = ∫_y^1 ρ g dy.
@@ -137,11 +148,7 @@ fn paper_box(n: usize, n_phases: usize, paint: impl Fn(Vec2) -> u8) -> (Physics,
     let pos = square_lattice([0.0, 0.0], [1.0, 1.0], dx);
     let vel = vec![Vec2::zeros(); pos.len()];
     let phase = pos.iter().map(|&p| paint(p)).collect();
-    let mut numerics = Numerics::with_spacing(dx);
-    // The scenes' default (see the io crate's SolverSpec): keeps voids from opening at the
-    // interfaces over the long capillary relaxations.
-    numerics.pressure.density_invariance = 0.05;
-    (physics, numerics, ParticleState::fluid(pos, vel, phase, dx))
+    (physics, Numerics::with_spacing(dx), ParticleState::fluid(pos, vel, phase, dx))
 }
 
 /// A circular drop (phase 1) of radius `radius` at the centre of the paper's box (phase 0),

@@ -74,8 +74,9 @@ pub struct PressureSettings {
     /// α of the density-invariance source added to the PPE (Shao & Lo 2003; Asai et al. 2012):
     /// ∇·(∇p/ρ) = ∇·v*/Δt + α (ψ₀ − ψ)/(ψ₀ Δt²), ψ₀ = 1/V₀. The divergence-free condition
     /// alone lets particle volumes drift, and near interfaces, where shifting may not move
-    /// particles across, the drift opens voids; this term pulls ψ back to ψ₀. Default 0.
-    #[serde(default)]
+    /// particles across, the drift opens voids; this term pulls ψ back to ψ₀. Default
+    /// [`DEFAULT_DENSITY_INVARIANCE`].
+    #[serde(default = "default_density_invariance")]
     pub density_invariance: f64,
     /// Incremental projection (van Kan 1986): v* carries the old pressure gradient and the PPE
     /// solves for the pressure's change. The approximate projection then errs only on the
@@ -105,6 +106,15 @@ pub struct PressureSettings {
 /// The default β of the incremental projection (see [`PressureSettings::incremental_weight`]).
 pub const DEFAULT_INCREMENTAL_WEIGHT: f64 = 0.95;
 
+/// The default α of the density-invariance source. Without it the paper's lens opens voids
+/// around the lens and overshoots the theory (measured at 50²: +4.3 % at t = 2 with voids,
+/// −3.1 % and converging with α = 0.05; 0.01 and 0.1 give −4.2 % and −3.0 %).
+pub const DEFAULT_DENSITY_INVARIANCE: f64 = 0.05;
+
+fn default_density_invariance() -> f64 {
+    DEFAULT_DENSITY_INVARIANCE
+}
+
 fn default_incremental_weight() -> f64 {
     DEFAULT_INCREMENTAL_WEIGHT
 }
@@ -130,7 +140,7 @@ impl Default for PressureSettings {
             // √(gH) at 1000 : 1, 4e-4 with the colour crossing), symmetric for three phases.
             pair_density: PairDensity::NearestDistance,
             corrections: 0,
-            density_invariance: 0.0,
+            density_invariance: DEFAULT_DENSITY_INVARIANCE,
             incremental: false,
             incremental_weight: DEFAULT_INCREMENTAL_WEIGHT,
         }
@@ -202,9 +212,19 @@ pub struct ShiftingSettings {
     pub correct_velocity: bool,
 }
 
+/// β of Xu's shifting by default.
+pub const DEFAULT_XU_BETA: f64 = 0.04;
+
+/// A of Fickian shifting when a scene names the law without it (Lind et al. 2012 use 2).
+pub const DEFAULT_FICKIAN_COEFFICIENT: f64 = 2.0;
+
 impl Default for ShiftingSettings {
     fn default() -> Self {
-        Self { kind: ShiftingKind::Xu { beta: 0.04 }, tangential_at_interfaces: true, correct_velocity: true }
+        Self {
+            kind: ShiftingKind::Xu { beta: DEFAULT_XU_BETA },
+            tangential_at_interfaces: true,
+            correct_velocity: true,
+        }
     }
 }
 

@@ -33,10 +33,10 @@ mod wall_passes;
 pub mod walls;
 
 pub use config::{
-    DEFAULT_INCREMENTAL_WEIGHT, MAX_CAPILLARY_FACTOR, Numerics, PRECONDITIONER_EVERY, Physics,
-    PressureGradient, PressureSettings, ReferenceLattice, STABLE_CAPILLARY_FACTOR,
-    STABLE_INCREMENTAL_CAPILLARY_FACTOR, ShiftingKind, ShiftingSettings, TimeStepFactors, TimeStepMode,
-    ViscosityMode, ViscositySettings,
+    DEFAULT_DENSITY_INVARIANCE, DEFAULT_FICKIAN_COEFFICIENT, DEFAULT_INCREMENTAL_WEIGHT, DEFAULT_XU_BETA,
+    MAX_CAPILLARY_FACTOR, Numerics, PRECONDITIONER_EVERY, Physics, PressureGradient, PressureSettings,
+    ReferenceLattice, STABLE_CAPILLARY_FACTOR, STABLE_INCREMENTAL_CAPILLARY_FACTOR, ShiftingKind,
+    ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
 };
 pub use diagnostics::Integrals;
 pub use pair_density::PairDensity;

@@ -9,16 +9,15 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
-use tripsph_multiphase_tension::{CsfParams, CurvatureForm, TensionError, TensionTable};
+use tripsph_multiphase_tension::{CsfParams, TensionError, TensionTable};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 use tripsph_projection::{
     Numerics, ParticleState, PhaseProperties, Physics, ReferenceLattice, ShiftingKind, ShiftingSettings,
-    Simulation, TimeStepFactors, TimeStepMode, ViscosityMode, WallSides,
+    Simulation, TimeStepFactors, TimeStepMode, WallSides,
 };
 
 use crate::SurfaceTension;
-use tripsph_sparse::{Method, Preconditioner};
 
 /// A diagnostic with its phases resolved to indices.
 #[derive(Clone, Debug, PartialEq)]
@@ -813,10 +812,7 @@ impl Scene {
         } else {
             let params = CsfParams {
                 normal_threshold: self.csf.normal_threshold,
-                curvature: match self.csf.curvature {
-                    CurvatureSpec::Corrected => CurvatureForm::Corrected,
-                    CurvatureSpec::Morris => CurvatureForm::Morris,
-                },
+                curvature: self.csf.curvature.form(),
                 smooth_curvature: self.csf.smooth_curvature,
                 extend_curvature: self.csf.extend_curvature,
                 normal_smoothing: self.csf.normal_smoothing,
@@ -1093,15 +1089,7 @@ impl Scene {
         if s.max_iterations == 0 {
             return Err(ctx.invalid("solver.max_iterations", "must be at least 1", None));
         }
-        let (method, preconditioner) = match s.pressure {
-            PressureSolver::CgAmg => (Method::ConjugateGradient, Preconditioner::Amg),
-            PressureSolver::CgIlu0 => (Method::ConjugateGradient, Preconditioner::Ilu0),
-            PressureSolver::CgJacobi => (Method::ConjugateGradient, Preconditioner::Jacobi),
-            PressureSolver::BicgstabIlu0 => (Method::BiCgStab, Preconditioner::Ilu0),
-            PressureSolver::BicgstabJacobi => (Method::BiCgStab, Preconditioner::Jacobi),
-            PressureSolver::BicgstabAmg => (Method::BiCgStab, Preconditioner::Amg),
-            PressureSolver::Direct => (Method::Direct, Preconditioner::None),
-        };
+        let (method, preconditioner) = s.pressure.method();
         n.pressure.solver.method = method;
         n.pressure.solver.preconditioner = preconditioner;
         n.pressure.solver.rel_tol = s.tolerance;
@@ -1134,23 +1122,18 @@ impl Scene {
             "solver.incremental_weight",
             "β",
             s.incremental_weight,
-            "0.95 is the default; 1 lets pressure errors accumulate",
+            &format!(
+                "the default is {}; 1 lets pressure errors accumulate",
+                tripsph_projection::DEFAULT_INCREMENTAL_WEIGHT
+            ),
         )?;
-        n.viscosity.mode = match s.viscosity {
-            Viscosity::Implicit => ViscosityMode::Implicit,
-            Viscosity::Explicit => ViscosityMode::Explicit,
-        };
-        n.viscosity.solver.preconditioner = match s.viscous_preconditioner {
-            ViscousPreconditioner::Auto => Preconditioner::Auto,
-            ViscousPreconditioner::Jacobi => Preconditioner::Jacobi,
-            ViscousPreconditioner::Ilu0 => Preconditioner::Ilu0,
-            ViscousPreconditioner::Amg => Preconditioner::Amg,
-        };
+        n.viscosity.mode = s.viscosity.mode();
+        n.viscosity.solver.preconditioner = s.viscous_preconditioner.preconditioner();
         if !(finite_positive(s.viscous_tolerance) && s.viscous_tolerance < 1.0) {
             return Err(ctx.invalid(
                 "solver.viscous_tolerance",
                 format!("must be in (0, 1), got {}", s.viscous_tolerance),
-                Some("the default is 1e-8".into()),
+                Some(format!("the default is {:e}", SolverSpec::default().viscous_tolerance)),
             ));
         }
         n.viscosity.solver.rel_tol = s.viscous_tolerance;
@@ -1201,10 +1184,13 @@ impl Scene {
                         return Err(ctx.invalid(
                             format!("solver.time_step.{name}"),
                             format!("factor {v} is outside (0, {most}]"),
-                            Some(
-                                "the factors scale the stability limits; defaults are 0.25, 0.125, 1, 0.25"
-                                    .into(),
-                            ),
+                            Some({
+                                let d = TimeStepFactors::default();
+                                format!(
+                                    "the factors scale the stability limits; the defaults are {}, {}, {}, {}",
+                                    d.advection, d.viscous, d.capillary, d.body_force
+                                )
+                            }),
                         ));
                     }
                 }

@@ -31,7 +31,11 @@ pub use parse::{SceneError, suggest};
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use tripsph_projection::{PairDensity, PressureCondition, SlipCondition};
+use tripsph_multiphase_tension::{CsfParams, CurvatureForm};
+use tripsph_projection::{
+    Numerics, PairDensity, PressureCondition, SlipCondition, TimeStepFactors, ViscosityMode,
+};
+use tripsph_sparse::{Method, Preconditioner};
 use tripsph_sph_kernels::KernelKind;
 
 /// A run: domain, particles, phases, physics, numerics and outputs.
@@ -107,12 +111,18 @@ pub struct Scene {
     pub probes: Vec<Probe>,
 }
 
+/// The library's numerics, where every default a scene does not set comes from: the scene
+/// format restates none of them.
+fn library() -> Numerics {
+    Numerics::with_spacing(1.0)
+}
+
 fn default_kernel() -> KernelKind {
-    KernelKind::QuinticSpline
+    library().kernel
 }
 
 fn default_h_over_dx() -> f64 {
-    1.3
+    library().h_over_dx
 }
 
 /// The rectangular domain.
@@ -343,12 +353,11 @@ fn two() -> u32 {
 }
 
 /// The pressure solver choices.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureSolver {
     /// Conjugate gradients with aggregation AMG (BiCGSTAB where the matrix is not
     /// symmetric): iterations nearly independent of the resolution.
-    #[default]
     CgAmg,
     /// Conjugate gradients with ILU(0) (BiCGSTAB where the matrix is not symmetric).
     CgIlu0,
@@ -364,12 +373,36 @@ pub enum PressureSolver {
     Direct,
 }
 
+/// Each pressure solver's name and the library's method and preconditioner it stands for.
+const PRESSURE_SOLVERS: [(PressureSolver, Method, Preconditioner); 7] = [
+    (PressureSolver::CgAmg, Method::ConjugateGradient, Preconditioner::Amg),
+    (PressureSolver::CgIlu0, Method::ConjugateGradient, Preconditioner::Ilu0),
+    (PressureSolver::CgJacobi, Method::ConjugateGradient, Preconditioner::Jacobi),
+    (PressureSolver::BicgstabIlu0, Method::BiCgStab, Preconditioner::Ilu0),
+    (PressureSolver::BicgstabJacobi, Method::BiCgStab, Preconditioner::Jacobi),
+    (PressureSolver::BicgstabAmg, Method::BiCgStab, Preconditioner::Amg),
+    (PressureSolver::Direct, Method::Direct, Preconditioner::None),
+];
+
+impl PressureSolver {
+    /// The library's method and preconditioner this choice stands for.
+    pub fn method(self) -> (Method, Preconditioner) {
+        let (_, method, pre) =
+            PRESSURE_SOLVERS.into_iter().find(|s| s.0 == self).expect("every choice is listed");
+        (method, pre)
+    }
+
+    /// The scene's name for a library method and preconditioner, if it has one.
+    pub fn named(method: Method, preconditioner: Preconditioner) -> Option<Self> {
+        PRESSURE_SOLVERS.into_iter().find(|s| s.1 == method && s.2 == preconditioner).map(|s| s.0)
+    }
+}
+
 /// Preconditioner of the implicit viscous solves.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ViscousPreconditioner {
     /// Chosen every step from the matrix's diagonal dominance (Jacobi or AMG).
-    #[default]
     Auto,
     /// Jacobi: cheapest per iteration, best at small diffusion numbers.
     Jacobi,
@@ -379,15 +412,52 @@ pub enum ViscousPreconditioner {
     Amg,
 }
 
+/// Each viscous preconditioner's name and the library's preconditioner.
+const VISCOUS_PRECONDITIONERS: [(ViscousPreconditioner, Preconditioner); 4] = [
+    (ViscousPreconditioner::Auto, Preconditioner::Auto),
+    (ViscousPreconditioner::Jacobi, Preconditioner::Jacobi),
+    (ViscousPreconditioner::Ilu0, Preconditioner::Ilu0),
+    (ViscousPreconditioner::Amg, Preconditioner::Amg),
+];
+
+impl ViscousPreconditioner {
+    /// The library's preconditioner.
+    pub fn preconditioner(self) -> Preconditioner {
+        VISCOUS_PRECONDITIONERS.into_iter().find(|s| s.0 == self).expect("every choice is listed").1
+    }
+
+    /// The scene's name for a library preconditioner, if it has one.
+    pub fn named(preconditioner: Preconditioner) -> Option<Self> {
+        VISCOUS_PRECONDITIONERS.into_iter().find(|s| s.1 == preconditioner).map(|s| s.0)
+    }
+}
+
 /// Viscous term.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Viscosity {
     /// Backward Euler, no viscous Δt limit.
-    #[default]
     Implicit,
     /// Forward Euler, Δt ≤ 0.125 ρh²/μ.
     Explicit,
+}
+
+impl Viscosity {
+    /// The library's mode.
+    pub fn mode(self) -> ViscosityMode {
+        match self {
+            Viscosity::Implicit => ViscosityMode::Implicit,
+            Viscosity::Explicit => ViscosityMode::Explicit,
+        }
+    }
+
+    /// The scene's name for a library mode.
+    pub fn named(mode: ViscosityMode) -> Self {
+        match mode {
+            ViscosityMode::Implicit => Viscosity::Implicit,
+            ViscosityMode::Explicit => Viscosity::Explicit,
+        }
+    }
 }
 
 /// Particle shifting.
@@ -418,11 +488,29 @@ pub enum Shifting {
 }
 
 fn default_beta() -> f64 {
-    0.04
+    tripsph_projection::DEFAULT_XU_BETA
 }
 
 fn default_fickian() -> f64 {
-    2.0
+    tripsph_projection::DEFAULT_FICKIAN_COEFFICIENT
+}
+
+impl Shifting {
+    /// The scene's form of the library's shifting settings.
+    fn named(settings: Option<tripsph_projection::ShiftingSettings>) -> Self {
+        use tripsph_projection::ShiftingKind;
+        match settings {
+            None => Shifting::Off,
+            Some(s) => match s.kind {
+                ShiftingKind::Xu { beta } => {
+                    Shifting::Xu { beta, across_interfaces: !s.tangential_at_interfaces }
+                }
+                ShiftingKind::Fickian { coefficient } => {
+                    Shifting::Fickian { coefficient, across_interfaces: !s.tangential_at_interfaces }
+                }
+            },
+        }
+    }
 }
 
 /// Time-step control.
@@ -441,10 +529,10 @@ pub enum TimeStep {
         /// to 8 with `solver.incremental_pressure` (the check warns above them,
         /// `tripsph_projection::STABLE_CAPILLARY_FACTOR` and
         /// `STABLE_INCREMENTAL_CAPILLARY_FACTOR`), at most 100.
-        #[serde(default = "one")]
+        #[serde(default = "default_capillary")]
         capillary: f64,
         /// Δt ≤ C √(h/|g|).
-        #[serde(default = "default_advection")]
+        #[serde(default = "default_body_force")]
         body_force: f64,
         /// Upper bound on Δt. Default: none.
         #[serde(default)]
@@ -458,16 +546,31 @@ pub enum TimeStep {
 }
 
 fn default_advection() -> f64 {
-    0.25
+    TimeStepFactors::default().advection
 }
 
 fn default_viscous() -> f64 {
-    0.125
+    TimeStepFactors::default().viscous
+}
+
+fn default_capillary() -> f64 {
+    TimeStepFactors::default().capillary
+}
+
+fn default_body_force() -> f64 {
+    TimeStepFactors::default().body_force
 }
 
 impl Default for TimeStep {
     fn default() -> Self {
-        Self::Adaptive { advection: 0.25, viscous: 0.125, capillary: 1.0, body_force: 0.25, max: None }
+        let f = TimeStepFactors::default();
+        Self::Adaptive {
+            advection: f.advection,
+            viscous: f.viscous,
+            capillary: f.capillary,
+            body_force: f.body_force,
+            max: None,
+        }
     }
 }
 
@@ -523,21 +626,27 @@ pub struct SolverSpec {
 }
 
 impl Default for SolverSpec {
+    /// The library's defaults ([`Numerics::with_spacing`]), read from there so the two cannot
+    /// differ.
     fn default() -> Self {
+        let lib = library();
+        let (p, v) = (lib.pressure, lib.viscosity);
         Self {
-            pressure: PressureSolver::CgAmg,
-            tolerance: 1e-8,
-            max_iterations: 2000,
-            preconditioner_every: tripsph_projection::PRECONDITIONER_EVERY,
-            pressure_corrections: 0,
-            density_invariance: 0.05,
-            pair_density: PairDensity::NearestDistance,
-            incremental_pressure: false,
-            incremental_weight: tripsph_projection::DEFAULT_INCREMENTAL_WEIGHT,
-            viscosity: Viscosity::Implicit,
-            viscous_preconditioner: ViscousPreconditioner::Auto,
-            viscous_tolerance: 1e-8,
-            shifting: Shifting::Xu { beta: 0.04, across_interfaces: false },
+            pressure: PressureSolver::named(p.solver.method, p.solver.preconditioner)
+                .expect("the library's default pressure solver has a scene name"),
+            tolerance: p.solver.rel_tol,
+            max_iterations: p.solver.max_iter,
+            preconditioner_every: lib.preconditioner_every,
+            pressure_corrections: p.corrections,
+            density_invariance: p.density_invariance,
+            pair_density: p.pair_density,
+            incremental_pressure: p.incremental,
+            incremental_weight: p.incremental_weight,
+            viscosity: Viscosity::named(v.mode),
+            viscous_preconditioner: ViscousPreconditioner::named(v.solver.preconditioner)
+                .expect("the library's default viscous preconditioner has a scene name"),
+            viscous_tolerance: v.solver.rel_tol,
+            shifting: Shifting::named(lib.shifting),
             time_step: TimeStep::default(),
         }
     }
@@ -571,24 +680,44 @@ pub struct TensionSpec {
 }
 
 /// The curvature forms a scene can choose.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CurvatureSpec {
     /// Corrected divergence over the reliable neighbours.
-    #[default]
     Corrected,
     /// Morris (2000).
     Morris,
 }
 
+impl CurvatureSpec {
+    /// The tension model's form.
+    pub fn form(self) -> CurvatureForm {
+        match self {
+            CurvatureSpec::Corrected => CurvatureForm::Corrected,
+            CurvatureSpec::Morris => CurvatureForm::Morris,
+        }
+    }
+
+    /// The scene's name for a form of the tension model.
+    pub fn named(form: CurvatureForm) -> Self {
+        match form {
+            CurvatureForm::Corrected => CurvatureSpec::Corrected,
+            CurvatureForm::Morris => CurvatureSpec::Morris,
+        }
+    }
+}
+
 impl Default for TensionSpec {
+    /// The tension model's defaults ([`CsfParams::default`]), read from there so the two cannot
+    /// differ.
     fn default() -> Self {
+        let p = CsfParams::default();
         Self {
-            normal_threshold: 0.01,
-            curvature: CurvatureSpec::Corrected,
-            smooth_curvature: false,
-            extend_curvature: false,
-            normal_smoothing: 0,
+            normal_threshold: p.normal_threshold,
+            curvature: CurvatureSpec::named(p.curvature),
+            smooth_curvature: p.smooth_curvature,
+            extend_curvature: p.extend_curvature,
+            normal_smoothing: p.normal_smoothing,
         }
     }
 }
