@@ -26,7 +26,7 @@ commands:
   validate [STUDY...] [-- ARG...]
              run the long validation studies (release build) and print measured vs expected;
              name studies to run only those (kernels, operators, projection, capillary);
-             arguments after -- go to each study's example, e.g.
+             arguments after -- go to each study's program, e.g.
              `cargo xtask validate capillary -- drop lens` (the capillary parts: drop, diamond,
              lens, asymmetric, oscillation, density, laplace-number, bubble, resolution, figures,
              and, only when named, extremes (the stability map into docs/stability.md); --fast
@@ -82,22 +82,34 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
     Ok(())
 }
 
-/// The validation studies: (key, title, package, example), finest resolutions included.
-const STUDIES: [(&str, &str, &str, &str); 4] = [
-    ("kernels", "kernel normalisation by quadrature", "tripsph-sph-kernels", "quadrature"),
+/// What runs a study: a crate's example, or a binary of the validation crate.
+#[derive(Clone, Copy, Debug)]
+enum Target {
+    Example(&'static str),
+    Bin(&'static str),
+}
+
+/// The validation studies: (key, title, package, what runs it), finest resolutions included.
+const STUDIES: [(&str, &str, &str, Target); 4] = [
+    ("kernels", "kernel normalisation by quadrature", "tripsph-sph-kernels", Target::Example("quadrature")),
     (
         "operators",
         "operator convergence on regular and perturbed lattices",
-        "tripsph-operators",
-        "convergence",
+        "tripsph-validation",
+        Target::Bin("operators"),
     ),
     (
         "projection",
         "projection step: Taylor–Green, Poiseuille, fluids at rest",
-        "tripsph-projection",
-        "validation",
+        "tripsph-validation",
+        Target::Bin("projection"),
     ),
-    ("capillary", "surface tension: static drop, diamond, liquid lens", "tripsph-io", "capillary"),
+    (
+        "capillary",
+        "surface tension: static drop, diamond, liquid lens",
+        "tripsph-validation",
+        Target::Bin("capillary"),
+    ),
 ];
 
 /// The validation studies. Each example prints its own table of measured against expected
@@ -115,12 +127,16 @@ fn validate(root: &Path, args: &[String]) -> Result<()> {
         );
     }
     let mut failed = Vec::new();
-    for (key, title, package, example) in STUDIES {
+    for (key, title, package, target) in STUDIES {
         if !only.is_empty() && !only.iter().any(|o| o == key) {
             continue;
         }
-        println!("\n=== {title} ({package}, example `{example}`) ===");
-        let mut command = vec!["run", "--release", "--quiet", "-p", package, "--example", example];
+        let (kind, name) = match target {
+            Target::Example(name) => ("--example", name),
+            Target::Bin(name) => ("--bin", name),
+        };
+        println!("\n=== {title} ({package}, {} `{name}`) ===", &kind[2..]);
+        let mut command = vec!["run", "--release", "--quiet", "-p", package, kind, name];
         if !forwarded.is_empty() {
             command.push("--");
             command.extend(forwarded.iter().map(String::as_str));
@@ -146,13 +162,13 @@ fn validate(root: &Path, args: &[String]) -> Result<()> {
 mod tests {
     use super::*;
 
-    /// Every study names a package of the workspace that has the example it runs: the capillary
-    /// harness moved to `tripsph-io` once while `validate` still asked `tripsph-projection` for
-    /// it, and nothing but a long validation run would have noticed.
+    /// Every study names a package of the workspace that has the example or binary it runs: the
+    /// capillary harness moved to another crate once while `validate` still asked the old one
+    /// for it, and nothing but a long validation run would have noticed.
     #[test]
-    fn every_study_names_an_example_of_its_package() {
+    fn every_study_names_an_example_or_binary_of_its_package() {
         let root = workspace_root();
-        for (key, _, package, example) in STUDIES {
+        for (key, _, package, target) in STUDIES {
             let folder = package.strip_prefix("tripsph-").expect("internal packages are tripsph-<folder>");
             let crate_dir = root.join("crates").join(folder);
             let manifest = std::fs::read_to_string(crate_dir.join("Cargo.toml"))
@@ -161,7 +177,10 @@ mod tests {
                 manifest.contains(&format!("name = \"{package}\"")),
                 "study {key}: crates/{folder} is not {package}"
             );
-            let source = crate_dir.join("examples").join(format!("{example}.rs"));
+            let source = match target {
+                Target::Example(name) => crate_dir.join("examples").join(format!("{name}.rs")),
+                Target::Bin(name) => crate_dir.join("src").join("bin").join(format!("{name}.rs")),
+            };
             assert!(source.is_file(), "study {key}: {} does not exist", source.display());
         }
     }

@@ -2,13 +2,10 @@
 //! about 47 neighbours): pair table, number density, gradient correction, corrected gradient,
 //! each Laplacian stencil and one stencil application.
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
-use common::Setup;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use tripsph_operators::*;
+use tripsph_validation::lattice::Setup;
 
 fn bench_operators(c: &mut Criterion) {
     let mut group = c.benchmark_group("operators");

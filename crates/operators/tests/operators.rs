@@ -3,12 +3,10 @@
 //! Laplacians under refinement (tables kept as insta snapshots), the pressure Laplacian, boundary
 //! particles, and bit-identical results for 1, 2 and 4 threads.
 
-mod common;
-
-use common::{Setup, orders, sig3};
 use std::f64::consts::PI;
 use std::fmt::Write;
 use tripsph_operators::*;
+use tripsph_validation::lattice::{Setup, orders, sig3};
 
 const PERTURBATIONS: [f64; 3] = [0.0, 0.10, 0.25];
 const RESOLUTIONS: [usize; 4] = [25, 50, 100, 200];

@@ -3,13 +3,10 @@
 //! perturbed lattices from Δx = 1/25 to 1/400, with observed orders. Exits non-zero when a goal
 //! is missed (gradient exact to 1e-10; consistent Laplacian convergent on every lattice).
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
-use common::{Setup, orders, sig3};
 use std::f64::consts::PI;
 use tripsph_operators::*;
 use tripsph_sph_kernels::{ALL_KERNELS, Kernel};
+use tripsph_validation::lattice::{Setup, orders, sig3};
 
 fn main() {
     let mut ok = true;

@@ -1,7 +1,6 @@
-//! Particle arrangements shared by the operator tests: square lattices, optionally perturbed,
-//! with everything an operator needs built from them.
-// Shared by the tests, the benchmark and the convergence example; each uses a part of it.
-#![allow(dead_code)]
+//! Particle arrangements shared by the operator study and the operator crate's tests and
+//! benchmark: square lattices, optionally perturbed, with everything an operator needs built
+//! from them.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -14,12 +13,19 @@ pub const H_OVER_DX: f64 = 1.3;
 
 /// A lattice of n × n particles on the unit square with its SPH data.
 pub struct Setup {
+    /// Lattice spacing Δx = 1/n.
     pub dx: f64,
+    /// Particle positions, row by row.
     pub positions: Vec<Vec2>,
+    /// The unit square, periodic or not.
     pub domain: Domain,
+    /// Quintic spline at h = [`H_OVER_DX`]·Δx unless rebuilt with another.
     pub kernel: Kernel,
+    /// Neighbour lists within the kernel's support.
     pub lists: NeighborList,
+    /// Kernel values per pair.
     pub pairs: PairTable,
+    /// Particle volumes 1/ψ.
     pub volumes: Vec<f64>,
 }
 
