@@ -4,7 +4,9 @@
 
 use std::fmt::Write as _;
 use tripsph_io::scene::{DiagnosticPlan, SceneSetup};
-use tripsph_multiphase_tension::theory::LensTheory;
+use tripsph_multiphase_tension::theory::{
+    DimensionlessNumber, FlowScales, LensTheory, dimensionless_numbers,
+};
 use tripsph_multiphase_tension::{WettingRegime, wetting_regime};
 use tripsph_projection::InterfaceForce;
 
@@ -82,7 +84,7 @@ struct Facts {
     plan: tripsph_io::run::RunPlan,
     step_source: &'static str,
     steps: f64,
-    numbers: Vec<(String, f64, String)>,
+    numbers: Vec<DimensionlessNumber>,
     lenses: Vec<(String, LensTheory, f64)>,
 }
 
@@ -126,40 +128,17 @@ fn facts(setup: &SceneSetup) -> Facts {
         })
         .unwrap_or(setup.scene.domain.max.1 - setup.scene.domain.min.1);
     let phases = &sim.physics().phases;
-    let gamma = setup.tensions.active_pairs().map(|p| p.2).fold(0.0, f64::max);
-    let (rho, mu) = (phases[0].density, phases[0].viscosity);
-    let speed = sim.state().velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    let mut numbers = Vec::new();
-    if gamma > 0.0 && mu > 0.0 {
-        numbers.push((
-            "Oh".into(),
-            mu / (rho * gamma * length).sqrt(),
-            "μ/√(ργL): viscous over capillary".into(),
-        ));
-    }
-    if let (Some(g), true) = (sim.physics().gravity, gamma > 0.0) {
-        let drho = phases.iter().map(|p| p.density).fold(f64::NEG_INFINITY, f64::max)
-            - phases.iter().map(|p| p.density).fold(f64::INFINITY, f64::min);
-        numbers.push((
-            "Bo".into(),
-            drho * g.norm() * length * length / gamma,
-            "Δρ g L²/γ: gravity over tension".into(),
-        ));
-    }
-    if speed > 0.0 {
-        if mu > 0.0 {
-            numbers.push(("Re".into(), rho * speed * length / mu, "ρUL/μ with U the initial max|v|".into()));
-        }
-        if gamma > 0.0 {
-            numbers.push(("Ca".into(), mu * speed / gamma, "μU/γ with U the initial max|v|".into()));
-        }
-    } else if gamma > 0.0 && mu > 0.0 {
-        numbers.push((
-            "Re_cap".into(),
-            rho * gamma * length / (mu * mu),
-            "ργL/μ² (U = γ/μ, the capillary speed)".into(),
-        ));
-    }
+    let densities = phases.iter().map(|p| p.density);
+    let numbers = dimensionless_numbers(&FlowScales {
+        length,
+        density: phases[0].density,
+        viscosity: phases[0].viscosity,
+        tension: setup.tensions.active_pairs().map(|p| p.2).fold(0.0, f64::max),
+        gravity: sim.physics().gravity.map_or(0.0, |g| g.norm()),
+        density_difference: densities.clone().fold(f64::NEG_INFINITY, f64::max)
+            - densities.fold(f64::INFINITY, f64::min),
+        speed: sim.state().velocity.iter().map(|v| v.norm()).fold(0.0, f64::max),
+    });
     let mut lenses = Vec::new();
     for d in &setup.diagnostics {
         if let DiagnosticPlan::Lens { top, bottom, lens } = *d {
@@ -238,8 +217,8 @@ pub fn report(setup: &SceneSetup, file: &str, trial: &Result<Trial, String>) -> 
     }
     if !f.numbers.is_empty() {
         let _ = writeln!(out, "\ndimensionless numbers:");
-        for (k, v, what) in &f.numbers {
-            let _ = writeln!(out, "  {k:<7} {v:.4}  ({what})");
+        for DimensionlessNumber { symbol, value, meaning } in &f.numbers {
+            let _ = writeln!(out, "  {symbol:<7} {value:.4}  ({meaning})");
         }
     }
     let _ = writeln!(out, "\nterms each step computes (a scene pays only for these):");
@@ -321,8 +300,8 @@ fn outside_the_map(setup: &SceneSetup, f: &Facts) -> Vec<String> {
     let numerics = setup.simulation.numerics();
     let settled = numerics.pressure.incremental
         && setup.tension.as_ref().is_some_and(|t| t.csf().params().smooth_curvature);
-    if let Some((_, oh, _)) = f.numbers.iter().find(|(k, _, _)| k == "Oh")
-        && *oh < LOW_OHNESORGE
+    if let Some(oh) = f.numbers.iter().find(|n| n.symbol == "Oh").map(|n| n.value)
+        && oh < LOW_OHNESORGE
         && !settled
     {
         warnings.push(format!(
@@ -432,7 +411,7 @@ pub fn json(setup: &SceneSetup, trial: &Result<Trial, String>) -> serde_json::Va
         "trial_threads": trial.as_ref().ok().map(|t| t.threads),
         "trial_error": trial.as_ref().err(),
         "memory_bytes": setup.memory_estimate,
-        "dimensionless": f.numbers.iter().map(|(k, v, _)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
+        "dimensionless": f.numbers.iter().map(|n| (n.symbol.to_string(), serde_json::json!(n.value))).collect::<serde_json::Map<_, _>>(),
         "lenses": f.lenses.iter().map(|(n, l, a)| serde_json::json!({"phase": n, "area": a, "diameter": l.diameter, "angles_deg": l.angles.phase_angles().map(f64::to_degrees)})).collect::<Vec<_>>(),
         "terms": terms(setup).into_iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "warnings": setup.warnings.iter().cloned().chain(outside_the_map(setup, &f)).collect::<Vec<_>>(),

@@ -22,9 +22,7 @@ use std::time::Instant;
 use tripsph_multiphase_tension::diagnostics as idiag;
 use tripsph_multiphase_tension::theory::{LensTheory, laplace_jump};
 use tripsph_neighbor_search::largest_void;
-use tripsph_operators::{
-    Discretisation, GradientCorrection, Vec2, corrected_gradient, number_density, shepard_at,
-};
+use tripsph_operators::{Discretisation, GradientCorrection, Vec2, number_density, shepard_at};
 use tripsph_projection::{InterfaceForce, ParticleState, Simulation, StepError, StepTimings};
 
 /// File names inside a run folder.
@@ -1385,7 +1383,7 @@ fn drop_row(ctx: &RowContext<'_>, phase: usize) -> [f64; DROP_COLUMNS.len()] {
         .fold(0.0, f64::max);
     let shape = idiag::circularity(&pts, 6).map(|(k, c)| (k, c.sharp(ctx.contour_shift)));
     let centre = shape.map_or(Vec2::new(f64::NAN, f64::NAN), |(_, c)| c.centre);
-    let mode2 = mode_two(&pts, centre, radius);
+    let mode2 = idiag::mode_two(&pts, centre, radius);
     let circle = idiag::Circle { centre, radius };
     let dp = idiag::pressure_jump(&s.position[..nf], &s.pressure[..nf], &circle, 3.0 * h).unwrap_or(f64::NAN);
     let mu = sim.physics().phases[phase].viscosity;
@@ -1400,54 +1398,27 @@ fn drop_row(ctx: &RowContext<'_>, phase: usize) -> [f64; DROP_COLUMNS.len()] {
     ]
 }
 
-/// The perimeter of `phase`, ∫|∇C̃| dA over the fluid particles, with C̃ its smoothed colour.
+/// The perimeter of `phase` in `s` ([`idiag::phase_perimeter`]).
 fn perimeter(disc: &Discretisation<'_>, corr: &GradientCorrection, s: &ParticleState, phase: usize) -> f64 {
-    let mut colour = idiag::smoothed_colour(disc, &s.phase, phase);
-    colour.resize(s.len(), 0.0);
-    let g = corrected_gradient(disc, corr, &colour);
-    idiag::interface_length(&g, &disc.volumes[..s.n_fluid])
+    idiag::phase_perimeter(disc, corr, &s.phase, phase)
 }
 
 /// The columns of a bubble diagnostic, in the order [`bubble_measures`] gives them.
 const BUBBLE_COLUMNS: [&str; 4] = ["bubble_x", "bubble_y", "bubble_rise_velocity", "bubble_circularity"];
 
-/// Centroid, mean vertical velocity over the area of `phase`'s fluid particles (each weighs its
-/// reference volume, which is its share of the phase's area), and circularity πd_a/P_b with
-/// d_a = 2√(A/π) and `perimeter` P_b: Hysing et al.'s (2009) benchmark quantities. NaN when
-/// the phase has no particle or no perimeter.
+/// Hysing et al.'s benchmark quantities of `phase` in `s` ([`idiag::bubble_measures`]), in the
+/// order of [`BUBBLE_COLUMNS`].
 fn bubble_measures(s: &ParticleState, phase: usize, perimeter: f64) -> [f64; 4] {
-    let (mut area, mut centroid, mut velocity) = (0.0, Vec2::zeros(), 0.0);
-    for i in (0..s.n_fluid).filter(|&i| s.phase[i] as usize == phase) {
-        let v = s.reference_volume[i];
-        area += v;
-        centroid += s.position[i] * v;
-        velocity += s.velocity[i].y * v;
-    }
-    if area <= 0.0 {
-        return [f64::NAN; 4];
-    }
-    let circularity =
-        if perimeter > 0.0 { 2.0 * (std::f64::consts::PI * area).sqrt() / perimeter } else { f64::NAN };
-    [centroid.x / area, centroid.y / area, velocity / area, circularity]
-}
-
-/// The cos 2θ coefficient of the interface radius about `centre`, over R: the signed mode-2
-/// deformation of an oscillating drop.
-fn mode_two(points: &[Vec2], centre: Vec2, radius: f64) -> f64 {
-    if points.len() < 8 || !centre.x.is_finite() {
-        return f64::NAN;
-    }
-    // Least squares on r(θ) = a0 + a2 cos 2θ + b2 sin 2θ.
-    let mut ata = nalgebra::Matrix3::<f64>::zeros();
-    let mut atb = nalgebra::Vector3::<f64>::zeros();
-    for p in points {
-        let d = p - centre;
-        let th = d.y.atan2(d.x);
-        let row = nalgebra::Vector3::new(1.0, (2.0 * th).cos(), (2.0 * th).sin());
-        ata += row * row.transpose();
-        atb += row * d.norm();
-    }
-    ata.lu().solve(&atb).map_or(f64::NAN, |c| c.y / radius)
+    let nf = s.n_fluid;
+    let m = idiag::bubble_measures(
+        &s.position[..nf],
+        &s.velocity[..nf],
+        &s.phase[..nf],
+        &s.reference_volume[..nf],
+        phase,
+        perimeter,
+    );
+    [m.centroid.x, m.centroid.y, m.rise_velocity, m.circularity]
 }
 
 fn snapshot(setup: &SceneSetup) -> Result<Snapshot, Error> {

@@ -22,7 +22,7 @@
 //! the junctions are the two intersections of the caps' circles. d is their distance; the angles
 //! at each junction come from the tangents of the two circles and the chord.
 
-use tripsph_operators::{Discretisation, Vec2};
+use tripsph_operators::{Discretisation, GradientCorrection, Vec2, corrected_gradient};
 
 /// Σ of the reference volumes of each phase's fluid particles (count × Δx² on a lattice).
 pub fn phase_areas(phase: &[u8], reference_volume: &[f64], n_phases: usize) -> Vec<f64> {
@@ -55,6 +55,76 @@ pub fn smoothed_colour(disc: &Discretisation<'_>, phase: &[u8], a: usize) -> Vec
 /// Interface length of phase a: ∫|∇C̃^a| dA ≈ Σ_i V_i |∇C̃^a_i| (the perimeter of the phase).
 pub fn interface_length(gradient: &[Vec2], volumes: &[f64]) -> f64 {
     gradient.iter().zip(volumes).map(|(g, v)| g.norm() * v).sum()
+}
+
+/// The perimeter of phase `a`: ∫|∇C̃^a| dA over the updated particles, with C̃^a its smoothed
+/// colour and ∇ the corrected gradient (boundary particles take colour 0).
+pub fn phase_perimeter(disc: &Discretisation<'_>, corr: &GradientCorrection, phase: &[u8], a: usize) -> f64 {
+    let mut colour = smoothed_colour(disc, phase, a);
+    colour.resize(disc.volumes.len(), 0.0);
+    let g = corrected_gradient(disc, corr, &colour);
+    interface_length(&g, &disc.volumes[..disc.n_updated])
+}
+
+/// Hysing et al.'s (2009) rising-bubble quantities of one phase.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BubbleMeasures {
+    /// Centroid, each particle weighing its reference volume (its share of the phase's area).
+    pub centroid: Vec2,
+    /// Mean vertical velocity over the phase's area.
+    pub rise_velocity: f64,
+    /// πd_a/P_b with d_a = 2√(A/π), the diameter of the circle of the same area, and P_b the
+    /// perimeter: 1 for a circle, less for any other shape.
+    pub circularity: f64,
+}
+
+/// The [`BubbleMeasures`] of phase `a` from the fluid particles' positions, velocities, phases
+/// and reference volumes, and its `perimeter` (e.g. [`phase_perimeter`]). NaN when the phase
+/// has no particle; the circularity NaN when the perimeter is not positive.
+pub fn bubble_measures(
+    position: &[Vec2],
+    velocity: &[Vec2],
+    phase: &[u8],
+    reference_volume: &[f64],
+    a: usize,
+    perimeter: f64,
+) -> BubbleMeasures {
+    let (mut area, mut centroid, mut rise) = (0.0, Vec2::zeros(), 0.0);
+    for i in (0..phase.len()).filter(|&i| phase[i] as usize == a) {
+        let v = reference_volume[i];
+        area += v;
+        centroid += position[i] * v;
+        rise += velocity[i].y * v;
+    }
+    if area <= 0.0 {
+        return BubbleMeasures {
+            centroid: Vec2::new(f64::NAN, f64::NAN),
+            rise_velocity: f64::NAN,
+            circularity: f64::NAN,
+        };
+    }
+    let circularity =
+        if perimeter > 0.0 { 2.0 * (std::f64::consts::PI * area).sqrt() / perimeter } else { f64::NAN };
+    BubbleMeasures { centroid: centroid / area, rise_velocity: rise / area, circularity }
+}
+
+/// The cos 2θ coefficient of the interface radius about `centre`, over `radius`: the signed
+/// mode-2 deformation of an oscillating drop, from a least-squares fit of r(θ) = a₀ + a₂ cos 2θ
+/// + b₂ sin 2θ to the interface `points`. NaN with fewer than eight points or no centre.
+pub fn mode_two(points: &[Vec2], centre: Vec2, radius: f64) -> f64 {
+    if points.len() < 8 || !centre.x.is_finite() {
+        return f64::NAN;
+    }
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for p in points {
+        let d = p - centre;
+        let th = d.y.atan2(d.x);
+        let row = nalgebra::Vector3::new(1.0, (2.0 * th).cos(), (2.0 * th).sin());
+        ata += row * row.transpose();
+        atb += row * d.norm();
+    }
+    ata.lu().solve(&atb).map_or(f64::NAN, |c| c.y / radius)
 }
 
 /// Points of the a|b interface (see the module doc), one per close pair; `dx` is the spacing.
@@ -503,6 +573,37 @@ pub fn first_period(time: &[f64], a: &[f64]) -> Option<OscillationFit> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mode_two_reads_the_cos_2theta_deformation() {
+        let (c, r, eps) = (Vec2::new(0.3, -0.2), 0.25, 0.04);
+        let pts: Vec<Vec2> = (0..200)
+            .map(|k| {
+                let t = std::f64::consts::TAU * k as f64 / 200.0;
+                c + Vec2::new(t.cos(), t.sin()) * r * (1.0 + eps * (2.0 * t).cos())
+            })
+            .collect();
+        assert!((mode_two(&pts, c, r) - eps).abs() < 1e-12, "{}", mode_two(&pts, c, r));
+        assert!(mode_two(&pts[..5], c, r).is_nan());
+    }
+
+    #[test]
+    fn bubble_measures_of_a_square_patch() {
+        // A 10 × 10 patch of unit-area particles moving up at 0.5, with one other-phase particle.
+        let mut position: Vec<Vec2> =
+            (0..100).map(|k| Vec2::new((k % 10) as f64 + 0.5, (k / 10) as f64 + 0.5)).collect();
+        position.push(Vec2::new(50.0, 50.0));
+        let velocity = vec![Vec2::new(0.0, 0.5); 101];
+        let mut phase = vec![1u8; 100];
+        phase.push(0);
+        let volume = vec![1.0; 101];
+        let m = bubble_measures(&position, &velocity, &phase, &volume, 1, 40.0);
+        assert!((m.centroid - Vec2::new(5.0, 5.0)).norm() < 1e-12);
+        assert!((m.rise_velocity - 0.5).abs() < 1e-15);
+        // A square of side 10: πd_a/P = 2√(100π)/40 = √π/2.
+        assert!((m.circularity - std::f64::consts::PI.sqrt() / 2.0).abs() < 1e-12);
+        assert!(bubble_measures(&position, &velocity, &phase, &volume, 2, 40.0).rise_velocity.is_nan());
+    }
 
     fn arc(c: Vec2, r: f64, from: f64, to: f64, n: usize) -> Vec<Vec2> {
         (0..n)

@@ -1,7 +1,8 @@
 //! Analytic references the interface diagnostics are compared with: Neumann's triangle at a
 //! triple junction, the equilibrium liquid lens, Laplace's law and Lamb's oscillating drop
 //! (docs/theory.md §§2–3, with the paper's eq. 13 erratum corrected),
-//! and the exact linear viscous mode of a drop in another fluid ([`DropModeProblem`]).
+//! and the exact linear viscous mode of a drop in another fluid ([`DropModeProblem`]); and the
+//! dimensionless numbers that place a flow among them ([`dimensionless_numbers`]).
 
 use std::f64::consts::PI;
 
@@ -94,9 +95,101 @@ pub fn lamb_damping_rate(n: u32, nu: f64, radius: f64) -> f64 {
     2.0 * n * (n - 1.0) * nu / radius.powi(2)
 }
 
+/// The scales of a flow with tension: a length L (a drop's radius), the density ρ and
+/// viscosity μ of the reference fluid, the largest pair tension γ, the gravity g and the
+/// largest density difference Δρ, and a speed U (0 for a start at rest).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlowScales {
+    /// L.
+    pub length: f64,
+    /// ρ.
+    pub density: f64,
+    /// μ.
+    pub viscosity: f64,
+    /// γ.
+    pub tension: f64,
+    /// |g|, 0 without gravity.
+    pub gravity: f64,
+    /// Δρ between the heaviest and the lightest phase.
+    pub density_difference: f64,
+    /// U, 0 for a start at rest.
+    pub speed: f64,
+}
+
+/// A dimensionless number: its symbol, value and what it compares.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DimensionlessNumber {
+    /// `Oh`, `Bo`, `Re`, `Ca` or `Re_cap`.
+    pub symbol: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// Its definition in words.
+    pub meaning: &'static str,
+}
+
+/// The numbers that apply to `s`: Oh = μ/√(ργL) with tension and viscosity, Bo = Δρ g L²/γ
+/// with tension and gravity, Re = ρUL/μ and Ca = μU/γ when the flow moves, else the capillary
+/// Reynolds number ργL/μ² (U = γ/μ, the capillary speed).
+pub fn dimensionless_numbers(s: &FlowScales) -> Vec<DimensionlessNumber> {
+    let FlowScales {
+        length,
+        density: rho,
+        viscosity: mu,
+        tension: gamma,
+        gravity,
+        density_difference,
+        speed,
+    } = *s;
+    let mut numbers = Vec::new();
+    let mut push = |symbol, value, meaning| numbers.push(DimensionlessNumber { symbol, value, meaning });
+    if gamma > 0.0 && mu > 0.0 {
+        push("Oh", mu / (rho * gamma * length).sqrt(), "μ/√(ργL): viscous over capillary");
+    }
+    if gravity > 0.0 && gamma > 0.0 {
+        push("Bo", density_difference * gravity * length * length / gamma, "Δρ g L²/γ: gravity over tension");
+    }
+    if speed > 0.0 {
+        if mu > 0.0 {
+            push("Re", rho * speed * length / mu, "ρUL/μ with U the initial max|v|");
+        }
+        if gamma > 0.0 {
+            push("Ca", mu * speed / gamma, "μU/γ with U the initial max|v|");
+        }
+    } else if gamma > 0.0 && mu > 0.0 {
+        push("Re_cap", rho * gamma * length / (mu * mu), "ργL/μ² (U = γ/μ, the capillary speed)");
+    }
+    numbers
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dimensionless_numbers_follow_their_definitions() {
+        let drop = FlowScales {
+            length: 0.2,
+            density: 1.0,
+            viscosity: 0.5,
+            tension: 2.0,
+            gravity: 0.0,
+            density_difference: 0.0,
+            speed: 0.0,
+        };
+        let n = dimensionless_numbers(&drop);
+        let get = |n: &[DimensionlessNumber], s: &str| n.iter().find(|x| x.symbol == s).map(|x| x.value);
+        assert_eq!(n.iter().map(|x| x.symbol).collect::<Vec<_>>(), ["Oh", "Re_cap"]);
+        assert!((get(&n, "Oh").unwrap() - 0.5 / 0.4_f64.sqrt()).abs() < 1e-15);
+        // Re_cap = 1/Oh².
+        assert!((get(&n, "Re_cap").unwrap() * get(&n, "Oh").unwrap().powi(2) - 1.0).abs() < 1e-12);
+        let moving = FlowScales { speed: 3.0, gravity: 9.8, density_difference: 999.0, ..drop };
+        let n = dimensionless_numbers(&moving);
+        assert_eq!(n.iter().map(|x| x.symbol).collect::<Vec<_>>(), ["Oh", "Bo", "Re", "Ca"]);
+        assert!((get(&n, "Bo").unwrap() - 999.0 * 9.8 * 0.04 / 2.0).abs() < 1e-12);
+        assert!((get(&n, "Ca").unwrap() - 0.75).abs() < 1e-15);
+        let inviscid = FlowScales { viscosity: 0.0, ..drop };
+        assert!(dimensionless_numbers(&inviscid).is_empty());
+    }
 
     #[test]
     fn equal_tensions_give_120_degrees_and_the_notes_diameters() {
