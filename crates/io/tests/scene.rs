@@ -530,3 +530,39 @@ fn a_scene_that_names_no_setting_gets_the_librarys_defaults() {
         format!("density_invariance: {:?}", tripsph_projection::DEFAULT_DENSITY_INVARIANCE);
     assert!(written.contains(&density_invariance), "{written}");
 }
+
+/// The settings that buy nothing live under `experimental`: the old places are refused with a
+/// pointer to the new one, and a scene that uses one is warned.
+#[test]
+fn settings_that_buy_nothing_are_experimental() {
+    for (old, new) in [
+        ("solver: (pressure: direct),", "pressure_solver"),
+        ("solver: (pair_density: colour_crossing),", "pair_density"),
+        ("csf: (curvature: morris),", "curvature"),
+    ] {
+        let text = DROP.replace("    end_time: 0.1,", &format!("    {old}\n    end_time: 0.1,"));
+        match build(&text) {
+            Err(e) => {
+                let shown = format!("{e:?}");
+                assert!(
+                    shown.contains("moved") && shown.contains(&format!("experimental: ({new}")),
+                    "{shown}"
+                );
+            }
+            Ok(_) => panic!("{old} was accepted"),
+        }
+    }
+    let text =
+        DROP.replace("    end_time: 0.1,", "    experimental: (curvature: morris),\n    end_time: 0.1,");
+    let setup = build(&text).unwrap();
+    assert_eq!(
+        setup.tension.as_ref().unwrap().csf().params().curvature,
+        tripsph_multiphase_tension::CurvatureForm::Morris
+    );
+    assert!(
+        setup.warnings.iter().any(|w| w.starts_with("experimental.curvature = Morris")),
+        "{:?}",
+        setup.warnings
+    );
+    assert!(build(DROP).unwrap().warnings.iter().all(|w| !w.contains("experimental")));
+}

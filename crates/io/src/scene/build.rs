@@ -812,7 +812,7 @@ impl Scene {
         } else {
             let params = CsfParams {
                 normal_threshold: self.csf.normal_threshold,
-                curvature: self.csf.curvature.form(),
+                curvature: self.experimental.curvature.form(),
                 smooth_curvature: self.csf.smooth_curvature,
                 extend_curvature: self.csf.extend_curvature,
                 normal_smoothing: self.csf.normal_smoothing,
@@ -1001,6 +1001,9 @@ impl Scene {
         scene.output.diagnostics_every = Some(diagnostics_every);
         scene.output.checkpoint_every = Some(checkpoint_every);
         warnings.extend(simulation.warnings().iter().cloned());
+        warnings.extend(self.experimental.changed().into_iter().map(|c| {
+            format!("{c}: an experimental setting, kept for comparisons; the validation has not shown it to buy anything over its default (docs/decisions.md)")
+        }));
         Ok(SceneSetup {
             scene,
             simulation,
@@ -1089,7 +1092,7 @@ impl Scene {
         if s.max_iterations == 0 {
             return Err(ctx.invalid("solver.max_iterations", "must be at least 1", None));
         }
-        let (method, preconditioner) = s.pressure.method();
+        let (method, preconditioner) = self.experimental.pressure_solver.method();
         n.pressure.solver.method = method;
         n.pressure.solver.preconditioner = preconditioner;
         n.pressure.solver.rel_tol = s.tolerance;
@@ -1116,7 +1119,7 @@ impl Scene {
             s.density_invariance,
             "0.01 to 0.1 is usual",
         )?;
-        n.pressure.pair_density = s.pair_density;
+        n.pressure.pair_density = self.experimental.pair_density;
         n.pressure.incremental = s.incremental_pressure;
         n.pressure.incremental_weight = ctx.unit_interval(
             "solver.incremental_weight",

@@ -92,6 +92,10 @@ pub struct Scene {
     /// Surface-tension model settings. Defaults: see [`TensionSpec`].
     #[serde(default)]
     pub csf: TensionSpec,
+    /// Settings kept for comparisons and studies that the validation has not shown to buy
+    /// anything over their defaults. Defaults: see [`ExperimentalSpec`].
+    #[serde(default)]
+    pub experimental: ExperimentalSpec,
     /// Simulated end time.
     pub end_time: f64,
     /// Stop before `end_time` once the answer is there, e.g.
@@ -578,8 +582,6 @@ impl Default for TimeStep {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
-    /// PPE solver. Default `cg_amg`.
-    pub pressure: PressureSolver,
     /// Relative tolerance of the PPE solve. Default 1e-8.
     pub tolerance: f64,
     /// Iteration cap of the PPE solve. Default 2000.
@@ -596,12 +598,6 @@ pub struct SolverSpec {
     /// +4.3 % at t = 2 with voids, −3.1 % and converging with α = 0.05; 0.01 and 0.1 give
     /// −4.2 % and −3.0 %).
     pub density_invariance: f64,
-    /// Density between particles of different phases in the PPE and the corrector:
-    /// `nearest_distance` (default; the segment average with the crossing placed from the
-    /// distances to the nearest particle of the other phase, exact for layers painted on the
-    /// lattice), `colour_crossing` (the crossing where the smoothed colour passes ½) or `form`
-    /// (the Laplacian's own mean). Matters only where the densities differ.
-    pub pair_density: PairDensity,
     /// Incremental projection: the PPE solves for the pressure's change, the old gradient rides
     /// in v*. Balances gradient-form forces exactly at rest (docs/measurements.md).
     /// Default false.
@@ -632,14 +628,11 @@ impl Default for SolverSpec {
         let lib = library();
         let (p, v) = (lib.pressure, lib.viscosity);
         Self {
-            pressure: PressureSolver::named(p.solver.method, p.solver.preconditioner)
-                .expect("the library's default pressure solver has a scene name"),
             tolerance: p.solver.rel_tol,
             max_iterations: p.solver.max_iter,
             preconditioner_every: lib.preconditioner_every,
             pressure_corrections: p.corrections,
             density_invariance: p.density_invariance,
-            pair_density: p.pair_density,
             incremental_pressure: p.incremental,
             incremental_weight: p.incremental_weight,
             viscosity: Viscosity::named(v.mode),
@@ -652,16 +645,73 @@ impl Default for SolverSpec {
     }
 }
 
+/// Settings that stay in the format for comparisons and studies, though the validation has
+/// shown none of them to buy accuracy or time over its default (docs/decisions.md, "Knobs
+/// that earn their place"). A scene that names one gets a note from `tripsph check`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentalSpec {
+    /// PPE solver: `cg_amg` (default), `cg_ilu0`, `cg_jacobi`, `bicgstab_amg`, `bicgstab_ilu0`,
+    /// `bicgstab_jacobi` or `direct`. Every one meets the same tolerance and gives the same
+    /// answer to it; the others only cost more (the projection study's trade-offs table).
+    pub pressure_solver: PressureSolver,
+    /// Density between particles of different phases in the PPE and the corrector:
+    /// `nearest_distance` (default; the segment average with the crossing placed from the
+    /// distances to the nearest particle of the other phase, exact for layers painted on the
+    /// lattice), `colour_crossing` (the crossing where the smoothed colour passes ½; 4e-4 √(gH)
+    /// of spurious speed at rest where the default holds 1e-10) or `form` (the Laplacian's own
+    /// mean; 4.7e-3). Matters only where the densities differ.
+    pub pair_density: PairDensity,
+    /// Divergence of the normals: `corrected` (default; by the reliable neighbours' tensor) or
+    /// `morris` (Shepard-renormalised plain sum; +8.9 % on the Laplace jump of the 50² static
+    /// drop where the default gives +2.0 %).
+    pub curvature: CurvatureSpec,
+}
+
+impl Default for ExperimentalSpec {
+    /// The libraries' defaults, read from there.
+    fn default() -> Self {
+        let p = library().pressure;
+        Self {
+            pressure_solver: PressureSolver::named(p.solver.method, p.solver.preconditioner)
+                .expect("the library's default pressure solver has a scene name"),
+            pair_density: p.pair_density,
+            curvature: CurvatureSpec::named(CsfParams::default().curvature),
+        }
+    }
+}
+
+impl ExperimentalSpec {
+    /// The settings that differ from their defaults, as `experimental.NAME = value`.
+    pub fn changed(&self) -> Vec<String> {
+        let d = Self::default();
+        let mut out = Vec::new();
+        if self.pressure_solver != d.pressure_solver {
+            out.push(format!("experimental.pressure_solver = {:?}", self.pressure_solver));
+        }
+        if self.pair_density != d.pair_density {
+            out.push(format!("experimental.pair_density = {:?}", self.pair_density));
+        }
+        if self.curvature != d.curvature {
+            out.push(format!("experimental.curvature = {:?}", self.curvature));
+        }
+        out
+    }
+}
+
+/// Fields that moved to `experimental`: (section, old name, new name), for the parse error.
+pub(crate) const MOVED_TO_EXPERIMENTAL: [(&str, &str, &str); 3] = [
+    ("SolverSpec", "pressure", "pressure_solver"),
+    ("SolverSpec", "pair_density", "pair_density"),
+    ("TensionSpec", "curvature", "curvature"),
+];
+
 /// Surface-tension model settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TensionSpec {
     /// ε of the reliable-normal filter |∇C| > ε/h. Default 0.01.
     pub normal_threshold: f64,
-    /// Divergence of the normals: `corrected` (by the reliable neighbours' tensor) or `morris`
-    /// (Shepard-renormalised plain sum). Default `corrected`; on the static drop at R/Δx = 10
-    /// the two differ by 0.6 % of the Laplace jump (measured).
-    pub curvature: CurvatureSpec,
     /// Replace each particle's curvature by its |∇C̃|-weighted mean over the reliable
     /// neighbours, which damps the particle-scale noise of κ along the interface. Default
     /// false. On the 50² static drop it stops the slow growth of the spurious currents over
@@ -714,7 +764,6 @@ impl Default for TensionSpec {
         let p = CsfParams::default();
         Self {
             normal_threshold: p.normal_threshold,
-            curvature: CurvatureSpec::named(p.curvature),
             smooth_curvature: p.smooth_curvature,
             extend_curvature: p.extend_curvature,
             normal_smoothing: p.normal_smoothing,

@@ -186,6 +186,18 @@ pub fn suggest<'a>(found: &str, candidates: impl IntoIterator<Item = &'a str>) -
 fn help_for(code: &ron::Error) -> (String, Option<String>) {
     use ron::Error as E;
     match code {
+        E::NoSuchStructField { found, outer: Some(outer), .. }
+            if let Some((_, _, new)) = super::MOVED_TO_EXPERIMENTAL
+                .iter()
+                .find(|(section, old, _)| section == outer && old == found) =>
+        {
+            (
+                "this setting moved".into(),
+                Some(format!(
+                    "write it as `experimental: ({new}: ...)` at the scene's top level: the validation has not shown it to buy anything over its default (docs/decisions.md)"
+                )),
+            )
+        }
         E::NoSuchStructField { expected, found, outer } => {
             let within = outer.as_ref().map_or(String::new(), |o| format!(" in `{o}`"));
             let hint = match suggest(found, expected.iter().copied()) {
