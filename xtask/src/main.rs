@@ -17,6 +17,7 @@ use std::process::Command;
 
 mod answer;
 mod bench;
+mod scenes;
 mod tidy;
 
 const USAGE: &str = "\
@@ -41,7 +42,10 @@ commands:
   time-to-answer [SCENE...] [--baseline BIN --baseline-cases DIR]
              wall time per simulated time unit of every scene in cases/ at two resolutions,
              beside a baseline build if given; writes docs/time-to-answer.md
-  tidy       check repository rules (every .rs file opens with a //! paragraph)
+  scenes     write docs/scenes.md, the scene format's reference, from the schema's doc comments
+             and defaults
+  tidy       check repository rules (every .rs file opens with a //! paragraph; docs/scenes.md
+             is current)
 ";
 
 fn main() -> Result<()> {
@@ -51,7 +55,8 @@ fn main() -> Result<()> {
         Some("validate") => validate(&root, &args[1..]),
         Some("bench") => bench::run(&root, &args[1..]),
         Some("time-to-answer") => answer::run(&root, &args[1..]),
-        Some("tidy") => tidy::run(&root),
+        Some("scenes") => scenes::run(&root),
+        Some("tidy") => tidy::run(&root).and_then(|()| scenes::check(&root)),
         Some("help" | "--help" | "-h") | None => {
             print!("{USAGE}");
             Ok(())
