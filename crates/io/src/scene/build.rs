@@ -285,6 +285,16 @@ fn find_key(text: &str, key: &str) -> Option<usize> {
     None
 }
 
+/// The index of the phase `name`, or an error at `field` that suggests the nearest name.
+fn phase_index(names: &[String], ctx: &Ctx<'_>, name: &str, field: String) -> Result<usize, SceneError> {
+    names.iter().position(|n| n == name).ok_or_else(|| {
+        let hint = suggest(name, names.iter().map(String::as_str))
+            .map(|s| format!("did you mean `{s}`? Phases: {}", names.join(", ")))
+            .unwrap_or_else(|| format!("the phases are {}", names.join(", ")));
+        ctx.invalid(field, format!("unknown phase `{name}`"), Some(hint))
+    })
+}
+
 fn finite_positive(x: f64) -> bool {
     x.is_finite() && x > 0.0
 }
@@ -361,10 +371,156 @@ impl Scene {
             file: source.map_or_else(|| "<scene>".to_string(), |s| s.file.clone()),
             text: source.map(|s| s.text.as_str()),
         };
+        let ctx = &ctx;
         let base_dir: PathBuf =
             source.and_then(|s| Path::new(&s.file).parent().map(Path::to_path_buf)).unwrap_or_default();
         let mut warnings = Vec::new();
+        self.check_finite(ctx)?;
+        let (dx, memory_estimate) = self.spacing_and_memory(ctx)?;
+        let names = self.phase_names(ctx)?;
+        let tensions = self.tension_table(ctx, &names, &mut warnings)?;
+        let d = &self.domain;
+        let domain =
+            Domain::new([d.min.0, d.min.1], [d.max.0, d.max.1]).with_periodic([d.periodic.0, d.periodic.1]);
+        let restoring = restored.is_some();
+        let (positions, phase, volumes, particles_per_phase) =
+            self.particles(ctx, &names, dx, &domain, &base_dir, restored.as_ref().map(|r| &r.0))?;
+        let velocity = self.initial_velocities(ctx, &positions, restoring)?;
+        let walls = self.wall_sides(ctx)?;
 
+        self.check_derived_scales(dx, &tensions, ctx)?;
+        let physics = Physics {
+            domain,
+            phases: self
+                .phases
+                .iter()
+                .map(|p| PhaseProperties { density: p.density, viscosity: p.viscosity })
+                .collect(),
+            gravity: self.gravity.map(|g| Vec2::new(g.0, g.1)),
+            walls,
+            slip: self.walls.slip.sides(),
+            wall_pressure: self.walls.pressure,
+        };
+        let mut numerics = self.numerics(dx, ctx)?;
+        // The reference lattice is the scene's, also on a restore, so a resumed run keeps the
+        // ψ₀ it started with. A state taken from an earlier run (`initial: run`) is measured
+        // against this scene's lattice.
+        numerics.lattice = match self.lattice {
+            Lattice::Square => ReferenceLattice::Square,
+            Lattice::Hexagonal => {
+                let (_, _, ax, ay) = hexagonal_spacing(&domain, dx);
+                ReferenceLattice::Staggered { dx: ax, dy: ay }
+            }
+        };
+        let restored_first_dt = restored.as_ref().and_then(|r| r.1);
+        let state = match restored {
+            Some((state, _)) => state,
+            None => {
+                let mut state = ParticleState::fluid(positions, velocity, phase, dx);
+                state.reference_volume = volumes;
+                state
+            }
+        };
+        let densities: Vec<f64> = self.phases.iter().map(|p| p.density).collect();
+        let tension = if tensions.is_zero() {
+            None
+        } else {
+            let params = CsfParams {
+                normal_threshold: self.csf.normal_threshold,
+                curvature: self.experimental.curvature.form(),
+                smooth_curvature: self.csf.smooth_curvature,
+                extend_curvature: self.csf.extend_curvature,
+                normal_smoothing: self.csf.normal_smoothing,
+                ..CsfParams::default()
+            };
+            if !finite_positive(params.normal_threshold) {
+                return Err(ctx.invalid(
+                    "csf.normal_threshold",
+                    format!("must be positive, got {}", params.normal_threshold),
+                    None,
+                ));
+            }
+            Some(
+                SurfaceTension::new(tensions.clone(), params, &densities, dx)
+                    .map_err(|e| ctx.invalid("tension", e.to_string(), None))?,
+            )
+        };
+        let simulation = if restoring {
+            Simulation::restore(physics, numerics, state, restored_first_dt)
+        } else {
+            Simulation::new(physics, numerics, state)
+        }
+        .map_err(|e| ctx.invalid("scene", e.to_string(), None))?;
+        if let TimeStep::Fixed { dt } = self.solver.time_step {
+            let limits =
+                simulation.limits(tension.as_ref().map(|t| t as &dyn tripsph_projection::InterfaceForce));
+            if let Some((limit, value)) = limits.exceeded_by(dt).first() {
+                return Err(ctx.invalid(
+                    "solver.time_step",
+                    format!("the fixed Δt = {dt:e} exceeds the {limit} stability limit {value:.3e}"),
+                    Some(format!("use Δt ≤ {value:.3e}, or the adaptive time step")),
+                ));
+            }
+        }
+
+        if let (Some(_), TimeStep::Adaptive { capillary, .. }) = (&tension, &self.solver.time_step) {
+            let (stable, projection) = if self.solver.incremental_pressure {
+                (tripsph_projection::STABLE_INCREMENTAL_CAPILLARY_FACTOR, "the incremental projection")
+            } else {
+                (tripsph_projection::STABLE_CAPILLARY_FACTOR, "the plain projection")
+            };
+            if *capillary > stable {
+                let hint = if self.solver.incremental_pressure {
+                    ""
+                } else {
+                    "; with solver.incremental_pressure = true factors up to 8 keep the Laplace jump"
+                };
+                warnings.push(format!(
+                    "capillary factor {capillary} is above {stable}, the largest measured accurate with {projection}: the static drop's Laplace jump drifts with the step{hint}"
+                ));
+            }
+        }
+
+        let (output_every, diagnostics_every, checkpoint_every) = self.output_cadence(ctx, &mut warnings)?;
+        let diagnostics = self.diagnostic_plans(ctx, &names, diagnostics_every)?;
+        let probes_every = self.output.probes_every.unwrap_or(diagnostics_every);
+        if !finite_positive(probes_every) {
+            return Err(ctx.invalid(
+                "output.probes_every",
+                format!("must be positive, got {probes_every}"),
+                None,
+            ));
+        }
+        let probes = self.probe_plans(ctx)?;
+        let mut scene = self.clone();
+        scene.output.probes_every = Some(probes_every);
+        scene.output.every = Some(output_every);
+        scene.output.diagnostics_every = Some(diagnostics_every);
+        scene.output.checkpoint_every = Some(checkpoint_every);
+        warnings.extend(simulation.warnings().iter().cloned());
+        warnings.extend(self.experimental.changed().into_iter().map(|c| {
+            format!("{c}: an experimental setting, kept for comparisons; the validation has not shown it to buy anything over its default (docs/decisions.md)")
+        }));
+        Ok(SceneSetup {
+            scene,
+            simulation,
+            tension,
+            tensions,
+            phase_names: names,
+            particles_per_phase,
+            output_every,
+            diagnostics_every,
+            checkpoint_every,
+            diagnostics,
+            probes,
+            probes_every,
+            memory_estimate,
+            warnings,
+        })
+    }
+
+    /// Every number of the scene is finite, whatever its field.
+    fn check_finite(&self, ctx: &Ctx<'_>) -> Result<(), SceneError> {
         // Every number finite, whatever its field: NaN, inf, or a literal that overflows.
         if let Some(bad) = super::finite::first_non_finite(self) {
             let what =
@@ -384,7 +540,12 @@ impl Scene {
                 ),
             ));
         }
+        Ok(())
+    }
 
+    /// The spacing Δx, checked against the box (a whole number of spacings on each axis), the
+    /// memory the particles will take (refused beyond what the machine has) and h/Δx.
+    fn spacing_and_memory(&self, ctx: &Ctx<'_>) -> Result<(f64, f64), SceneError> {
         // Domain and spacing.
         let d = &self.domain;
         if !(d.max.0 > d.min.0
@@ -457,7 +618,12 @@ impl Scene {
                 Some("SPH sums need h/Δx of about 1 to 2; 1.3 is the default".into()),
             ));
         }
+        Ok((dx, memory_estimate))
+    }
 
+    /// The phases' names, each phase checked: a plain, distinct name, a positive density and a
+    /// non-negative viscosity.
+    fn phase_names(&self, ctx: &Ctx<'_>) -> Result<Vec<String>, SceneError> {
         // Phases.
         if self.phases.is_empty() {
             return Err(ctx.invalid(
@@ -503,15 +669,18 @@ impl Scene {
                 ));
             }
         }
-        let phase_index = |name: &str, field: String| -> Result<usize, SceneError> {
-            names.iter().position(|n| n == name).ok_or_else(|| {
-                let hint = suggest(name, names.iter().map(String::as_str))
-                    .map(|s| format!("did you mean `{s}`? Phases: {}", names.join(", ")))
-                    .unwrap_or_else(|| format!("the phases are {}", names.join(", ")));
-                ctx.invalid(field, format!("unknown phase `{name}`"), Some(hint))
-            })
-        };
+        Ok(names)
+    }
 
+    /// The pairwise tensions by phase index, refused where a pair is given twice, negative or
+    /// ill-posed; a phase whose phase-specific tension is negative (it spreads) is warned about.
+    fn tension_table(
+        &self,
+        ctx: &Ctx<'_>,
+        names: &[String],
+        warnings: &mut Vec<String>,
+    ) -> Result<TensionTable, SceneError> {
+        let phase_index = |name: &str, field: String| phase_index(names, ctx, name, field);
         // Tensions.
         let mut tensions = TensionTable::new(names.len());
         for (a, row) in &self.tension {
@@ -564,12 +733,26 @@ impl Scene {
                 names[a], phase_specific[a]
             ));
         }
+        Ok(tensions)
+    }
 
+    /// The fluid particles' positions, phases and reference volumes (from the lattice painted by
+    /// the regions, from an earlier run's state, or only the phases of a state being restored),
+    /// and the particle count of each phase, none of which may be empty.
+    #[allow(clippy::type_complexity)]
+    fn particles(
+        &self,
+        ctx: &Ctx<'_>,
+        names: &[String],
+        dx: f64,
+        domain: &Domain,
+        base_dir: &Path,
+        restored: Option<&ParticleState>,
+    ) -> Result<(Vec<Vec2>, Vec<u8>, Vec<f64>, Vec<usize>), SceneError> {
+        let phase_index = |name: &str, field: String| phase_index(names, ctx, name, field);
         // Particles: from the lattice and regions, or a checkpoint's state when restoring.
-        let restoring = restored.is_some();
-        let domain =
-            Domain::new([d.min.0, d.min.1], [d.max.0, d.max.1]).with_periodic([d.periodic.0, d.periodic.1]);
-        let (positions, phase, volumes) = if let Some((state, _)) = &restored {
+        let d = &self.domain;
+        let (positions, phase, volumes) = if let Some(state) = restored {
             if let Some(&bad) = state.phase.iter().find(|&&p| p as usize >= names.len()) {
                 return Err(ctx.invalid(
                     "phases",
@@ -580,8 +763,8 @@ impl Scene {
             (Vec::new(), state.phase.clone(), Vec::new())
         } else {
             let (mut positions, cell_volume) = match self.lattice {
-                Lattice::Square => (square_lattice(&domain, dx), dx * dx),
-                Lattice::Hexagonal => hexagonal_lattice(&domain, dx),
+                Lattice::Square => (square_lattice(domain, dx), dx * dx),
+                Lattice::Hexagonal => hexagonal_lattice(domain, dx),
             };
             let mut phase = vec![0u8; positions.len()];
             let mut volumes = vec![cell_volume; positions.len()];
@@ -705,7 +888,16 @@ impl Scene {
                 Some("enlarge its region, refine the resolution, or remove the phase".into()),
             ));
         }
+        Ok((positions, phase, volumes, particles_per_phase))
+    }
 
+    /// The initial velocity of each particle, the profile checked.
+    fn initial_velocities(
+        &self,
+        ctx: &Ctx<'_>,
+        positions: &[Vec2],
+        restoring: bool,
+    ) -> Result<Vec<Vec2>, SceneError> {
         // Velocity.
         if let Some(VelocityProfile::OscillatingDrop { radius, mode, .. }) = &self.velocity {
             if *mode < 2 {
@@ -724,7 +916,12 @@ impl Scene {
         if !restoring && positions.is_empty() {
             return Err(ctx.invalid("domain", "no particles", None));
         }
+        Ok(velocity)
+    }
 
+    /// The sides that carry walls: every axis periodic or closed on both sides.
+    fn wall_sides(&self, ctx: &Ctx<'_>) -> Result<WallSides, SceneError> {
+        let d = &self.domain;
         // Walls.
         let periodic = [d.periodic.0, d.periodic.1];
         let walls = match &self.walls.sides {
@@ -772,101 +969,17 @@ impl Scene {
                 ));
             }
         }
+        Ok(walls)
+    }
 
-        self.check_derived_scales(dx, &tensions, &ctx)?;
-        let physics = Physics {
-            domain,
-            phases: self
-                .phases
-                .iter()
-                .map(|p| PhaseProperties { density: p.density, viscosity: p.viscosity })
-                .collect(),
-            gravity: self.gravity.map(|g| Vec2::new(g.0, g.1)),
-            walls,
-            slip: self.walls.slip.sides(),
-            wall_pressure: self.walls.pressure,
-        };
-        let mut numerics = self.numerics(dx, &ctx)?;
-        // The reference lattice is the scene's, also on a restore, so a resumed run keeps the
-        // ψ₀ it started with. A state taken from an earlier run (`initial: run`) is measured
-        // against this scene's lattice.
-        numerics.lattice = match self.lattice {
-            Lattice::Square => ReferenceLattice::Square,
-            Lattice::Hexagonal => {
-                let (_, _, ax, ay) = hexagonal_spacing(&domain, dx);
-                ReferenceLattice::Staggered { dx: ax, dy: ay }
-            }
-        };
-        let restored_first_dt = restored.as_ref().and_then(|r| r.1);
-        let state = match restored {
-            Some((state, _)) => state,
-            None => {
-                let mut state = ParticleState::fluid(positions, velocity, phase, dx);
-                state.reference_volume = volumes;
-                state
-            }
-        };
-        let densities: Vec<f64> = self.phases.iter().map(|p| p.density).collect();
-        let tension = if tensions.is_zero() {
-            None
-        } else {
-            let params = CsfParams {
-                normal_threshold: self.csf.normal_threshold,
-                curvature: self.experimental.curvature.form(),
-                smooth_curvature: self.csf.smooth_curvature,
-                extend_curvature: self.csf.extend_curvature,
-                normal_smoothing: self.csf.normal_smoothing,
-                ..CsfParams::default()
-            };
-            if !finite_positive(params.normal_threshold) {
-                return Err(ctx.invalid(
-                    "csf.normal_threshold",
-                    format!("must be positive, got {}", params.normal_threshold),
-                    None,
-                ));
-            }
-            Some(
-                SurfaceTension::new(tensions.clone(), params, &densities, dx)
-                    .map_err(|e| ctx.invalid("tension", e.to_string(), None))?,
-            )
-        };
-        let simulation = if restoring {
-            Simulation::restore(physics, numerics, state, restored_first_dt)
-        } else {
-            Simulation::new(physics, numerics, state)
-        }
-        .map_err(|e| ctx.invalid("scene", e.to_string(), None))?;
-        if let TimeStep::Fixed { dt } = self.solver.time_step {
-            let limits =
-                simulation.limits(tension.as_ref().map(|t| t as &dyn tripsph_projection::InterfaceForce));
-            if let Some((limit, value)) = limits.exceeded_by(dt).first() {
-                return Err(ctx.invalid(
-                    "solver.time_step",
-                    format!("the fixed Δt = {dt:e} exceeds the {limit} stability limit {value:.3e}"),
-                    Some(format!("use Δt ≤ {value:.3e}, or the adaptive time step")),
-                ));
-            }
-        }
-
-        if let (Some(_), TimeStep::Adaptive { capillary, .. }) = (&tension, &self.solver.time_step) {
-            let (stable, projection) = if self.solver.incremental_pressure {
-                (tripsph_projection::STABLE_INCREMENTAL_CAPILLARY_FACTOR, "the incremental projection")
-            } else {
-                (tripsph_projection::STABLE_CAPILLARY_FACTOR, "the plain projection")
-            };
-            if *capillary > stable {
-                let hint = if self.solver.incremental_pressure {
-                    ""
-                } else {
-                    "; with solver.incremental_pressure = true factors up to 8 keep the Laplace jump"
-                };
-                warnings.push(format!(
-                    "capillary factor {capillary} is above {stable}, the largest measured accurate with {projection}: the static drop's Laplace jump drifts with the step{hint}"
-                ));
-            }
-        }
-
-        // Outputs and diagnostics.
+    /// The snapshot, diagnostics and checkpoint intervals (defaults from `end_time`), and the
+    /// pictures' settings, checked; outputs off a fixed step's grid are warned about.
+    fn output_cadence(
+        &self,
+        ctx: &Ctx<'_>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(f64, f64, f64), SceneError> {
+        // Outputs.
         if !finite_positive(self.end_time) {
             return Err(ctx.invalid("end_time", format!("must be positive, got {}", self.end_time), None));
         }
@@ -919,6 +1032,18 @@ impl Scene {
                 None,
             ));
         }
+        Ok((output_every, diagnostics_every, checkpoint_every))
+    }
+
+    /// The diagnostics with their phases resolved, their columns distinct, and the `until`
+    /// condition checked against those columns.
+    fn diagnostic_plans(
+        &self,
+        ctx: &Ctx<'_>,
+        names: &[String],
+        diagnostics_every: f64,
+    ) -> Result<Vec<DiagnosticPlan>, SceneError> {
+        let phase_index = |name: &str, field: String| phase_index(names, ctx, name, field);
         let mut diagnostics = Vec::new();
         for (k, dgn) in self.diagnostics.iter().enumerate() {
             let field = |f: &str| format!("diagnostics[{k}].{f}");
@@ -937,13 +1062,13 @@ impl Scene {
                 }
             });
         }
-        let columns = crate::run::column_names(&diagnostics, &names);
+        let columns = crate::run::column_names(&diagnostics, names);
         if let Some(k) = (0..columns.len()).find(|&k| columns[..k].contains(&columns[k])) {
             // The first diagnostic whose columns include the repeated name.
             let repeated = &columns[k];
             let at = (0..diagnostics.len())
                 .find(|&j| {
-                    crate::run::column_names(&diagnostics[..=j], &names)
+                    crate::run::column_names(&diagnostics[..=j], names)
                         .iter()
                         .filter(|c| *c == repeated)
                         .count()
@@ -986,40 +1111,7 @@ impl Scene {
                 ));
             }
         }
-        let probes_every = self.output.probes_every.unwrap_or(diagnostics_every);
-        if !finite_positive(probes_every) {
-            return Err(ctx.invalid(
-                "output.probes_every",
-                format!("must be positive, got {probes_every}"),
-                None,
-            ));
-        }
-        let probes = self.probe_plans(&ctx)?;
-        let mut scene = self.clone();
-        scene.output.probes_every = Some(probes_every);
-        scene.output.every = Some(output_every);
-        scene.output.diagnostics_every = Some(diagnostics_every);
-        scene.output.checkpoint_every = Some(checkpoint_every);
-        warnings.extend(simulation.warnings().iter().cloned());
-        warnings.extend(self.experimental.changed().into_iter().map(|c| {
-            format!("{c}: an experimental setting, kept for comparisons; the validation has not shown it to buy anything over its default (docs/decisions.md)")
-        }));
-        Ok(SceneSetup {
-            scene,
-            simulation,
-            tension,
-            tensions,
-            phase_names: names,
-            particles_per_phase,
-            output_every,
-            diagnostics_every,
-            checkpoint_every,
-            diagnostics,
-            probes,
-            probes_every,
-            memory_estimate,
-            warnings,
-        })
+        Ok(diagnostics)
     }
 
     /// The probes' points, each probe checked: a plain, distinct name, points inside the box,
