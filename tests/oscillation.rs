@@ -16,7 +16,7 @@ impl Observer for Quiet {
 
 #[test]
 fn drop_oscillates_with_the_period_of_its_viscous_normal_mode() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/oscillating-drop.ron");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/oscillating-drop.ron");
     let (mut scene, text) = Scene::read(&path).unwrap();
     // At 50² the plain projection's third crossing lies in the spurious currents and moves with
     // the step (0.600 at Δt = 8.3e-4, none by t = 0.7 at 1e-3); the incremental one holds it.

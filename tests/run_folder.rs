@@ -5,13 +5,12 @@
 //! refused with the field named, never a panic (a structure-aware fuzzer included).
 
 use proptest::prelude::*;
-mod common;
 
-use common::Quiet;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Barrier};
 use tripsph_io::run::{BuildInfo, RunError, Runner};
 use tripsph_io::scene::{Scene, Source};
+use tripsph_tests::Quiet;
 
 fn quiet() -> Quiet {
     Quiet { stop_after: None, steps: 0 }
@@ -19,7 +18,7 @@ fn quiet() -> Quiet {
 
 /// The lens these tests run.
 fn lens_text() -> String {
-    common::lens(16, 0.02, 0.01, 0.005)
+    tripsph_tests::lens(16, 0.02, 0.01, 0.005)
 }
 
 fn start(dir: &Path, force: bool) -> Result<Runner, RunError> {

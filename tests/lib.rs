@@ -1,4 +1,9 @@
-//! What the run tests share: the lens scene they run and an observer that can ask for a stop.
+//! The cross-crate tests of tripsph, from a scene file to the files a run writes and back:
+//! `end_to_end` (a lens run through the library, its VTU read back by an independent reader, a
+//! run stopped and resumed ending bit-identical), `run_folder` (whose a folder is, the lock),
+//! `tension` (surface tension through the projection step), `oscillation` (the drop's period
+//! against the exact mode) and `allocations` (no step after the first allocates). This library
+//! holds what they share: the lens scene they run and an observer that can ask for a stop.
 
 use tripsph_io::run::{Observer, Progress};
 

@@ -3,17 +3,15 @@
 //! bit-identical to an uninterrupted one, an existing run not overwritten without `force`, and
 //! one writer per folder (a lock) beside read-only views.
 
-mod common;
-
-use common::Quiet;
 use std::path::Path;
 use tripsph_io::run::{BuildInfo, RunError, Runner};
 use tripsph_io::scene::{Scene, Source};
+use tripsph_tests::Quiet;
 use vtkio::model::{Attribute, DataSet, Piece};
 
 /// The lens these tests run.
 fn lens_text() -> String {
-    common::lens(24, 0.06, 0.02, 0.01)
+    tripsph_tests::lens(24, 0.06, 0.02, 0.01)
 }
 
 fn start(dir: &Path, force: bool) -> Result<Runner, RunError> {
@@ -398,7 +396,7 @@ fn a_rising_bubble_reports_its_benchmark_quantities() {
     // the axis by symmetry, and rises ever faster from rest under buoyancy, as Hysing et al.'s
     // does until t ≈ 0.9; the summary carries the extremes of the rows.
     let text =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/rising-bubble.ron"))
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/rising-bubble.ron"))
             .unwrap();
     let scene = Scene::parse("rising-bubble.ron", &text).unwrap();
     let scene = scene.set("resolution=20").unwrap().set("end_time=0.3").unwrap();
