@@ -17,38 +17,8 @@ use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion
 use faer::linalg::solvers::SolveCore;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Side};
-use tripsph_sparse::{CsMat, LinearSolver, Method, Preconditioner, SolverParams, norm2, spmv};
-
-/// −h² Δ_h on an nx × nx grid with Dirichlet boundaries: 4 on the diagonal, −1 for neighbours.
-fn poisson(nx: usize) -> CsMat<f64> {
-    let n = nx * nx;
-    let mut indptr = Vec::with_capacity(n + 1);
-    let mut indices = Vec::with_capacity(5 * n);
-    let mut data = Vec::with_capacity(5 * n);
-    indptr.push(0);
-    for i in 0..n {
-        let (ix, iy) = (i % nx, i / nx);
-        let mut push = |j: usize, v: f64| {
-            indices.push(j);
-            data.push(v);
-        };
-        if iy > 0 {
-            push(i - nx, -1.0);
-        }
-        if ix > 0 {
-            push(i - 1, -1.0);
-        }
-        push(i, 4.0);
-        if ix + 1 < nx {
-            push(i + 1, -1.0);
-        }
-        if iy + 1 < nx {
-            push(i + nx, -1.0);
-        }
-        indptr.push(indices.len());
-    }
-    CsMat::new((n, n), indptr, indices, data)
-}
+use tripsph_sparse::gallery::poisson_2d;
+use tripsph_sparse::{LinearSolver, Method, Preconditioner, SolverParams, norm2, spmv};
 
 /// The configurations timed, by name.
 const CONFIGS: [(&str, Method, Preconditioner); 6] = [
@@ -66,7 +36,7 @@ fn params(method: Method, preconditioner: Preconditioner) -> SolverParams {
 
 fn bench_poisson(c: &mut Criterion) {
     for nx in [100, 400] {
-        let a = poisson(nx);
+        let a = poisson_2d(nx);
         let n = a.rows();
         // A right-hand side with every mode in it, not an eigenvector.
         let b: Vec<f64> = (0..n).map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0).collect();

@@ -12,42 +12,23 @@
 
 use std::time::Instant;
 
-use tripsph_sparse::{CsMat, LinearSolver, Method, Preconditioner, SolverParams};
+use tripsph_sparse::{CsMat, LinearSolver, Method, Preconditioner, SolverParams, gallery};
 
-/// The five-point −Δ_h on an `m` × `m` interior grid of spacing h = 1/(m + 1), the right-hand
-/// side f = −Δu and the exact u at its nodes.
+/// The five-point h²(−Δ_h) on an `m` × `m` interior grid of spacing h = 1/(m + 1), the
+/// right-hand side h² f = −h² Δu and the exact u at its nodes.
 fn poisson(m: usize) -> (CsMat<f64>, Vec<f64>, Vec<f64>) {
     let h = 1.0 / (m + 1) as f64;
-    let (mut indptr, mut indices, mut data) = (vec![0], Vec::new(), Vec::new());
     let (mut f, mut exact) = (Vec::new(), Vec::new());
     for k in 0..m * m {
         let (i, j) = (k % m, k / m);
-        let mut push = |col: usize, v: f64| {
-            indices.push(col);
-            data.push(v / (h * h));
-        };
-        if j > 0 {
-            push(k - m, -1.0);
-        }
-        if i > 0 {
-            push(k - 1, -1.0);
-        }
-        push(k, 4.0);
-        if i + 1 < m {
-            push(k + 1, -1.0);
-        }
-        if j + 1 < m {
-            push(k + m, -1.0);
-        }
-        indptr.push(indices.len());
         let (x, y) = ((i + 1) as f64 * h, (j + 1) as f64 * h);
         // p(s) = s (1 − s) eˢ, p''(s) = −(s² + 3s) eˢ.
         let p = |s: f64| s * (1.0 - s) * s.exp();
         let minus_p2 = |s: f64| (s * s + 3.0 * s) * s.exp();
         exact.push(p(x) * p(y));
-        f.push(minus_p2(x) * p(y) + p(x) * minus_p2(y));
+        f.push(h * h * (minus_p2(x) * p(y) + p(x) * minus_p2(y)));
     }
-    (CsMat::new((m * m, m * m), indptr, indices, data), f, exact)
+    (gallery::poisson_2d(m), f, exact)
 }
 
 fn main() {

@@ -46,6 +46,7 @@
 
 mod amg;
 mod direct;
+pub mod gallery;
 mod krylov;
 mod parallel;
 mod precond;
