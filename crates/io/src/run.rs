@@ -1047,7 +1047,7 @@ pub struct OutputCosts {
 }
 
 /// Times a snapshot, a diagnostics row and a checkpoint of `setup` (the fastest of
-/// [`OUTPUT_SAMPLES`] each), written into a
+/// `OUTPUT_SAMPLES` each), written into a
 /// directory of the system's temporary folder that it creates and removes again (it touches
 /// nothing else).
 pub fn output_costs(setup: &SceneSetup) -> Result<OutputCosts, Error> {

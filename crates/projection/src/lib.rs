@@ -4,7 +4,7 @@
 //!
 //! This crate owns the time integration: predictor, the variable-density pressure Poisson
 //! equation assembled from the neighbour lists and solved by preconditioned Krylov or direct
-//! sparse methods ([`linear`]), the corrector, wall particles with slip and pressure conditions
+//! sparse methods (`tripsph-sparse`), the corrector, wall particles with slip and pressure conditions
 //! ([`walls`]), explicit and implicit viscosity, particle shifting, and the adaptive time step
 //! with its named stability limits. Surface tension enters as an [`InterfaceForce`] supplied by
 //! the caller (the tension model of `tripsph-multiphase-tension`, adapted in `tripsph-io`); this

@@ -698,7 +698,7 @@ impl Simulation {
 
     /// One step whose Δt is at most `dt_cap` (to land exactly on an output or end time).
     ///
-    /// Every buffer the step writes lives in the simulation's [`StepWorkspace`] and is reused, so
+    /// Every buffer the step writes lives in the simulation's `StepWorkspace` and is reused, so
     /// that a step after the first allocates nothing.
     pub fn step_capped(
         &mut self,
