@@ -1238,8 +1238,7 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
                 }
                 DiagnosticPlan::Lens { top, bottom, lens } => row.extend(lens_row(&ctx, top, bottom, lens)),
                 DiagnosticPlan::Bubble { phase } => {
-                    let corr = GradientCorrection::new(disc);
-                    row.extend(bubble_measures(ctx.s, phase, perimeter(disc, &corr, ctx.s, phase)));
+                    row.extend(bubble_measures(ctx.s, phase, ctx.perimeter(phase)));
                 }
                 DiagnosticPlan::Drop { phase } => row.extend(drop_row(&ctx, phase)),
             }
@@ -1284,6 +1283,11 @@ struct RowContext<'a> {
     /// Interface points sit on the smoothed colour's ½ contour, inside a curved interface by
     /// this much per unit curvature; fitted circles are moved back (see the diagnostics module).
     contour_shift: f64,
+    /// The reference area of each phase.
+    areas: Vec<f64>,
+    /// The gradient correction of the discretisation, built once for the row by the first
+    /// diagnostic that takes a perimeter.
+    correction: std::cell::OnceCell<GradientCorrection>,
 }
 
 impl<'a> RowContext<'a> {
@@ -1296,13 +1300,18 @@ impl<'a> RowContext<'a> {
             dx: sim.numerics().dx,
             h: sim.kernel().h(),
             contour_shift: 0.5 * tripsph_sph_kernels::quadrature::line_second_moment(sim.kernel()),
+            areas: {
+                let s = sim.state();
+                idiag::phase_areas(&s.phase, &s.reference_volume[..s.n_fluid], setup.phase_names.len())
+            },
+            correction: std::cell::OnceCell::new(),
         }
     }
 
-    /// The reference area of each phase.
-    fn areas(&self) -> Vec<f64> {
-        let nf = self.s.n_fluid;
-        idiag::phase_areas(&self.s.phase, &self.s.reference_volume[..nf], self.setup.phase_names.len())
+    /// The perimeter of `phase` ([`idiag::phase_perimeter`]).
+    fn perimeter(&self, phase: usize) -> f64 {
+        let corr = self.correction.get_or_init(|| GradientCorrection::new(self.disc));
+        idiag::phase_perimeter(self.disc, corr, &self.s.phase, phase)
     }
 }
 
@@ -1310,9 +1319,8 @@ impl<'a> RowContext<'a> {
 /// at the area) and its interface length ([`PHASE_COLUMNS`]).
 fn phase_row(ctx: &RowContext<'_>, phase: usize) -> [f64; PHASE_COLUMNS.len()] {
     let (s, disc) = (ctx.s, ctx.disc);
-    let corr = GradientCorrection::new(disc);
     let filled = (0..s.n_fluid).filter(|&i| s.phase[i] as usize == phase).map(|i| disc.volumes[i]).sum();
-    [ctx.areas()[phase], filled, perimeter(disc, &corr, s, phase)]
+    [ctx.areas[phase], filled, ctx.perimeter(phase)]
 }
 
 /// The lens's diameter against theory, its junction angles, the Laplace jumps across its caps
@@ -1320,7 +1328,7 @@ fn phase_row(ctx: &RowContext<'_>, phase: usize) -> [f64; PHASE_COLUMNS.len()] {
 fn lens_row(ctx: &RowContext<'_>, top: usize, bottom: usize, lens: usize) -> [f64; LENS_COLUMNS.len()] {
     let (s, disc, h) = (ctx.s, ctx.disc, ctx.h);
     let nf = s.n_fluid;
-    let area = ctx.areas()[lens];
+    let area = ctx.areas[lens];
     let t = &ctx.setup.tensions;
     let theory = LensTheory::new(area, t.get(top, bottom), t.get(top, lens), t.get(bottom, lens));
     let m = idiag::measure_lens(
@@ -1377,7 +1385,7 @@ fn drop_row(ctx: &RowContext<'_>, phase: usize) -> [f64; DROP_COLUMNS.len()] {
     for other in (0..n_phases).filter(|&b| b != phase) {
         pts.extend(idiag::interface_points(disc, &s.position, &s.phase, &c, phase, other, ctx.dx));
     }
-    let radius = (ctx.areas()[phase] / std::f64::consts::PI).sqrt();
+    let radius = (ctx.areas[phase] / std::f64::consts::PI).sqrt();
     let gamma = (0..n_phases)
         .map(|b| if b == phase { 0.0 } else { ctx.setup.tensions.get(phase, b) })
         .fold(0.0, f64::max);
@@ -1396,11 +1404,6 @@ fn drop_row(ctx: &RowContext<'_>, phase: usize) -> [f64; DROP_COLUMNS.len()] {
         if gamma > 0.0 { laplace_jump(gamma, radius) } else { f64::NAN },
         if gamma > 0.0 { mu * max_speed / gamma } else { f64::NAN },
     ]
-}
-
-/// The perimeter of `phase` in `s` ([`idiag::phase_perimeter`]).
-fn perimeter(disc: &Discretisation<'_>, corr: &GradientCorrection, s: &ParticleState, phase: usize) -> f64 {
-    idiag::phase_perimeter(disc, corr, &s.phase, phase)
 }
 
 /// The columns of a bubble diagnostic, in the order [`bubble_measures`] gives them.
