@@ -305,7 +305,7 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
         println!(
             "{}",
             serde_json::json!({"dir": dir, "steps": summary.steps, "wall_seconds": summary.wall_seconds, "last": last, "comparisons": comparisons,
-                "largest_void": summary.largest_void.map(|(r, t)| serde_json::json!({"radius_dx": r, "time": t})),
+                "largest_void": summary.largest_void.map(|h| serde_json::json!({"radius_dx": h.radius_dx, "time": h.time, "centre": h.centre})),
                 "bubble": summary.bubble.map(|b| serde_json::json!({
                     "min_circularity": {"value": b.min_circularity.0, "time": b.min_circularity.1},
                     "max_rise_velocity": {"value": b.max_rise_velocity.0, "time": b.max_rise_velocity.1},
@@ -331,12 +331,16 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
             s.time
         );
     }
-    if let Some((void, time)) = summary.largest_void
-        && void > tripsph_io::run::MAX_VOID_WARNING
+    if let Some(hole) = summary.largest_void
+        && hole.radius_dx > tripsph_io::run::MAX_VOID_WARNING
     {
+        let [x, y] = hole.centre;
+        let at = if x.is_finite() && y.is_finite() { format!(" at ({x:.4}, {y:.4})") } else { String::new() };
         println!(
-            "  warning: a hole of {void:.2} Δx opened in the fluid (t = {time:.4}; a lattice has 0.71, the limit is {}): \
+            "  warning: a hole of {:.2} Δx opened in the fluid{at} (t = {:.4}; a lattice has 0.71, the limit is {}): \
              the particles have left a gap there, see max_void in diagnostics.csv",
+            hole.radius_dx,
+            hole.time,
             tripsph_io::run::MAX_VOID_WARNING
         );
     }

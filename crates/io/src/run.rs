@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tripsph_multiphase_tension::diagnostics as idiag;
 use tripsph_multiphase_tension::theory::{LensTheory, laplace_jump};
-use tripsph_neighbor_search::largest_void;
+use tripsph_neighbor_search::largest_void_at;
 use tripsph_operators::{Discretisation, GradientCorrection, Vec2, number_density, shepard_at};
 use tripsph_projection::{InterfaceForce, ParticleState, Simulation, StepError, StepTimings};
 
@@ -261,11 +261,22 @@ pub struct Summary {
     pub comparisons: Vec<Comparison>,
     /// Set when the scene's end condition stopped the run before its end time.
     pub settled: Option<Settled>,
-    /// The largest hole over the run's rows, in spacings, and when it was seen (the
-    /// `max_void` column); above [`MAX_VOID_WARNING`] the run has left the fluid with a gap.
-    pub largest_void: Option<(f64, f64)>,
+    /// The largest hole over the run's rows (the `max_void` columns); above
+    /// [`MAX_VOID_WARNING`] the run has left the fluid with a gap.
+    pub largest_void: Option<HoleSeen>,
     /// A bubble diagnostic's benchmark quantities over the run's rows.
     pub bubble: Option<BubbleSummary>,
+}
+
+/// The largest hole a run's rows saw: how large, when and where.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HoleSeen {
+    /// Its radius, in spacings.
+    pub radius_dx: f64,
+    /// The row's time.
+    pub time: f64,
+    /// Its centre (NaN in a row written before the centre was recorded).
+    pub centre: [f64; 2],
 }
 
 /// The quantities a rising-bubble benchmark compares (Hysing et al. 2009), from the rows of a
@@ -648,7 +659,12 @@ impl Runner {
                 .map(|r| (r[k], r[0]))
                 .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
         };
-        let largest_void = column("max_void").and_then(|k| extreme(k, 1.0));
+        let largest_void = column("max_void").and_then(|k| {
+            let (radius_dx, time) = extreme(k, 1.0)?;
+            let row = self.rows.iter().find(|r| r[0] == time && r[k] == radius_dx)?;
+            let at = |name: &str| column(name).map_or(f64::NAN, |c| row[c]);
+            Some(HoleSeen { radius_dx, time, centre: [at("max_void_x"), at("max_void_y")] })
+        });
         let bubble = match (column("bubble_circularity"), column("bubble_rise_velocity"), column("bubble_y"))
         {
             (Some(c), Some(v), Some(y)) => match (extreme(c, -1.0), extreme(v, 1.0)) {
@@ -1155,7 +1171,7 @@ fn columns(setup: &SceneSetup) -> Vec<String> {
 
 /// The columns every run's `diagnostics.csv` opens with, in the order [`standard_row`] gives
 /// them.
-const STANDARD_COLUMNS: [&str; 9] = [
+const STANDARD_COLUMNS: [&str; 11] = [
     "time",
     "step",
     "dt",
@@ -1165,6 +1181,8 @@ const STANDARD_COLUMNS: [&str; 9] = [
     "pressure_iterations",
     "pressure_residual",
     "max_void",
+    "max_void_x",
+    "max_void_y",
 ];
 
 /// The columns of the phase-area diagnostic, once per phase with the phase's name appended
@@ -1259,6 +1277,8 @@ fn standard_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> [f64;
     let s = sim.state();
     let integrals = sim.integrals();
     let dx = sim.numerics().dx;
+    // The largest hole in the fluid, in spacings (walls bound it; a lattice has 0.71), and where.
+    let hole = largest_void_at(&s.position, &sim.physics().domain, dx, MAX_VOID_CAP * dx);
     [
         s.time,
         s.step as f64,
@@ -1268,8 +1288,9 @@ fn standard_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> [f64;
         integrals.rms_speed,
         pressure.0,
         pressure.1,
-        // The largest hole in the fluid, in spacings (walls bound it; a lattice has 0.71).
-        largest_void(&s.position, &sim.physics().domain, dx, MAX_VOID_CAP * dx) / dx,
+        hole.radius / dx,
+        hole.centre[0],
+        hole.centre[1],
     ]
 }
 

@@ -59,7 +59,7 @@ pub use order::{
     OrderScratch, Ordering, invert_permutation, permute, permute_in_place, spatial_order, spatial_order_into,
 };
 pub use search::{NeighborSearch, neighbor_list};
-pub use voids::largest_void;
+pub use voids::{Void, largest_void, largest_void_at};
 
 /// Most points a search accepts: neighbour indices and per-cell counts are stored as `u32`.
 pub(crate) const MAX_POINTS: usize = u32::MAX as usize;

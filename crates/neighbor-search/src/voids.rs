@@ -14,10 +14,30 @@ const SAMPLES_PER_SPACING: f64 = 4.0;
 /// `spacing` the particle spacing Δx; radii beyond `cap` are reported as `cap` (a hole that size
 /// is already a failure, and the search stays local). Periodic axes wrap.
 pub fn largest_void<P: Copy + Into<[f64; 2]>>(points: &[P], domain: &Domain, spacing: f64, cap: f64) -> f64 {
-    if points.is_empty() || !(spacing > 0.0 && cap > 0.0) {
-        return cap.max(0.0);
-    }
+    largest_void_at(points, domain, spacing, cap).radius
+}
+
+/// The largest empty circle of a point set: where it is and how large.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Void {
+    /// Its radius, at most the search's cap.
+    pub radius: f64,
+    /// Its centre, inside the box (for an empty point set, the box's centre).
+    pub centre: [f64; 2],
+}
+
+/// [`largest_void`] with the hole's centre, so that a run can say where to look.
+pub fn largest_void_at<P: Copy + Into<[f64; 2]>>(
+    points: &[P],
+    domain: &Domain,
+    spacing: f64,
+    cap: f64,
+) -> Void {
     let (min, max) = (domain.min, domain.max);
+    if points.is_empty() || !(spacing > 0.0 && cap > 0.0) {
+        let centre = [0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1])];
+        return Void { radius: cap.max(0.0), centre };
+    }
     // Cells of one spacing; the nearest point is searched ring by ring, so a sample looks at
     // about nine cells, and at more only inside a hole.
     let cell = spacing;
@@ -108,7 +128,7 @@ pub fn largest_void<P: Copy + Into<[f64; 2]>>(points: &[P], domain: &Domain, spa
         }
     }
     let clamp = |x: [f64; 2]| [x[0].clamp(min[0], max[0]), x[1].clamp(min[1], max[1])];
-    let mut largest: f64 = 0.0;
+    let mut largest = (-1.0, [0.0; 2]);
     for (mut d, mut x) in best {
         let mut h = step / 2.0;
         while h > spacing * 1e-3 {
@@ -133,9 +153,12 @@ pub fn largest_void<P: Copy + Into<[f64; 2]>>(points: &[P], domain: &Domain, spa
                 h /= 2.0;
             }
         }
-        largest = largest.max(d);
+        // The first of equal radii wins, so the centre does not depend on rounding order.
+        if d > largest.0 {
+            largest = (d, x);
+        }
     }
-    largest.sqrt()
+    Void { radius: largest.0.max(0.0).sqrt(), centre: largest.1 }
 }
 
 /// How many of the best coarse samples are refined.
@@ -163,8 +186,12 @@ mod tests {
             .filter(|p| !((0.4..0.55).contains(&p[0]) && (0.4..0.55).contains(&p[1])))
             .collect();
         assert_eq!(holed.len(), 400 - 9);
-        let r = largest_void(&holed, &domain, dx, 4.0 * dx) / dx;
-        assert!((r - 2.0).abs() < 1e-3, "{r}");
+        let hole = largest_void_at(&holed, &domain, dx, 4.0 * dx);
+        assert!((hole.radius / dx - 2.0).abs() < 1e-3, "{hole:?}");
+        // The block's points sat at 0.425 … 0.525 on each axis; its centre is the hole's.
+        for c in hole.centre {
+            assert!((c - 0.475).abs() < 1e-3 * dx, "{hole:?}");
+        }
     }
 
     #[test]
