@@ -434,3 +434,18 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_run_resumed_by_another_version_says_so() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let err = start(&dir, false).unwrap().run(&mut Quiet { stop_after: Some(3), steps: 0 }).unwrap_err();
+    assert!(matches!(err, RunError::Interrupted { .. }), "{err}");
+    let same = Runner::resume(&dir, BuildInfo::default()).unwrap();
+    assert!(same.setup().warnings.iter().all(|w| !w.contains("started by")), "{:?}", same.setup().warnings);
+    drop(same);
+    let newer = BuildInfo { version: "9.9.9".into(), commit: Some("abcdef".into()) };
+    let other = Runner::resume(&dir, newer).unwrap();
+    let warned = other.setup().warnings.iter().find(|w| w.contains("started by")).expect("a warning");
+    assert!(warned.contains("9.9.9 (abcdef)") && warned.contains("default"), "{warned}");
+}

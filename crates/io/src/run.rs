@@ -465,11 +465,25 @@ impl Runner {
     fn resumed(
         dir: &Path,
         build: BuildInfo,
-        setup: SceneSetup,
+        mut setup: SceneSetup,
         schedule: Schedule,
         source: Source,
     ) -> Result<Self, RunError> {
         let lock = folder::RunLock::acquire(dir).map_err(|e| locked(dir, e))?;
+        if let Some(started) = started_by(dir)
+            && started != build
+        {
+            let name = |b: &BuildInfo| {
+                format!("{} ({})", b.version, b.commit.as_deref().unwrap_or("commit unknown"))
+            };
+            setup.warnings.push(format!(
+                "this run was started by tripsph {} and is resumed by {}: a setting the scene file does not \
+                 name takes this version's default, so the resumed part may differ from what the first \
+                 version would have computed",
+                name(&started),
+                name(&build)
+            ));
+        }
         let columns = columns(&setup);
         let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
         let (csv, rows) = CsvWriter::resume(dir.join(files::DIAGNOSTICS), &refs, schedule.diagnostics_rows)?;
@@ -1533,6 +1547,13 @@ fn particle_picture(setup: &SceneSetup, snap: &Snapshot) -> picture::Canvas {
 
 /// The run in `dir` as its checkpoint left it: the scene rebuilt around the checkpoint's
 /// particles, the cadence bookkeeping, and where the scene came from.
+/// The build that started the run in `dir`, from its manifest (None if unreadable).
+fn started_by(dir: &Path) -> Option<BuildInfo> {
+    let text = std::fs::read(dir.join(files::MANIFEST)).ok()?;
+    let manifest: serde_json::Value = serde_json::from_slice(&text).ok()?;
+    serde_json::from_value(manifest.get("tripsph")?.clone()).ok()
+}
+
 fn load_checkpoint(dir: &Path) -> Result<(SceneSetup, Schedule, Source), RunError> {
     let path = dir.join(files::CHECKPOINT);
     let bytes = std::fs::read(&path)

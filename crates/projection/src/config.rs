@@ -206,10 +206,49 @@ pub struct ShiftingSettings {
     /// neighbour of another phase), so phases do not mix. It also leaves gaps along an interface
     /// unfilled: the relaxing square drop (100², t = 1) opens holes of 1.47 Δx with it and none
     /// above 0.77 without, the rising bubble (40 across) 1.56 against 0.95; but the 100² crude
-    /// lens ends at −0.22 % with it and −0.43 % without (docs/decisions.md).
+    /// lens ends at −0.22 % with it and −0.43 % without (both without hole filling, which
+    /// keeps the normal part where holes are; docs/decisions.md).
     pub tangential_at_interfaces: bool,
     /// Correct the velocity to the shifted position to first order, v += (∇v)·δr.
     pub correct_velocity: bool,
+    /// Shift harder where a particle's neighbourhood is lopsided, as at the edge of a hole, so
+    /// that holes close (on by default; docs/decisions.md). `None` turns it off.
+    #[serde(default)]
+    pub fill_holes: Option<HoleFilling>,
+}
+
+/// Hole filling: next to a hole the shift's speed scale v_max gets a floor, and the shift keeps
+/// its interface-normal part, both in proportion to how lopsided the particle's neighbourhood is.
+///
+/// The measure is the imbalance of Xu's sum, r̄_i² |Σ_j r_ij/|r_ij|³|, which the shift itself
+/// is made of: 0 on a lattice; in the crude lens at 100² a median of 0.2 and a 99th percentile
+/// of 3.5, 1–4 along the interfaces (their particles keep a slightly wider gap across), and 7–13
+/// at the edge of a hole of 1.2–1.5 Δx. Below `onset` nothing changes, so a flow without holes
+/// gives bit for bit what it gives without filling.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HoleFilling {
+    /// The floor under the shift's speed scale next to a hole, in Δx/Δt.
+    pub speed: f64,
+    /// The imbalance at which filling starts.
+    pub onset: f64,
+    /// The imbalance at which it acts in full; it ramps linearly from `onset`.
+    pub full: f64,
+}
+
+/// The floor under the shift's speed scale next to a hole, in Δx/Δt, by default.
+pub const DEFAULT_HOLE_FILLING_SPEED: f64 = 0.25;
+
+impl Default for HoleFilling {
+    fn default() -> Self {
+        Self { speed: DEFAULT_HOLE_FILLING_SPEED, onset: 3.0, full: 6.0 }
+    }
+}
+
+impl HoleFilling {
+    /// How much of the filling applies at the imbalance `x`: 0 up to `onset`, 1 from `full`.
+    pub fn weight(&self, x: f64) -> f64 {
+        ((x - self.onset) / (self.full - self.onset)).clamp(0.0, 1.0)
+    }
 }
 
 /// β of Xu's shifting by default.
@@ -224,6 +263,7 @@ impl Default for ShiftingSettings {
             kind: ShiftingKind::Xu { beta: DEFAULT_XU_BETA },
             tangential_at_interfaces: true,
             correct_velocity: true,
+            fill_holes: Some(HoleFilling::default()),
         }
     }
 }

@@ -33,15 +33,16 @@ mod wall_passes;
 pub mod walls;
 
 pub use config::{
-    DEFAULT_DENSITY_INVARIANCE, DEFAULT_FICKIAN_COEFFICIENT, DEFAULT_INCREMENTAL_WEIGHT, DEFAULT_XU_BETA,
-    MAX_CAPILLARY_FACTOR, Numerics, PRECONDITIONER_EVERY, Physics, PressureGradient, PressureSettings,
-    ReferenceLattice, STABLE_CAPILLARY_FACTOR, STABLE_INCREMENTAL_CAPILLARY_FACTOR, ShiftingKind,
-    ShiftingSettings, TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
+    DEFAULT_DENSITY_INVARIANCE, DEFAULT_FICKIAN_COEFFICIENT, DEFAULT_HOLE_FILLING_SPEED,
+    DEFAULT_INCREMENTAL_WEIGHT, DEFAULT_XU_BETA, HoleFilling, MAX_CAPILLARY_FACTOR, Numerics,
+    PRECONDITIONER_EVERY, Physics, PressureGradient, PressureSettings, ReferenceLattice,
+    STABLE_CAPILLARY_FACTOR, STABLE_INCREMENTAL_CAPILLARY_FACTOR, ShiftingKind, ShiftingSettings,
+    TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
 };
 pub use diagnostics::Integrals;
 pub use pair_density::PairDensity;
 pub use pressure::{PressureSystem, WallPressure, assemble as assemble_pressure_system, pressure_gradient};
-pub use shifting::{MAX_SHIFT_OVER_DX, displacement as shifting_displacement};
+pub use shifting::{MAX_SHIFT_OVER_DX, Motion as ShiftingMotion, displacement as shifting_displacement};
 pub use state::{ParticleState, PhaseId, PhaseProperties, ReorderScratch};
 pub use step::{
     ForceContext, InterfaceForce, SetupError, Simulation, StepError, StepInfo, StepTimings, Terms,

@@ -7,6 +7,11 @@
 //! scaled as Skillen et al. (2013), δr_i = −A h |v_i| Δt ∇C_i. Both vanish for a fluid at rest.
 //! Each shift is capped at 0.2 Δx so that one bad step cannot throw a particle across its
 //! neighbours.
+//!
+//! Both laws scale with the flow's speed, so once a flow slows down they stop mending the
+//! arrangement, and a hole opened earlier stays. Hole filling ([`crate::HoleFilling`]) puts a
+//! floor under that speed at the particles whose neighbourhood is lopsided, as at the edge of
+//! a hole, and only there.
 
 use crate::config::{ShiftingKind, ShiftingSettings};
 use crate::state::PhaseId;
@@ -17,20 +22,14 @@ pub const MAX_SHIFT_OVER_DX: f64 = 0.2;
 
 /// The shift of every fluid particle. `phase` has one entry per fluid particle; wall particles
 /// count as the same phase as their neighbour, so walls are never taken for interfaces.
-#[allow(clippy::too_many_arguments)]
 pub fn displacement(
     disc: &Discretisation<'_>,
     corr: &GradientCorrection,
     settings: &ShiftingSettings,
     phase: &[PhaseId],
-    velocity: &[Vec2],
-    v_max: f64,
-    dt: f64,
-    h: f64,
-    dx: f64,
+    motion: Motion<'_>,
 ) -> Vec<Vec2> {
     let mut out = Vec::new();
-    let motion = Motion { velocity, v_max, dt, h, dx };
     displacement_into(disc, corr, settings, phase, motion, &mut out);
     out
 }
@@ -63,30 +62,43 @@ pub fn displacement_into(
     let n_fluid = disc.n_updated;
     let cap = MAX_SHIFT_OVER_DX * dx;
     disc.map_rows_into(out, |i| {
-        let mut shift = match settings.kind {
-            ShiftingKind::Xu { beta } => {
-                let (mut sum, mut mean, mut count) = (Vec2::zeros(), 0.0, 0usize);
-                for k in disc.row(i) {
-                    let r = disc.pairs.r_ij[k];
-                    let d = r.norm();
-                    if d > 0.0 {
-                        sum += r / (d * d * d);
-                        mean += d;
-                        count += 1;
-                    }
+        // Xu's sum Σ_j r_ij/|r_ij|³ and the mean neighbour distance r̄: r̄²|Σ| is 0 on a lattice
+        // and grows where the neighbourhood is lopsided.
+        let (mut sum, mut mean, mut count) = (Vec2::zeros(), 0.0, 0usize);
+        let xu = matches!(settings.kind, ShiftingKind::Xu { .. });
+        if xu || settings.fill_holes.is_some() {
+            for k in disc.row(i) {
+                let r = disc.pairs.r_ij[k];
+                let d = r.norm();
+                if d > 0.0 {
+                    sum += r / (d * d * d);
+                    mean += d;
+                    count += 1;
                 }
-                if count == 0 {
-                    return Vec2::zeros();
-                }
-                let r_bar = mean / count as f64;
-                sum * (beta * r_bar * r_bar * v_max * dt)
             }
+            if count == 0 {
+                return Vec2::zeros();
+            }
+        }
+        let r_bar = if count > 0 { mean / count as f64 } else { 0.0 };
+        // How much of the hole filling applies here: 0 in a fluid as even as a shifted one, 1 at
+        // the edge of a hole.
+        let (hole, floor) = match &settings.fill_holes {
+            Some(fill) => {
+                let w = fill.weight(r_bar * r_bar * sum.norm());
+                (w, w * fill.speed * dx / dt)
+            }
+            None => (0.0, 0.0),
+        };
+        let v_max = v_max.max(floor);
+        let mut shift = match settings.kind {
+            ShiftingKind::Xu { beta } => sum * (beta * r_bar * r_bar * v_max * dt),
             ShiftingKind::Fickian { coefficient } => {
                 let mut grad_c = Vec2::zeros();
                 for (k, &j) in disc.row(i).zip(disc.neighbors_of(i)) {
                     grad_c += disc.pairs.r_ij[k] * (disc.volumes[j as usize] * disc.pairs.f[k]);
                 }
-                -grad_c * (coefficient * h * velocity[i].norm() * dt)
+                -grad_c * (coefficient * h * velocity[i].norm().max(floor) * dt)
             }
         };
         if settings.tangential_at_interfaces {
@@ -105,7 +117,7 @@ pub fn displacement_into(
             let grad = corr.inverse[i] * grad;
             if interface && grad.norm() > 0.0 {
                 let n = grad.normalize();
-                shift -= n * shift.dot(&n);
+                shift -= n * (shift.dot(&n) * (1.0 - hole));
             }
         }
         let len = shift.norm();

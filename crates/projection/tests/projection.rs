@@ -523,3 +523,85 @@ fn a_step_computes_only_the_terms_its_scene_needs() {
     let (physics, numerics, state) = stratified(16, 1.0, 0.1);
     assert!(!Simulation::new(physics, numerics, state).unwrap().terms().density_weighted_force);
 }
+
+/// Two fluids at rest in a periodic 20² box, the upper half phase 0 and the lower phase 1, with
+/// the four particles nearest (0.5, 0.5) taken out: a hole on the interface.
+fn holed_layers() -> (Physics, Numerics, ParticleState) {
+    let (mut physics, mut numerics, state) = taylor_green(20, 100.0);
+    physics.phases = vec![PhaseProperties { density: 1.0, viscosity: 0.01 }; 2];
+    // At rest no limit binds the adaptive step.
+    numerics.time_step = TimeStepMode::Fixed { dt: 0.01 };
+    let centre = Vec2::new(0.5, 0.5);
+    let dx = numerics.dx;
+    let kept: Vec<Vec2> =
+        state.position.iter().copied().filter(|p| (p - centre).norm() > 0.75 * dx).collect();
+    assert_eq!(kept.len(), state.position.len() - 4);
+    let phase = kept.iter().map(|p| u8::from(p.y < 0.5)).collect();
+    let velocity = vec![Vec2::zeros(); kept.len()];
+    (physics, numerics, ParticleState::fluid(kept, velocity, phase, dx))
+}
+
+fn largest_hole(sim: &Simulation) -> f64 {
+    let dx = sim.numerics().dx;
+    tripsph_neighbor_search::largest_void(&sim.state().position, &sim.physics().domain, dx, 4.0 * dx) / dx
+}
+
+#[test]
+fn hole_filling_closes_a_hole_on_an_interface_without_mixing_the_phases() {
+    // At rest the shift's speed scale is zero, so plain shifting leaves the hole as it is (1.58
+    // Δx); the filling's floor acts only next to the hole, where the neighbourhood's imbalance
+    // passes its onset, and keeps the interface-normal part there so the hole closes across the
+    // interface. A square lattice around four vacancies cannot become a lattice again, only
+    // spread them until no neighbourhood is lopsided beyond the onset: the filled arrangement
+    // settles within 50 steps at 1.18 Δx and stays there to 600 steps. The bound is that spread
+    // arrangement, not the 1 Δx that flows which rearrange their particles reach.
+    let (physics, mut numerics, state) = holed_layers();
+    let fill = |numerics: &mut Numerics, on: bool| {
+        let shifting = numerics.shifting.as_mut().expect("the case shifts");
+        shifting.fill_holes = on.then(HoleFilling::default);
+    };
+    let run = |numerics: Numerics| {
+        let mut sim = Simulation::new(physics.clone(), numerics, state.clone()).unwrap();
+        let before = largest_hole(&sim);
+        for _ in 0..100 {
+            sim.step().unwrap();
+        }
+        (before, sim)
+    };
+    fill(&mut numerics, false);
+    let (before, plain) = run(numerics.clone());
+    fill(&mut numerics, true);
+    let (_, filled) = run(numerics);
+    let (after_plain, after_filled) = (largest_hole(&plain), largest_hole(&filled));
+    eprintln!("hole {before:.3} Δx; after 100 steps: plain {after_plain:.3}, filled {after_filled:.3}");
+    assert!(before > 1.5, "the removed block leaves a hole: {before}");
+    assert!(after_plain > 1.5, "plain shifting at rest leaves it: {after_plain}");
+    assert!(after_filled < 1.25, "filling shrinks it: {after_filled}");
+    // No particle crosses to the other side of the interface by more than the hole's reach.
+    let s = filled.state();
+    let dx = filled.numerics().dx;
+    for (p, &ph) in s.position.iter().zip(&s.phase).take(s.n_fluid) {
+        let depth = if ph == 0 { 0.5 - p.y } else { p.y - 0.5 };
+        assert!(depth < 0.5 * dx, "a particle of phase {ph} at {p:?} crossed the interface");
+    }
+}
+
+#[test]
+fn hole_filling_changes_nothing_where_there_is_no_hole() {
+    let (physics, numerics, state) = taylor_green(20, 100.0);
+    let run = |fill: Option<HoleFilling>| {
+        let mut numerics = numerics.clone();
+        numerics.shifting.as_mut().expect("the case shifts").fill_holes = fill;
+        let mut sim = Simulation::new(physics.clone(), numerics, state.clone()).unwrap();
+        for _ in 0..5 {
+            sim.step().unwrap();
+        }
+        let s = sim.state();
+        s.position
+            .iter()
+            .chain(&s.velocity)
+            .flat_map(|v| [v.x.to_bits(), v.y.to_bits()])
+            .collect::<Vec<u64>>()
+    };
+    assert_eq!(run(None), run(Some(HoleFilling::default())));
+}

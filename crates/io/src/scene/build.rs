@@ -13,8 +13,8 @@ use tripsph_multiphase_tension::{CsfParams, TensionError, TensionTable};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 use tripsph_projection::{
-    Numerics, ParticleState, PhaseProperties, Physics, ReferenceLattice, ShiftingKind, ShiftingSettings,
-    Simulation, TimeStepFactors, TimeStepMode, WallSides,
+    DEFAULT_HOLE_FILLING_SPEED, HoleFilling, Numerics, ParticleState, PhaseProperties, Physics,
+    ReferenceLattice, ShiftingKind, ShiftingSettings, Simulation, TimeStepFactors, TimeStepMode, WallSides,
 };
 
 use crate::SurfaceTension;
@@ -1232,9 +1232,19 @@ impl Scene {
             ));
         }
         n.viscosity.solver.rel_tol = s.viscous_tolerance;
+        let fill_holes = |speed: f64| -> Result<Option<HoleFilling>, SceneError> {
+            if !(speed.is_finite() && (0.0..=1.0).contains(&speed)) {
+                return Err(ctx.invalid(
+                    "solver.shifting",
+                    format!("fill_holes = {speed} is outside [0, 1] (a speed in Δx/Δt)"),
+                    Some(format!("0 turns it off; {DEFAULT_HOLE_FILLING_SPEED} is the measured choice")),
+                ));
+            }
+            Ok((speed > 0.0).then(|| HoleFilling { speed, ..HoleFilling::default() }))
+        };
         n.shifting = match s.shifting {
             Shifting::Off => None,
-            Shifting::Xu { beta, across_interfaces } => {
+            Shifting::Xu { beta, across_interfaces, fill_holes: speed } => {
                 if !(beta.is_finite() && (0.0..=1.0).contains(&beta)) {
                     return Err(ctx.invalid(
                         "solver.shifting",
@@ -1245,10 +1255,11 @@ impl Scene {
                 Some(ShiftingSettings {
                     kind: ShiftingKind::Xu { beta },
                     tangential_at_interfaces: !across_interfaces,
+                    fill_holes: fill_holes(speed)?,
                     ..ShiftingSettings::default()
                 })
             }
-            Shifting::Fickian { coefficient, across_interfaces } => {
+            Shifting::Fickian { coefficient, across_interfaces, fill_holes: speed } => {
                 if !(coefficient.is_finite() && (0.0..=20.0).contains(&coefficient)) {
                     return Err(ctx.invalid(
                         "solver.shifting",
@@ -1259,6 +1270,7 @@ impl Scene {
                 Some(ShiftingSettings {
                     kind: ShiftingKind::Fickian { coefficient },
                     tangential_at_interfaces: !across_interfaces,
+                    fill_holes: fill_holes(speed)?,
                     ..ShiftingSettings::default()
                 })
             }

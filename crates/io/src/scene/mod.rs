@@ -479,6 +479,11 @@ pub enum Shifting {
         /// Default false: only the tangential part is kept there.
         #[serde(default)]
         across_interfaces: bool,
+        /// Hole filling: the floor under the shift's speed next to a hole, in Δx/Δt; where a
+        /// particle's neighbourhood is lopsided, as at the edge of a hole, the shift grows and
+        /// keeps its interface-normal part (docs/decisions.md). Default 0.25; 0 turns it off.
+        #[serde(default = "default_fill_holes")]
+        fill_holes: f64,
     },
     /// Lind et al. (2012).
     Fickian {
@@ -488,11 +493,18 @@ pub enum Shifting {
         /// As for `xu`. Default false.
         #[serde(default)]
         across_interfaces: bool,
+        /// As for `xu`. Default 0.25.
+        #[serde(default = "default_fill_holes")]
+        fill_holes: f64,
     },
 }
 
 fn default_beta() -> f64 {
     tripsph_projection::DEFAULT_XU_BETA
+}
+
+fn default_fill_holes() -> f64 {
+    tripsph_projection::ShiftingSettings::default().fill_holes.map_or(0.0, |f| f.speed)
 }
 
 fn default_fickian() -> f64 {
@@ -506,12 +518,16 @@ impl Shifting {
         match settings {
             None => Shifting::Off,
             Some(s) => match s.kind {
-                ShiftingKind::Xu { beta } => {
-                    Shifting::Xu { beta, across_interfaces: !s.tangential_at_interfaces }
-                }
-                ShiftingKind::Fickian { coefficient } => {
-                    Shifting::Fickian { coefficient, across_interfaces: !s.tangential_at_interfaces }
-                }
+                ShiftingKind::Xu { beta } => Shifting::Xu {
+                    beta,
+                    across_interfaces: !s.tangential_at_interfaces,
+                    fill_holes: s.fill_holes.map_or(0.0, |f| f.speed),
+                },
+                ShiftingKind::Fickian { coefficient } => Shifting::Fickian {
+                    coefficient,
+                    across_interfaces: !s.tangential_at_interfaces,
+                    fill_holes: s.fill_holes.map_or(0.0, |f| f.speed),
+                },
             },
         }
     }
