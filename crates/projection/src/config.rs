@@ -212,7 +212,8 @@ pub struct ShiftingSettings {
     /// Correct the velocity to the shifted position to first order, v += (∇v)·δr.
     pub correct_velocity: bool,
     /// Shift harder where a particle's neighbourhood is lopsided, as at the edge of a hole, so
-    /// that holes close (on by default; docs/decisions.md). `None` turns it off.
+    /// that holes close. Off by default: it also shortens the oscillating drop's period
+    /// (docs/decisions.md).
     #[serde(default)]
     pub fill_holes: Option<HoleFilling>,
 }
@@ -235,7 +236,7 @@ pub struct HoleFilling {
     pub full: f64,
 }
 
-/// The floor under the shift's speed scale next to a hole, in Δx/Δt, by default.
+/// The floor under the shift's speed scale next to a hole, in Δx/Δt, when filling is asked for.
 pub const DEFAULT_HOLE_FILLING_SPEED: f64 = 0.25;
 
 impl Default for HoleFilling {
@@ -263,7 +264,7 @@ impl Default for ShiftingSettings {
             kind: ShiftingKind::Xu { beta: DEFAULT_XU_BETA },
             tangential_at_interfaces: true,
             correct_velocity: true,
-            fill_holes: Some(HoleFilling::default()),
+            fill_holes: None,
         }
     }
 }

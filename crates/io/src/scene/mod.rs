@@ -479,9 +479,10 @@ pub enum Shifting {
         /// Default false: only the tangential part is kept there.
         #[serde(default)]
         across_interfaces: bool,
-        /// Hole filling: the floor under the shift's speed next to a hole, in Δx/Δt; where a
-        /// particle's neighbourhood is lopsided, as at the edge of a hole, the shift grows and
-        /// keeps its interface-normal part (docs/decisions.md). Default 0.25; 0 turns it off.
+        /// Hole filling: the floor under the shift's speed next to a hole, in Δx/Δt (0.25 is the
+        /// measured choice); where a particle's neighbourhood is lopsided, as at the edge of a
+        /// hole, the shift grows and keeps its interface-normal part. Default 0: off, because it
+        /// also shortens the oscillating drop's period (docs/decisions.md).
         #[serde(default = "default_fill_holes")]
         fill_holes: f64,
     },
@@ -493,7 +494,7 @@ pub enum Shifting {
         /// As for `xu`. Default false.
         #[serde(default)]
         across_interfaces: bool,
-        /// As for `xu`. Default 0.25.
+        /// As for `xu`. Default 0: off.
         #[serde(default = "default_fill_holes")]
         fill_holes: f64,
     },
