@@ -665,19 +665,19 @@ impl Runner {
             }
         }
         let column = |name: &str| self.columns.iter().position(|c| c == name);
-        // The largest (sign 1) or least (sign −1) finite value of column k over the rows, and when.
-        let extreme = |k: usize, sign: f64| {
+        // The row with the largest (sign 1) or least (sign −1) finite value of column k.
+        let extreme_row = |k: usize, sign: f64| {
             self.rows
                 .iter()
                 .filter(|r| r[k].is_finite())
-                .map(|r| (r[k], r[0]))
-                .max_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)))
+                .max_by(|a, b| (sign * a[k]).total_cmp(&(sign * b[k])))
         };
+        // That value, and when.
+        let extreme = |k: usize, sign: f64| extreme_row(k, sign).map(|r| (r[k], r[0]));
         let largest_void = column("max_void").and_then(|k| {
-            let (radius_dx, time) = extreme(k, 1.0)?;
-            let row = self.rows.iter().find(|r| r[0] == time && r[k] == radius_dx)?;
+            let row = extreme_row(k, 1.0)?;
             let at = |name: &str| column(name).map_or(f64::NAN, |c| row[c]);
-            Some(HoleSeen { radius_dx, time, centre: [at("max_void_x"), at("max_void_y")] })
+            Some(HoleSeen { radius_dx: row[k], time: row[0], centre: [at("max_void_x"), at("max_void_y")] })
         });
         let bubble = match (column("bubble_circularity"), column("bubble_rise_velocity"), column("bubble_y"))
         {
@@ -1545,8 +1545,6 @@ fn particle_picture(setup: &SceneSetup, snap: &Snapshot) -> picture::Canvas {
     picture::particles(snap.positions(), &colouring, d.min, d.max, setup.scene.output.png_size, &title)
 }
 
-/// The run in `dir` as its checkpoint left it: the scene rebuilt around the checkpoint's
-/// particles, the cadence bookkeeping, and where the scene came from.
 /// The build that started the run in `dir`, from its manifest (None if unreadable).
 fn started_by(dir: &Path) -> Option<BuildInfo> {
     let text = std::fs::read(dir.join(files::MANIFEST)).ok()?;
@@ -1554,6 +1552,8 @@ fn started_by(dir: &Path) -> Option<BuildInfo> {
     serde_json::from_value(manifest.get("tripsph")?.clone()).ok()
 }
 
+/// The run in `dir` as its checkpoint left it: the scene rebuilt around the checkpoint's
+/// particles, the cadence bookkeeping, and where the scene came from.
 fn load_checkpoint(dir: &Path) -> Result<(SceneSetup, Schedule, Source), RunError> {
     let path = dir.join(files::CHECKPOINT);
     let bytes = std::fs::read(&path)
