@@ -55,9 +55,8 @@ fn check_reports_limits_tensions_and_the_lens_prediction() {
 
 #[test]
 fn check_times_trial_steps_and_reports_one_that_fails() {
-    // Sixty times the capillary step with the plain projection and no hole filling (the
-    // default, named here because filling holds this drop together, with its Laplace jump 23 %
-    // off) blows the drop apart within a few steps: check says so instead of estimating a cost.
+    // Sixty times the capillary step with the plain projection blows the drop apart within a
+    // few steps: check says so instead of estimating a cost.
     let tmp = tempfile::tempdir().unwrap();
     let scene = case("static-drop.ron");
     let args = [
@@ -67,8 +66,6 @@ fn check_times_trial_steps_and_reports_one_that_fails() {
         "resolution=30",
         "--set",
         "solver.time_step=adaptive(capillary: 60.0)",
-        "--set",
-        "solver.shifting=xu(fill_holes: 0)",
         "--threads",
         "1",
     ];

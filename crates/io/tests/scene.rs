@@ -165,19 +165,19 @@ fn overrides_change_nested_fields_and_refuse_unknown_paths() {
     use tripsph_io::scene::{Shape, Shifting};
     assert_eq!(
         scene.set("solver.shifting=fickian(coefficient: 2.5)").unwrap().solver.shifting,
-        Shifting::Fickian { coefficient: 2.5, across_interfaces: false, fill_holes: 0.0 }
+        Shifting::Fickian { coefficient: 2.5, across_interfaces: false, fill_holes: 0.25 }
     );
     assert_eq!(
         scene.set("solver.shifting=xu()").unwrap().solver.shifting,
-        Shifting::Xu { beta: 0.04, across_interfaces: false, fill_holes: 0.0 }
+        Shifting::Xu { beta: 0.04, across_interfaces: false, fill_holes: 0.25 }
     );
     assert_eq!(
         scene.set("solver.shifting=xu(across_interfaces: true)").unwrap().solver.shifting,
-        Shifting::Xu { beta: 0.04, across_interfaces: true, fill_holes: 0.0 }
+        Shifting::Xu { beta: 0.04, across_interfaces: true, fill_holes: 0.25 }
     );
     assert_eq!(
-        scene.set("solver.shifting=xu(fill_holes: 0.25)").unwrap().solver.shifting,
-        Shifting::Xu { beta: 0.04, across_interfaces: false, fill_holes: 0.25 }
+        scene.set("solver.shifting=xu(fill_holes: 0)").unwrap().solver.shifting,
+        Shifting::Xu { beta: 0.04, across_interfaces: false, fill_holes: 0.0 }
     );
     let moved = scene.set("regions.0.shape=circle(centre: (0.4, 0.5), radius: 0.1)").unwrap();
     assert_eq!(moved.regions[0].shape, Shape::Circle { centre: (0.4, 0.5), radius: 0.1 });
@@ -312,7 +312,7 @@ fn hole_filling_is_read_and_a_speed_outside_its_range_is_refused() {
     };
     let filled = |text: &str| build(text).unwrap().simulation.numerics().shifting.unwrap().fill_holes;
     let default = tripsph_projection::HoleFilling::default();
-    assert_eq!(filled(DROP), None, "off unless asked for");
+    assert_eq!(filled(DROP), Some(default), "on by default");
     assert_eq!(filled(&with("0")), None, "0 is off");
     assert_eq!(filled(&with("0.25")), Some(default));
     let faster = filled(&with("0.5")).expect("on");

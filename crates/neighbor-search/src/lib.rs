@@ -27,7 +27,8 @@
 //! - `search`: the reusable [`NeighborSearch`] builder and the parallel row gathering;
 //! - `brute`: the O(N²) reference;
 //! - `order`: [`spatial_order`], [`permute`] and [`invert_permutation`] for cache locality;
-//! - `voids`: [`largest_void`], the radius of the largest hole in a point set;
+//! - `voids`: [`largest_void`], the radius of the largest hole in a point set, and
+//!   [`empty_circle_through`], the largest empty circle through one point from its neighbours;
 //! - `list`, `error`: the result and error types.
 //!
 //! Results never depend on the number of rayon threads: each row is computed by one task from
@@ -59,7 +60,7 @@ pub use order::{
     OrderScratch, Ordering, invert_permutation, permute, permute_in_place, spatial_order, spatial_order_into,
 };
 pub use search::{NeighborSearch, neighbor_list};
-pub use voids::{Void, largest_void, largest_void_at};
+pub use voids::{Void, empty_circle_through, largest_void, largest_void_at};
 
 /// Most points a search accepts: neighbour indices and per-cell counts are stored as `u32`.
 pub(crate) const MAX_POINTS: usize = u32::MAX as usize;

@@ -164,6 +164,97 @@ pub fn largest_void_at<P: Copy + Into<[f64; 2]>>(
 /// How many of the best coarse samples are refined.
 const REFINED: usize = 32;
 
+/// The radius of the largest empty circle through one point, given the offsets to its
+/// neighbours, capped at `cap`: the size of the hole the point sits on the edge of.
+///
+/// Exact, by inversion about the point: the circle through it with centre c holds the
+/// neighbour d exactly when 2 c·d > |d|², that is when c·y > 1/2 for the inverted point
+/// y = d/|d|². The centres of empty circles form the polygon {c : c·y_j ≤ 1/2 for all j}, the
+/// polar of the inverted points' convex hull, and the largest |c| is one of its corners: the
+/// circumcentre of the point and two neighbours adjacent on that hull. Where the neighbours lie
+/// all to one side (the point is on a free surface) the circles are unbounded and `cap` is
+/// returned. Only offsets within 2 `cap` can bound a circle of radius `cap`, so only those are
+/// read; a point of a square lattice gets Δx/√2. The offsets may be taken either way round
+/// (x_j − x_i or x_i − x_j), and a neighbourhood mirrored in either axis gets the same radius
+/// bit for bit.
+pub fn empty_circle_through<P: Copy + Into<[f64; 2]>>(offsets: &[P], cap: f64) -> f64 {
+    const STACK: usize = 64;
+    let reach2 = 4.0 * cap * cap;
+    let near = || {
+        offsets.iter().map(|d| (*d).into()).filter(move |d: &[f64; 2]| {
+            let d2 = d[0] * d[0] + d[1] * d[1];
+            d2 > 0.0 && d2 < reach2
+        })
+    };
+    let inverted = |d: [f64; 2]| {
+        let d2 = d[0] * d[0] + d[1] * d[1];
+        ([d[0] / d2, d[1] / d2], d)
+    };
+    let count = near().count();
+    if count <= STACK {
+        let mut points = [([0.0; 2], [0.0; 2]); STACK];
+        for (slot, d) in points.iter_mut().zip(near()) {
+            *slot = inverted(d);
+        }
+        let mut hull = [0usize; 2 * STACK + 1];
+        largest_through(&mut points[..count], &mut hull, cap)
+    } else {
+        // More neighbours within two hole radii than a compressed fluid has: rare, so the
+        // buffers may come from the heap.
+        let mut points: Vec<_> = near().map(inverted).collect();
+        let mut hull = vec![0usize; 2 * count + 1];
+        largest_through(&mut points, &mut hull, cap)
+    }
+}
+
+/// [`empty_circle_through`] on (inverted, original) offset pairs, with `hull` room for
+/// 2 n + 1 indices.
+fn largest_through(points: &mut [([f64; 2], [f64; 2])], hull: &mut [usize], cap: f64) -> f64 {
+    let n = points.len();
+    if n < 3 {
+        return cap;
+    }
+    points.sort_unstable_by(|p, q| p.0[0].total_cmp(&q.0[0]).then(p.0[1].total_cmp(&q.0[1])));
+    let y = |k: usize| points[k].0;
+    let cross =
+        |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    // Andrew's monotone chain, counter-clockwise, points on an edge left out.
+    let mut k = 0;
+    for i in 0..n {
+        while k >= 2 && cross(y(hull[k - 2]), y(hull[k - 1]), y(i)) <= 0.0 {
+            k -= 1;
+        }
+        hull[k] = i;
+        k += 1;
+    }
+    let lower = k + 1;
+    for i in (0..n - 1).rev() {
+        while k >= lower && cross(y(hull[k - 2]), y(hull[k - 1]), y(i)) <= 0.0 {
+            k -= 1;
+        }
+        hull[k] = i;
+        k += 1;
+    }
+    // hull[..k] closes on itself: hull[k − 1] is hull[0].
+    if k < 4 {
+        return cap;
+    }
+    let mut largest: f64 = 0.0;
+    for e in hull[..k].windows(2) {
+        let (a, b) = (points[e[0]], points[e[1]]);
+        // The point must lie strictly inside the hull, or the empty circles are unbounded.
+        if cross(a.0, b.0, [0.0, 0.0]) <= 0.0 {
+            return cap;
+        }
+        let (a, b) = (a.1, b.1);
+        let (a2, b2) = (a[0] * a[0] + a[1] * a[1], b[0] * b[0] + b[1] * b[1]);
+        let det = 2.0 * (a[0] * b[1] - a[1] * b[0]);
+        let centre = [(b[1] * a2 - a[1] * b2) / det, (a[0] * b2 - b[0] * a2) / det];
+        largest = largest.max(centre[0].hypot(centre[1]));
+    }
+    largest.min(cap)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,6 +283,118 @@ mod tests {
         for c in hole.centre {
             assert!((c - 0.475).abs() < 1e-3 * dx, "{hole:?}");
         }
+    }
+
+    #[test]
+    fn the_empty_circle_through_a_point_is_half_a_diagonal_on_a_lattice_and_the_hole_beside_it() {
+        let dx = 0.1;
+        // The offsets from a lattice point to its neighbours within 3 Δx.
+        let mut offsets = Vec::new();
+        for j in -3i32..=3 {
+            for i in -3i32..=3 {
+                if (i, j) != (0, 0) {
+                    offsets.push([f64::from(i) * dx, f64::from(j) * dx]);
+                }
+            }
+        }
+        let r = empty_circle_through(&offsets, 1.5 * dx) / dx;
+        assert!((r - 0.5f64.sqrt()).abs() < 1e-3, "{r}");
+        // Take out the 2 × 2 block beside the point: the largest hole, as the grid search finds
+        // it on the same points, is a circle through the point of radius |(1.5, 0.5)| Δx.
+        let holed: Vec<[f64; 2]> = offsets
+            .iter()
+            .copied()
+            .filter(|d| !((0.05..0.25).contains(&d[0]) && (-0.05..0.15).contains(&d[1])))
+            .collect();
+        assert_eq!(holed.len(), offsets.len() - 4);
+        let r = empty_circle_through(&holed, 3.0 * dx);
+        let mut points = holed.clone();
+        points.push([0.0, 0.0]);
+        let domain = Domain::new([-0.35, -0.35], [0.35, 0.35]);
+        let grid = largest_void(&points, &domain, dx, 3.0 * dx);
+        assert!((r - grid).abs() < 2e-3 * dx, "through the point {r}, grid {grid}");
+        assert!((r / dx - 2.5f64.sqrt()).abs() < 1e-9, "{r}");
+        // Capped, and the same with the offsets taken the other way round.
+        let reversed: Vec<[f64; 2]> = holed.iter().map(|d| [-d[0], -d[1]]).collect();
+        assert_eq!(empty_circle_through(&reversed, 0.9 * dx), 0.9 * dx);
+        assert!((empty_circle_through(&reversed, 3.0 * dx) - r).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_mirrored_neighbourhood_gets_the_same_empty_circle_bit_for_bit() {
+        // A disordered neighbourhood, with a vacancy, from a fixed linear congruential sequence.
+        let dx = 0.1;
+        let mut seed = 12345u64;
+        let mut jitter = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.3 * dx
+        };
+        let mut offsets = Vec::new();
+        for j in -2i32..=2 {
+            for i in -2i32..=2 {
+                if (i, j) != (0, 0) && (i, j) != (1, 0) {
+                    offsets.push([f64::from(i) * dx + jitter(), f64::from(j) * dx + jitter()]);
+                }
+            }
+        }
+        let r = empty_circle_through(&offsets, 2.0 * dx);
+        assert!(r > 0.8 * dx, "the vacancy is a hole: {r}");
+        for mirror in [[1.0, -1.0], [-1.0, 1.0]] {
+            let m: Vec<[f64; 2]> = offsets.iter().map(|d| [mirror[0] * d[0], mirror[1] * d[1]]).collect();
+            assert_eq!(empty_circle_through(&m, 2.0 * dx).to_bits(), r.to_bits(), "{mirror:?}");
+        }
+    }
+
+    #[test]
+    fn the_empty_circle_through_a_point_matches_a_dense_search_and_a_free_surface_is_capped() {
+        // The radius along one direction n is min |d|²/(2 d·n) over d·n > 0; the largest over
+        // 20 000 directions approaches the exact answer from below, to within its angular
+        // resolution.
+        let dense = |offsets: &[[f64; 2]], cap: f64| -> f64 {
+            (0..20_000)
+                .map(|k| {
+                    let a = f64::from(k) * std::f64::consts::TAU / 20_000.0;
+                    let n = [a.cos(), a.sin()];
+                    offsets
+                        .iter()
+                        .filter(|d| d[0] * n[0] + d[1] * n[1] > 0.0)
+                        .map(|d| (d[0] * d[0] + d[1] * d[1]) / (2.0 * (d[0] * n[0] + d[1] * n[1])))
+                        .fold(cap, f64::min)
+                })
+                .fold(0.0, f64::max)
+        };
+        let dx = 0.1;
+        let mut seed = 99u64;
+        let mut uniform = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..20 {
+            let mut offsets = Vec::new();
+            for j in -3i32..=3 {
+                for i in -3i32..=3 {
+                    // A lattice with a third of its points taken out and the rest moved by up to
+                    // 0.2 Δx each way: holes of all sizes.
+                    let (jx, jy, keep) = (uniform(), uniform(), uniform());
+                    if (i, j) != (0, 0) && keep > 0.33 {
+                        offsets.push([
+                            (f64::from(i) + 0.4 * (jx - 0.5)) * dx,
+                            (f64::from(j) + 0.4 * (jy - 0.5)) * dx,
+                        ]);
+                    }
+                }
+            }
+            let exact = empty_circle_through(&offsets, 2.0 * dx);
+            let sampled = dense(&offsets, 2.0 * dx);
+            assert!(
+                exact >= sampled - 1e-12 && exact - sampled < 1e-3 * dx,
+                "exact {exact}, sampled {sampled}"
+            );
+        }
+        // All neighbours on one side: a free surface, whose empty circles have no bound.
+        let half: Vec<[f64; 2]> =
+            (0..10).map(|k| [f64::from(k - 5) * dx, -(1.0 + f64::from(k % 3)) * dx]).collect();
+        assert_eq!(empty_circle_through(&half, 1.5 * dx), 1.5 * dx);
     }
 
     #[test]

@@ -207,5 +207,24 @@ fn bench_terms(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step, bench_threads, bench_terms);
+/// What hole filling costs where there is no hole: the default Taylor–Green step at 10⁴
+/// particles with it (the default) and without it, in the same run. The search for the largest
+/// empty circle through each particle is its whole cost.
+fn bench_hole_filling(c: &mut Criterion) {
+    let mut group = c.benchmark_group("step_hole_filling");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(100 * 100));
+    let pool = rayon::ThreadPoolBuilder::new().build().expect("a thread pool");
+    let on = pool.install(|| developed(100, Method::ConjugateGradient, Preconditioner::Amg));
+    let mut off = on.clone();
+    off.1.shifting.as_mut().expect("the case shifts").fill_holes = None;
+    assert!(on.1.shifting.as_ref().and_then(|s| s.fill_holes).is_some(), "filling is on by default");
+    for (name, case) in [("on", &on), ("off", &off)] {
+        split(&format!("step_hole_filling/{name}"), &pool, case);
+        group.bench_function(name, |b| time_steps(b, &pool, case));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_threads, bench_terms, bench_hole_filling);
 criterion_main!(benches);

@@ -211,42 +211,48 @@ pub struct ShiftingSettings {
     pub tangential_at_interfaces: bool,
     /// Correct the velocity to the shifted position to first order, v += (∇v)·δr.
     pub correct_velocity: bool,
-    /// Shift harder where a particle's neighbourhood is lopsided, as at the edge of a hole, so
-    /// that holes close. Off by default: it also shortens the oscillating drop's period
-    /// (docs/decisions.md).
-    #[serde(default)]
+    /// Shift harder on the edge of a hole, so that holes close; `None` turns it off. On by
+    /// default: it keeps the lenses and drops free of holes larger than Δx and leaves flows
+    /// without holes bit for bit as they were (docs/decisions.md).
+    #[serde(default = "default_hole_filling")]
     pub fill_holes: Option<HoleFilling>,
 }
 
-/// Hole filling: next to a hole the shift's speed scale v_max gets a floor, and the shift keeps
-/// its interface-normal part, both in proportion to how lopsided the particle's neighbourhood is.
+/// Hole filling: on the edge of a hole the shift's speed scale v_max gets a floor, and the shift
+/// keeps its interface-normal part, both in proportion to how large the hole is.
 ///
-/// The measure is the imbalance of Xu's sum, r̄_i² |Σ_j r_ij/|r_ij|³|, which the shift itself
-/// is made of: 0 on a lattice; in the crude lens at 100² a median of 0.2 and a 99th percentile
-/// of 3.5, 1–4 along the interfaces (their particles keep a slightly wider gap across), and 7–13
-/// at the edge of a hole of 1.2–1.5 Δx. Below `onset` nothing changes, so a flow without holes
-/// gives bit for bit what it gives without filling.
+/// The measure is the radius of the largest empty circle through the particle
+/// ([`tripsph_neighbor_search::empty_circle_through`]), in Δx: Δx/√2 on a lattice; in the crude
+/// lens at 100² at most 0.80 in the bulk and 0.85 along the interfaces, and 1.5 on the edge of
+/// the holes that open in front of the lens's tips. Below `onset` nothing changes, so a flow
+/// without holes gives bit for bit what it gives without filling.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HoleFilling {
     /// The floor under the shift's speed scale next to a hole, in Δx/Δt.
     pub speed: f64,
-    /// The imbalance at which filling starts.
+    /// The empty circle's radius, in Δx, at which filling starts.
     pub onset: f64,
-    /// The imbalance at which it acts in full; it ramps linearly from `onset`.
+    /// The radius, in Δx, at which it acts in full; it ramps linearly from `onset`.
     pub full: f64,
 }
 
-/// The floor under the shift's speed scale next to a hole, in Δx/Δt, when filling is asked for.
+/// Hole filling as [`ShiftingSettings`] has it by default.
+fn default_hole_filling() -> Option<HoleFilling> {
+    Some(HoleFilling::default())
+}
+
+/// The floor under the shift's speed scale next to a hole, in Δx/Δt.
 pub const DEFAULT_HOLE_FILLING_SPEED: f64 = 0.25;
 
 impl Default for HoleFilling {
     fn default() -> Self {
-        Self { speed: DEFAULT_HOLE_FILLING_SPEED, onset: 3.0, full: 6.0 }
+        Self { speed: DEFAULT_HOLE_FILLING_SPEED, onset: 0.85, full: 0.95 }
     }
 }
 
 impl HoleFilling {
-    /// How much of the filling applies at the imbalance `x`: 0 up to `onset`, 1 from `full`.
+    /// How much of the filling applies on the edge of a hole of radius `x` Δx: 0 up to `onset`,
+    /// 1 from `full`.
     pub fn weight(&self, x: f64) -> f64 {
         ((x - self.onset) / (self.full - self.onset)).clamp(0.0, 1.0)
     }
@@ -264,7 +270,7 @@ impl Default for ShiftingSettings {
             kind: ShiftingKind::Xu { beta: DEFAULT_XU_BETA },
             tangential_at_interfaces: true,
             correct_velocity: true,
-            fill_holes: None,
+            fill_holes: default_hole_filling(),
         }
     }
 }

@@ -10,11 +10,11 @@
 //!
 //! Both laws scale with the flow's speed, so once a flow slows down they stop mending the
 //! arrangement, and a hole opened earlier stays. Hole filling ([`crate::HoleFilling`]) puts a
-//! floor under that speed at the particles whose neighbourhood is lopsided, as at the edge of
-//! a hole, and only there.
+//! floor under that speed at the particles on the edge of a hole, and only there.
 
 use crate::config::{ShiftingKind, ShiftingSettings};
 use crate::state::PhaseId;
+use tripsph_neighbor_search::empty_circle_through;
 use tripsph_operators::{Discretisation, GradientCorrection, Vec2};
 
 /// Largest shift of one particle in one step, in units of Δx.
@@ -62,11 +62,9 @@ pub fn displacement_into(
     let n_fluid = disc.n_updated;
     let cap = MAX_SHIFT_OVER_DX * dx;
     disc.map_rows_into(out, |i| {
-        // Xu's sum Σ_j r_ij/|r_ij|³ and the mean neighbour distance r̄: r̄²|Σ| is 0 on a lattice
-        // and grows where the neighbourhood is lopsided.
+        // Xu's sum Σ_j r_ij/|r_ij|³ and the mean neighbour distance r̄.
         let (mut sum, mut mean, mut count) = (Vec2::zeros(), 0.0, 0usize);
-        let xu = matches!(settings.kind, ShiftingKind::Xu { .. });
-        if xu || settings.fill_holes.is_some() {
+        if matches!(settings.kind, ShiftingKind::Xu { .. }) {
             for k in disc.row(i) {
                 let r = disc.pairs.r_ij[k];
                 let d = r.norm();
@@ -81,11 +79,12 @@ pub fn displacement_into(
             }
         }
         let r_bar = if count > 0 { mean / count as f64 } else { 0.0 };
-        // How much of the hole filling applies here: 0 in a fluid as even as a shifted one, 1 at
+        // How much of the hole filling applies here: 0 in a fluid as even as a shifted one, 1 on
         // the edge of a hole.
         let (hole, floor) = match &settings.fill_holes {
             Some(fill) => {
-                let w = fill.weight(r_bar * r_bar * sum.norm());
+                let cap = (fill.full * dx).min(0.5 * disc.neighbors.radius());
+                let w = fill.weight(empty_circle_through(&disc.pairs.r_ij[disc.row(i)], cap) / dx);
                 (w, w * fill.speed * dx / dt)
             }
             None => (0.0, 0.0),

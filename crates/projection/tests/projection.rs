@@ -549,12 +549,12 @@ fn largest_hole(sim: &Simulation) -> f64 {
 #[test]
 fn hole_filling_closes_a_hole_on_an_interface_without_mixing_the_phases() {
     // At rest the shift's speed scale is zero, so plain shifting leaves the hole as it is (1.58
-    // Δx); the filling's floor acts only next to the hole, where the neighbourhood's imbalance
-    // passes its onset, and keeps the interface-normal part there so the hole closes across the
-    // interface. A square lattice around four vacancies cannot become a lattice again, only
-    // spread them until no neighbourhood is lopsided beyond the onset: the filled arrangement
-    // settles within 50 steps at 1.18 Δx and stays there to 600 steps. The bound is that spread
-    // arrangement, not the 1 Δx that flows which rearrange their particles reach.
+    // Δx); the filling's floor acts only on the hole's edge, where the empty circle through a
+    // particle passes the onset, and keeps the interface-normal part there so the hole closes
+    // across the interface. A square lattice around four vacancies cannot become a lattice
+    // again while the rest of it stands still: its edge closes in to 1.16 Δx, where the shifts
+    // of the edge's particles balance. The bound is that arrangement, not the 1 Δx that flows
+    // which rearrange their particles reach.
     let (physics, mut numerics, state) = holed_layers();
     let fill = |numerics: &mut Numerics, on: bool| {
         let shifting = numerics.shifting.as_mut().expect("the case shifts");

@@ -479,10 +479,10 @@ pub enum Shifting {
         /// Default false: only the tangential part is kept there.
         #[serde(default)]
         across_interfaces: bool,
-        /// Hole filling: the floor under the shift's speed next to a hole, in Δx/Δt (0.25 is the
-        /// measured choice); where a particle's neighbourhood is lopsided, as at the edge of a
-        /// hole, the shift grows and keeps its interface-normal part. Default 0: off, because it
-        /// also shortens the oscillating drop's period (docs/decisions.md).
+        /// Hole filling: the floor under the shift's speed on the edge of a hole, in Δx/Δt; there
+        /// (where the empty circle through a particle passes 0.85 Δx) the shift grows and keeps
+        /// its interface-normal part, so holes close. Default 0.25; 0 turns it off
+        /// (docs/decisions.md).
         #[serde(default = "default_fill_holes")]
         fill_holes: f64,
     },
@@ -494,7 +494,7 @@ pub enum Shifting {
         /// As for `xu`. Default false.
         #[serde(default)]
         across_interfaces: bool,
-        /// As for `xu`. Default 0: off.
+        /// As for `xu`. Default 0.25.
         #[serde(default = "default_fill_holes")]
         fill_holes: f64,
     },
