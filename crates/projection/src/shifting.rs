@@ -83,8 +83,9 @@ pub fn displacement_into(
         // the edge of a hole.
         let (hole, floor) = match &settings.fill_holes {
             Some(fill) => {
-                let cap = (fill.full * dx).min(0.5 * disc.neighbors.radius());
-                let w = fill.weight(empty_circle_through(&disc.pairs.r_ij[disc.row(i)], cap) / dx);
+                // Radii beyond `full` weigh the same; the pairs reach circles of half their radius.
+                let largest = (fill.full * dx).min(0.5 * disc.neighbors.radius());
+                let w = fill.weight(empty_circle_through(&disc.pairs.r_ij[disc.row(i)], largest) / dx);
                 (w, w * fill.speed * dx / dt)
             }
             None => (0.0, 0.0),
