@@ -180,30 +180,33 @@ const REFINED: usize = 32;
 pub fn empty_circle_through<P: Copy + Into<[f64; 2]>>(offsets: &[P], cap: f64) -> f64 {
     const STACK: usize = 64;
     let reach2 = 4.0 * cap * cap;
-    let near = || {
-        offsets.iter().map(|d| (*d).into()).filter(move |d: &[f64; 2]| {
-            let d2 = d[0] * d[0] + d[1] * d[1];
-            d2 > 0.0 && d2 < reach2
-        })
-    };
-    let inverted = |d: [f64; 2]| {
+    // One pass over the offsets: those that can bound the circle, with their inverses, on the
+    // stack; past 64 of them (more than a compressed fluid has) the rest go to the heap.
+    let mut points = [([0.0; 2], [0.0; 2]); STACK];
+    let mut count = 0;
+    let mut spilled: Vec<([f64; 2], [f64; 2])> = Vec::new();
+    for d in offsets {
+        let d: [f64; 2] = (*d).into();
         let d2 = d[0] * d[0] + d[1] * d[1];
-        ([d[0] / d2, d[1] / d2], d)
-    };
-    let count = near().count();
-    if count <= STACK {
-        let mut points = [([0.0; 2], [0.0; 2]); STACK];
-        for (slot, d) in points.iter_mut().zip(near()) {
-            *slot = inverted(d);
+        if d2 > 0.0 && d2 < reach2 {
+            let entry = ([d[0] / d2, d[1] / d2], d);
+            if count < STACK {
+                points[count] = entry;
+            } else {
+                if spilled.is_empty() {
+                    spilled.extend_from_slice(&points);
+                }
+                spilled.push(entry);
+            }
+            count += 1;
         }
+    }
+    if count <= STACK {
         let mut hull = [0usize; 2 * STACK + 1];
         largest_through(&mut points[..count], &mut hull, cap)
     } else {
-        // More neighbours within two hole radii than a compressed fluid has: rare, so the
-        // buffers may come from the heap.
-        let mut points: Vec<_> = near().map(inverted).collect();
         let mut hull = vec![0usize; 2 * count + 1];
-        largest_through(&mut points, &mut hull, cap)
+        largest_through(&mut spilled, &mut hull, cap)
     }
 }
 
@@ -298,6 +301,20 @@ mod tests {
             }
         }
         let r = empty_circle_through(&offsets, 1.5 * dx) / dx;
+        assert!((r - 0.5f64.sqrt()).abs() < 1e-3, "{r}");
+        // The same lattice read to 8 Δx with a cap of 3 Δx: 112 offsets within reach, more than
+        // the stack holds.
+        let mut wide = Vec::new();
+        for j in -8i32..=8 {
+            for i in -8i32..=8 {
+                if (i, j) != (0, 0) {
+                    wide.push([f64::from(i) * dx, f64::from(j) * dx]);
+                }
+            }
+        }
+        let within = wide.iter().filter(|d| d[0] * d[0] + d[1] * d[1] < 36.0 * dx * dx).count();
+        assert!(within > 64, "{within}");
+        let r = empty_circle_through(&wide, 3.0 * dx) / dx;
         assert!((r - 0.5f64.sqrt()).abs() < 1e-3, "{r}");
         // Take out the 2 × 2 block beside the point: the largest hole, as the grid search finds
         // it on the same points, is a circle through the point of radius |(1.5, 0.5)| Δx.

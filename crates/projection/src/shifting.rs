@@ -61,6 +61,9 @@ pub fn displacement_into(
     let Motion { velocity, v_max, dt, h, dx } = motion;
     let n_fluid = disc.n_updated;
     let cap = MAX_SHIFT_OVER_DX * dx;
+    // The hole search's limit: radii beyond `full` weigh the same, and the pairs reach circles
+    // of half their radius.
+    let largest = settings.fill_holes.map(|fill| (fill.full * dx).min(0.5 * disc.neighbors.radius()));
     disc.map_rows_into(out, |i| {
         // Xu's sum Σ_j r_ij/|r_ij|³ and the mean neighbour distance r̄.
         let (mut sum, mut mean, mut count) = (Vec2::zeros(), 0.0, 0usize);
@@ -81,14 +84,12 @@ pub fn displacement_into(
         let r_bar = if count > 0 { mean / count as f64 } else { 0.0 };
         // How much of the hole filling applies here: 0 in a fluid as even as a shifted one, 1 on
         // the edge of a hole.
-        let (hole, floor) = match &settings.fill_holes {
-            Some(fill) => {
-                // Radii beyond `full` weigh the same; the pairs reach circles of half their radius.
-                let largest = (fill.full * dx).min(0.5 * disc.neighbors.radius());
+        let (hole, floor) = match (&settings.fill_holes, largest) {
+            (Some(fill), Some(largest)) => {
                 let w = fill.weight(empty_circle_through(&disc.pairs.r_ij[disc.row(i)], largest) / dx);
                 (w, w * fill.speed * dx / dt)
             }
-            None => (0.0, 0.0),
+            _ => (0.0, 0.0),
         };
         let v_max = v_max.max(floor);
         let mut shift = match settings.kind {
