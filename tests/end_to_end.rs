@@ -79,6 +79,11 @@ fn a_run_leaves_a_folder_of_valid_results() {
     let k = header.iter().position(|c| *c == "max_void").expect("a max_void column");
     let first: f64 = csv.lines().nth(1).unwrap().split(',').nth(k).unwrap().parse().unwrap();
     assert!((0.5..=0.75).contains(&first), "max_void at t = 0: {first}");
+    // The phases' dilatation is measured from the first step on, and a lens keeps its area.
+    let k = header.iter().position(|c| *c == "max_dilatation").expect("a max_dilatation column");
+    let dil: Vec<f64> = csv.lines().skip(1).map(|l| l.split(',').nth(k).unwrap().parse().unwrap()).collect();
+    assert!(dil[0].is_nan(), "no dilatation before the first step: {}", dil[0]);
+    assert!(dil[1..].iter().all(|d| d.abs() < 0.02), "dilatation {dil:?}");
     for png in ["particles_00000000.png", "energy.png", "lens_diameter.png"] {
         let bytes = std::fs::read(dir.join("png").join(png)).unwrap_or_else(|e| panic!("{png}: {e}"));
         assert_eq!(&bytes[1..4], b"PNG");

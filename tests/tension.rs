@@ -210,29 +210,41 @@ fn an_incremental_weight_outside_the_unit_interval_is_refused() {
     assert!(err.to_string().contains("β = 1.2"), "{err}");
 }
 
-fn worst_volume_drift(alpha: f64) -> f64 {
+/// The 30² lens with density invariance `alpha` to t = 0.5: the worst |1 − V₀/V| of a particle
+/// and the worst phase dilatation at the end, or the error that stopped it.
+fn worst_volume_drift(alpha: f64) -> Result<(f64, f64), String> {
     let case = cases::lens(30, [1.0; 3]);
     let mut numerics = case.numerics.clone();
     numerics.pressure.density_invariance = alpha;
     let mut sim = Simulation::new(case.physics.clone(), numerics, case.state.clone()).unwrap();
     let mut force = SurfaceTension::for_case(&case).expect("well-posed tensions");
     while sim.state().time < 0.5 {
-        sim.step_with(Some(&mut force)).unwrap();
+        sim.step_with(Some(&mut force)).map_err(|e| e.to_string())?;
     }
     let s = sim.state();
-    sim.with_discretisation(|disc| {
-        (0..s.n_fluid).map(|i| (1.0 - s.reference_volume[i] / disc.volumes[i]).abs()).fold(0.0, f64::max)
-    })
-    .unwrap()
+    let worst = sim
+        .with_discretisation(|disc| {
+            (0..s.n_fluid).map(|i| (1.0 - s.reference_volume[i] / disc.volumes[i]).abs()).fold(0.0, f64::max)
+        })
+        .unwrap();
+    Ok((worst, sim.integrals().worst_dilatation().expect("steps were taken").1))
 }
 
 #[test]
 fn density_invariance_keeps_particle_volumes_at_their_reference() {
-    // Without the source the particle volumes drift and voids open around the lens (seen at 50²,
-    // t = 2); with α = 0.05 the worst |1 − V₀/V| must be clearly smaller. This test (30², t = 0.5):
-    // 0.30 → 0.056.
-    let (free, held) = (worst_volume_drift(0.0), worst_volume_drift(0.05));
-    assert!(held < 0.8 * free, "worst volume drift {free:.3e} → {held:.3e}");
+    // Without the source the particle volumes drift until a whole phase has lost its area: the
+    // 30² lens is stopped at t = 0.26, its lens phase squeezed by 5 % (measured with the check off:
+    // the worst |1 − V₀/V| 0.30 at t = 0.5). With α = 0.05 it runs on, every particle volume
+    // within 0.1 of its reference (0.056) and each phase's area within 2 %.
+    let free = worst_volume_drift(0.0);
+    assert!(
+        free.as_ref().is_err_and(|e| e.contains("less area than its particles carry")),
+        "without density invariance: {free:?}"
+    );
+    let (worst, dilatation) = worst_volume_drift(0.05).unwrap();
+    eprintln!("α = 0.05: worst volume drift {worst:.3e}, dilatation {dilatation:+.3e}");
+    assert!(worst < 0.1, "worst volume drift {worst:.3e}");
+    assert!(dilatation.abs() < 0.02, "dilatation {dilatation:+.3e}");
 }
 
 /// Laplace errors at t = 0.1 and 0.3 and the spurious speed at 0.3 of the 32² static drop of

@@ -306,6 +306,7 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
             "{}",
             serde_json::json!({"dir": dir, "steps": summary.steps, "wall_seconds": summary.wall_seconds, "last": last, "comparisons": comparisons,
                 "largest_void": summary.largest_void.map(|h| serde_json::json!({"radius_dx": h.radius_dx, "time": h.time, "centre": h.centre})),
+                "largest_dilatation": summary.largest_dilatation.map(|(d, t)| serde_json::json!({"value": d, "time": t})),
                 "bubble": summary.bubble.map(|b| serde_json::json!({
                     "min_circularity": {"value": b.min_circularity.0, "time": b.min_circularity.1},
                     "max_rise_velocity": {"value": b.max_rise_velocity.0, "time": b.max_rise_velocity.1},
@@ -342,6 +343,17 @@ fn report(summary: &Summary, dir: &Path, flags: OutputFlags) {
             hole.radius_dx,
             hole.time,
             tripsph_io::run::MAX_VOID_WARNING
+        );
+    }
+    if let Some((d, time)) = summary.largest_dilatation
+        && d.abs() > tripsph_io::run::DILATATION_WARNING
+    {
+        println!(
+            "  warning: a phase fills {:.2} % {} area than its particles carry (t = {time:.4}; the limit is {} %): \
+             it has not stayed incompressible, so areas and shapes measured from it are off by as much, see max_dilatation in diagnostics.csv",
+            d.abs() * 100.0,
+            if d > 0.0 { "more" } else { "less" },
+            tripsph_io::run::DILATATION_WARNING * 100.0
         );
     }
     if let Some(b) = &summary.bubble {

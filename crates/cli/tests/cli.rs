@@ -158,6 +158,29 @@ fn run_writes_a_folder_refuses_to_overwrite_and_renders() {
 }
 
 #[test]
+fn a_phase_that_does_not_keep_its_area_is_warned_about_at_the_end() {
+    // The crude lens at 20² (about 30 particles across the lens) squeezes its lens phase by
+    // 3.5 % by t = 1.4; at 50² it stays within 1.4 %, below the warning's 2 %.
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = case("lens-crude.ron");
+    let mut args = vec!["run", scene.to_str().unwrap(), "--out", "lens", "--quiet"];
+    for set in ["resolution=20", "end_time=1.5", "output.vtu=false", "output.png=false"] {
+        args.extend(["--set", set]);
+    }
+    let out = tripsph(&args, tmp.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("less area than its particles carry"), "{stdout}");
+    assert!(stdout.contains("max_dilatation"), "{stdout}");
+    args[3] = "lens-json";
+    args[4] = "--json";
+    let out = tripsph(&args, tmp.path());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let d = v["largest_dilatation"]["value"].as_f64().unwrap();
+    assert!((-0.05..-0.02).contains(&d), "the lens phase's dilatation {d}");
+}
+
+#[test]
 fn threads_beyond_the_cores_are_capped_and_a_batch_job_sees_progress_lines() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = case("static-drop.ron");

@@ -264,6 +264,9 @@ pub struct Summary {
     /// The largest hole over the run's rows (the `max_void` columns); above
     /// [`MAX_VOID_WARNING`] the run has left the fluid with a gap.
     pub largest_void: Option<HoleSeen>,
+    /// The largest |dilatation| over the run's rows (the `max_dilatation` column), signed, and
+    /// the row's time; beyond [`DILATATION_WARNING`] a phase has not kept its area.
+    pub largest_dilatation: Option<(f64, f64)>,
     /// A bubble diagnostic's benchmark quantities over the run's rows.
     pub bubble: Option<BubbleSummary>,
 }
@@ -679,6 +682,14 @@ impl Runner {
             let at = |name: &str| column(name).map_or(f64::NAN, |c| row[c]);
             Some(HoleSeen { radius_dx: row[k], time: row[0], centre: [at("max_void_x"), at("max_void_y")] })
         });
+        let largest_dilatation = column("max_dilatation").and_then(|k| {
+            let row = self
+                .rows
+                .iter()
+                .filter(|r| r[k].is_finite())
+                .max_by(|a, b| a[k].abs().total_cmp(&b[k].abs()))?;
+            Some((row[k], row[0]))
+        });
         let bubble = match (column("bubble_circularity"), column("bubble_rise_velocity"), column("bubble_y"))
         {
             (Some(c), Some(v), Some(y)) => match (extreme(c, -1.0), extreme(v, 1.0)) {
@@ -699,6 +710,7 @@ impl Runner {
             comparisons,
             settled: None,
             largest_void,
+            largest_dilatation,
             bubble,
         }
     }
@@ -1131,6 +1143,10 @@ const MAX_VOID_CAP: f64 = 4.0;
 /// A hole in the fluid larger than this many spacings is warned about at the end of a run.
 pub const MAX_VOID_WARNING: f64 = 1.0;
 
+/// A run whose phases drift in area by more than this (|`max_dilatation`|) is warned about at
+/// its end; the step stops a run beyond [`tripsph_projection::MAX_DILATATION`].
+pub const DILATATION_WARNING: f64 = 0.02;
+
 /// The probes' series of a run in `dir`: created, or (`resumed` with the samples kept) continued
 /// from the checkpoint; a probe added to the scene after the run started begins with the resume.
 fn open_probes(dir: &Path, setup: &SceneSetup, resumed: Option<usize>) -> Result<Vec<CsvWriter>, RunError> {
@@ -1185,7 +1201,7 @@ fn columns(setup: &SceneSetup) -> Vec<String> {
 
 /// The columns every run's `diagnostics.csv` opens with, in the order [`standard_row`] gives
 /// them.
-const STANDARD_COLUMNS: [&str; 11] = [
+const STANDARD_COLUMNS: [&str; 12] = [
     "time",
     "step",
     "dt",
@@ -1197,6 +1213,7 @@ const STANDARD_COLUMNS: [&str; 11] = [
     "max_void",
     "max_void_x",
     "max_void_y",
+    "max_dilatation",
 ];
 
 /// The columns of the phase-area diagnostic, once per phase with the phase's name appended
@@ -1285,7 +1302,8 @@ fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Ve
     row
 }
 
-/// Time, step, Δt, energies, the pressure solve and the largest hole ([`STANDARD_COLUMNS`]).
+/// Time, step, Δt, energies, the pressure solve, the largest hole and the largest phase
+/// dilatation ([`STANDARD_COLUMNS`]).
 fn standard_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> [f64; STANDARD_COLUMNS.len()] {
     let sim = &setup.simulation;
     let s = sim.state();
@@ -1305,6 +1323,8 @@ fn standard_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> [f64;
         hole.radius / dx,
         hole.centre[0],
         hole.centre[1],
+        // The signed dilatation of the phase that has drifted most (NaN before the first step).
+        integrals.worst_dilatation().map_or(f64::NAN, |(_, d)| d),
     ]
 }
 

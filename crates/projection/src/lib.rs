@@ -39,7 +39,7 @@ pub use config::{
     STABLE_CAPILLARY_FACTOR, STABLE_INCREMENTAL_CAPILLARY_FACTOR, ShiftingKind, ShiftingSettings,
     TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,
 };
-pub use diagnostics::Integrals;
+pub use diagnostics::{Integrals, MAX_DILATATION};
 pub use pair_density::PairDensity;
 pub use pressure::{PressureSystem, WallPressure, assemble as assemble_pressure_system, pressure_gradient};
 pub use shifting::{MAX_SHIFT_OVER_DX, Motion as ShiftingMotion, displacement as shifting_displacement};

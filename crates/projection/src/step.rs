@@ -20,7 +20,7 @@ use crate::assembly::CsrStorage;
 use crate::config::{
     DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ReferenceLattice, ShiftingSettings, ViscosityMode,
 };
-use crate::diagnostics::{Integrals, integrals};
+use crate::diagnostics::{Integrals, MAX_DILATATION, dilatation, integrals, worst_dilatation};
 use crate::pair_density::{PairDensity, PairDensitySettings, inverse_pair_density_into};
 use crate::pressure::{self, WallPressure};
 use crate::shifting;
@@ -258,6 +258,9 @@ pub struct Simulation {
     lists: NeighborList,
     pairs: PairTable,
     volumes: Vec<f64>,
+    /// Σ 1/ψ per phase and each phase's dilatation, at the last step's r* (empty before it).
+    phase_volume: Vec<f64>,
+    phase_dilatation: Vec<f64>,
     pressure_solver: LinearSolver,
     viscosity_solver: LinearSolver,
     warnings: Vec<String>,
@@ -502,6 +505,8 @@ impl Simulation {
             lists: NeighborList::default(),
             pairs: PairTable::default(),
             volumes: Vec::new(),
+            phase_volume: Vec::new(),
+            phase_dilatation: Vec::new(),
             warnings,
             lattice_volume_factor,
             first_dt: None,
@@ -638,7 +643,7 @@ impl Simulation {
 
     /// Kinetic energy, momentum, max speed, per-phase areas.
     pub fn integrals(&self) -> Integrals {
-        integrals(&self.state, &self.physics.phases, &self.volumes)
+        integrals(&self.state, &self.physics.phases, &self.phase_volume, &self.phase_dilatation)
     }
 
     fn limits_for(
@@ -794,6 +799,13 @@ impl Simulation {
         for (v, v0) in self.volumes[nf..].iter_mut().zip(&self.state.reference_volume[nf..]) {
             *v = v0 * self.lattice_volume_factor;
         }
+        measure_phase_volumes(
+            &self.state,
+            &self.volumes,
+            self.physics.phases.len(),
+            self.lattice_volume_factor,
+            [&mut self.phase_volume, &mut self.phase_dilatation],
+        );
         let disc = Discretisation::with_boundary(&self.lists, &self.pairs, &self.volumes, nf);
         corr.update(&disc);
         let corr = &*corr;
@@ -1157,6 +1169,16 @@ impl Simulation {
                 max_speed * dt / h
             )));
         }
+        if let Some((p, d)) = worst_dilatation(&self.phase_dilatation)
+            && d.abs() > MAX_DILATATION
+        {
+            return Err(diverged(format!(
+                "phase {p} fills {:.1} % {} area than its particles carry, Σ 1/ψ against Σ V0, beyond the limit of {:.0} %; the projection no longer keeps it incompressible, so its shape and pressure are not to be trusted: a smaller Δt or a higher resolution may hold it",
+                d.abs() * 100.0,
+                if d > 0.0 { "more" } else { "less" },
+                MAX_DILATATION * 100.0
+            )));
+        }
         let d = &self.physics.domain;
         let margin = h;
         for i in 0..nf {
@@ -1171,6 +1193,30 @@ impl Simulation {
             }
         }
         Ok(max_speed)
+    }
+}
+
+/// Σ 1/ψ and the [`dilatation`] of each of `n` phases from a step's `volumes`, into storage
+/// reused from step to step. Summed in index order, so bit-identical for any thread count.
+fn measure_phase_volumes(
+    state: &ParticleState,
+    volumes: &[f64],
+    n: usize,
+    lattice_factor: f64,
+    [volume, dil]: [&mut Vec<f64>; 2],
+) {
+    volume.clear();
+    volume.resize(n, 0.0);
+    dil.clear();
+    dil.resize(n, 0.0);
+    let nf = state.n_fluid;
+    for ((&p, &v), &v0) in state.phase[..nf].iter().zip(&volumes[..nf]).zip(&state.reference_volume[..nf]) {
+        volume[p as usize] += v;
+        dil[p as usize] += v0;
+    }
+    for (d, &v) in dil.iter_mut().zip(volume.iter()) {
+        // A phase without particles has nothing to dilate.
+        *d = if *d > 0.0 { dilatation(v, *d, lattice_factor) } else { 0.0 };
     }
 }
 

@@ -211,6 +211,46 @@ fn colour_crossing_pair_density_leaves_spurious_currents_at_a_density_jump() {
 }
 
 #[test]
+fn a_lattice_has_no_dilatation_and_a_phase_that_fills_more_than_it_carries_is_stopped() {
+    // On the unperturbed lattice, at rest, every phase fills exactly the area its particles
+    // carry.
+    let (physics, mut numerics, mut state) = taylor_green(30, 100.0);
+    numerics.time_step = TimeStepMode::Fixed { dt: 1e-3 };
+    for i in 0..state.n_fluid {
+        state.phase[i] = u8::from((state.position[i] - Vec2::new(0.5, 0.5)).norm() < 0.25);
+        state.velocity[i] = Vec2::zeros();
+    }
+    let mut two = physics.clone();
+    two.phases = vec![physics.phases[0]; 2];
+    let mut sim = Simulation::new(two.clone(), numerics.clone(), state.clone()).unwrap();
+    assert!(sim.integrals().worst_dilatation().is_none(), "nothing is measured before a step");
+    sim.step().unwrap();
+    let (_, d) = sim.integrals().worst_dilatation().unwrap();
+    assert!(d.abs() < 1e-12, "a lattice's dilatation is {d}");
+    // The disc's particles carry 6 % less area than they fill (as if it had been painted on a
+    // coarser lattice than the one it lies on): the first step stops, naming the phase.
+    for i in 0..state.n_fluid {
+        if state.phase[i] == 1 {
+            state.reference_volume[i] *= 1.0 / 1.06;
+        }
+    }
+    let mut sim = Simulation::new(two, numerics.clone(), state).unwrap();
+    let e = sim.step().unwrap_err().to_string();
+    assert!(e.contains("phase 1 fills 6.0 % more area"), "{e}");
+    // Just inside the limit a run goes on.
+    let (physics, _, mut state) = taylor_green(30, 100.0);
+    for i in 0..state.n_fluid {
+        state.reference_volume[i] *= 1.0 / (1.0 + 0.9 * MAX_DILATATION);
+        state.velocity[i] = Vec2::zeros();
+    }
+    let mut sim = Simulation::new(physics, numerics, state).unwrap();
+    sim.step().unwrap();
+    let (p, d) = sim.integrals().worst_dilatation().unwrap();
+    assert_eq!(p, 0);
+    assert!((d - 0.9 * MAX_DILATATION).abs() < 1e-9, "{d}");
+}
+
+#[test]
 fn periodic_box_conserves_momentum_and_phase_volumes() {
     // Two phases (ρ 1 and 3, μ 0.01 and 0.05) in a periodic box with a Taylor–Green start and a
     // uniform drift. With the conservative pressure gradient, explicit viscosity and no shifting

@@ -847,8 +847,16 @@ fn drop_cell(name: &str, n: usize, density: [f64; 2], gamma: f64, set: &[String]
     let speed = t.max("max_speed");
     let capillary_speed = (gamma / (density[0].min(density[1]) * radius)).sqrt();
     let ca = t.window_max("drop_capillary_number", from, end);
+    // The phase that drifted most in Σ 1/ψ against the area its particles carry, signed.
+    let dilatation = t
+        .col("max_dilatation")
+        .into_iter()
+        .filter(|d| d.is_finite())
+        .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+        .unwrap_or(f64::NAN);
     let figures = format!(
-        "Δp {err:+.1} %, area {area:+.2} %, hole {void:.2} Δx, max|v| {:.2} of √(γ/ρR), Ca {ca:.1e}",
+        "Δp {err:+.1} %, area {area:+.2} %, dilatation {:+.2} %, hole {void:.2} Δx, max|v| {:.2} of √(γ/ρR), Ca {ca:.1e}",
+        dilatation * 100.0,
         speed / capillary_speed
     );
     let state_diverged = t.col("max_speed").iter().chain(&t.col("kinetic_energy")).any(|v| !v.is_finite());
@@ -947,9 +955,11 @@ fn extremes_study(r: &mut Report, fast: bool) {
          {EXTREME_AREA_TOLERANCE} %, no hole above 1 Δx. Garbage: a NaN velocity, \
          {GARBAGE_AREA} % of the area gone, holes above {GARBAGE_VOID} Δx, or a speed above the \
          capillary speed √(γ/(ρR)). The figures: the Laplace error, the area's change, the \
-         largest hole, the largest speed over the capillary speed, and the spurious capillary \
+         largest phase dilatation (Σ 1/ψ against the area the particles carry; a run is stopped \
+         beyond {stop} %), the largest hole, the largest speed over the capillary speed, and the spurious capillary \
          number μ max|v|/γ over the last fifth.\n",
-        0.2 * n as f64
+        0.2 * n as f64,
+        stop = tripsph_projection::MAX_DILATATION * 100.0
     ));
     let mut garbage = Vec::new();
     for (title, cells) in &sweeps {
