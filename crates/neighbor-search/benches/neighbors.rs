@@ -5,6 +5,9 @@
 //! to ±0.1·dx, with the radius chosen so each particle has about 30 neighbours
 //! (π r² / dx² ≈ 31, r = 3.15 dx). Both fast methods produce the same information, sorted CSR
 //! rows without self, which is checked once per size before timing.
+//!
+//! `largest_void` times the hole measure a run writes with every diagnostics row, on the same
+//! perturbed lattice (40² and 100² points), on one thread and on two.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -14,7 +17,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use tripsph_neighbor_search::{Domain, NeighborList, NeighborSearch, brute_force};
+use tripsph_neighbor_search::{Domain, NeighborList, NeighborSearch, brute_force, largest_void_at};
 
 /// Lattice spacing.
 const DX: f64 = 1.0;
@@ -130,5 +133,22 @@ fn build_and_query(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, build_and_query);
+/// The largest hole of a perturbed lattice, as a diagnostics row measures it.
+fn largest_void(c: &mut Criterion) {
+    let mut group = c.benchmark_group("largest_void");
+    group.sample_size(20).measurement_time(Duration::from_secs(3));
+    for n in [1600, 10_000] {
+        let (points, domain) = perturbed_lattice(n, 3);
+        group.throughput(Throughput::Elements(n as u64));
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
+            group.bench_with_input(BenchmarkId::new(format!("{n}"), threads), &points, |b, points| {
+                b.iter(|| pool.install(|| black_box(largest_void_at(points, &domain, DX, 4.0 * DX))))
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, build_and_query, largest_void);
 criterion_main!(benches);
