@@ -1275,6 +1275,10 @@ pub(crate) fn column_names(diagnostics: &[DiagnosticPlan], phase_names: &[String
 /// [`column_names`]: each part returns an array as long as its column table.
 fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Vec<f64> {
     let mut row = standard_row(setup, last_dt, pressure).to_vec();
+    if setup.diagnostics.is_empty() {
+        // Nothing to measure on a discretisation: the lists are not built for nothing.
+        return row;
+    }
     let sim = &setup.simulation;
     let measured = sim.with_discretisation(|disc| {
         let ctx = RowContext::new(setup, disc);

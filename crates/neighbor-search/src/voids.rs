@@ -112,21 +112,65 @@ pub fn largest_void_at<P: Copy + Into<[f64; 2]>>(
     let step = spacing / SAMPLES_PER_SPACING;
     let mx = ((max[0] - min[0]) / step).floor() as usize;
     let my = ((max[1] - min[1]) / step).floor() as usize;
-    let mut best: Vec<(f64, [f64; 2])> = Vec::new();
-    for b in 0..=my {
-        for a in 0..=mx {
-            let x = [min[0] + a as f64 * step, min[1] + b as f64 * step];
-            if x[0] > max[0] || x[1] > max[1] {
-                continue;
+    // The samples come in bands of one cell row (SAMPLES_PER_SPACING sample rows), in
+    // parallel, and in each band cell by cell: the points of the 3 × 3 cells around a cell are
+    // gathered once for its samples, and a sample whose nearest point among them is within one
+    // cell has its exact nearest distance (every other point is farther), the rest go through
+    // `nearest2`. Each band keeps its REFINED best by (distance, then row-major index), and the
+    // bands merged keep the samples one pass in row-major order would keep.
+    let per_cell = SAMPLES_PER_SPACING as usize;
+    let bands = my / per_cell + 1;
+    let per_band = crate::par::map_range(bands, |band| {
+        let mut best = Best::default();
+        let mut near: Vec<[f64; 2]> = Vec::with_capacity(32);
+        let rows = band * per_cell..((band + 1) * per_cell).min(my + 1);
+        for column in 0..=mx / per_cell {
+            let cols = column * per_cell..((column + 1) * per_cell).min(mx + 1);
+            // The cell of the block's first sample, and its neighbours' points.
+            let first = [min[0] + cols.start as f64 * step, min[1] + rows.start as f64 * step];
+            let home = cell_of(first);
+            near.clear();
+            if let Some((ci, cj)) = home {
+                for dj in -1..=1 {
+                    for di in -1..=1 {
+                        let (Some(i), Some(j)) =
+                            (wrapped(ci as i64 + di, nx, 0), wrapped(cj as i64 + dj, ny, 1))
+                        else {
+                            continue;
+                        };
+                        let k = j * nx + i;
+                        near.extend_from_slice(&sorted[count[k]..count[k + 1]]);
+                    }
+                }
             }
-            let d = nearest2(x);
-            if best.len() < REFINED || d > best[best.len() - 1].0 {
-                let at = best.partition_point(|(e, _)| *e >= d);
-                best.insert(at, (d, x));
-                best.truncate(REFINED);
+            for b in rows.clone() {
+                for a in cols.clone() {
+                    let x = [min[0] + a as f64 * step, min[1] + b as f64 * step];
+                    if x[0] > max[0] || x[1] > max[1] {
+                        continue;
+                    }
+                    let mut d = cap * cap;
+                    let at_home = home.is_some() && cell_of(x) == home;
+                    if at_home {
+                        for q in &near {
+                            let e = domain.displacement(x, *q);
+                            d = d.min(e[0] * e[0] + e[1] * e[1]);
+                        }
+                    }
+                    if !at_home || d > cell * cell {
+                        d = nearest2(x);
+                    }
+                    best.offer(Candidate { d, index: b * (mx + 1) + a, x });
+                }
             }
         }
+        best.0
+    });
+    let mut best = Best::default();
+    for candidate in per_band.into_iter().flatten() {
+        best.offer(candidate);
     }
+    let best: Vec<(f64, [f64; 2])> = best.0.into_iter().map(|c| (c.d, c.x)).collect();
     let clamp = |x: [f64; 2]| [x[0].clamp(min[0], max[0]), x[1].clamp(min[1], max[1])];
     let mut largest = (-1.0, [0.0; 2]);
     for (mut d, mut x) in best {
@@ -159,6 +203,33 @@ pub fn largest_void_at<P: Copy + Into<[f64; 2]>>(
         }
     }
     Void { radius: largest.0.max(0.0).sqrt(), centre: largest.1 }
+}
+
+/// A coarse sample: its squared distance to the nearest point, its row-major index and where.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    d: f64,
+    index: usize,
+    x: [f64; 2],
+}
+
+/// The [`REFINED`] best samples offered, best first: farther from the nearest point first, the
+/// smaller index first among equals.
+#[derive(Debug, Default)]
+struct Best(Vec<Candidate>);
+
+impl Best {
+    fn offer(&mut self, c: Candidate) {
+        if self.0.len() == REFINED && c.d < self.0[REFINED - 1].d {
+            return;
+        }
+        let ahead = |e: &Candidate| e.d > c.d || (e.d == c.d && e.index < c.index);
+        let at = self.0.partition_point(ahead);
+        if at < REFINED {
+            self.0.insert(at, c);
+            self.0.truncate(REFINED);
+        }
+    }
 }
 
 /// How many of the best coarse samples are refined.
@@ -428,5 +499,67 @@ mod tests {
         assert!(r <= 0.5f64.sqrt() + 1e-9, "{r}");
         let r = largest_void(&[[0.05, 0.05]], &domain, dx, 3.0 * dx) / dx;
         assert!((r - 3.0).abs() < 1e-12, "capped: {r}");
+    }
+
+    #[test]
+    fn the_largest_void_is_the_largest_nearest_distance_of_a_dense_brute_force_search() {
+        // Perturbed lattices with a few particles removed, in a periodic box and in a walled
+        // one: no point of a grid eight times finer than the lattice is farther from its nearest
+        // particle than the radius found, and the best of them is within the grid's resolution.
+        let dx = 0.1;
+        let mut seed = 7u64;
+        let mut uniform = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for periodic in [true, false] {
+            let mut domain = Domain::new([0.0, 0.0], [1.2, 0.9]);
+            if periodic {
+                domain = domain.with_periodic([true, true]);
+            }
+            let mut points = Vec::new();
+            for j in 0..9 {
+                for i in 0..12 {
+                    if (i, j) == (3, 4) || (i, j) == (4, 4) || (i, j) == (9, 1) {
+                        continue;
+                    }
+                    let jitter = [0.3 * (uniform() - 0.5) * dx, 0.3 * (uniform() - 0.5) * dx];
+                    points.push([(i as f64 + 0.5) * dx + jitter[0], (j as f64 + 0.5) * dx + jitter[1]]);
+                }
+            }
+            if !periodic {
+                for k in -1..=12 {
+                    let c = (f64::from(k) + 0.5) * dx;
+                    points.extend([[c, -0.05], [c, 0.95]]);
+                }
+                for k in -1..=9 {
+                    let c = (f64::from(k) + 0.5) * dx;
+                    points.extend([[-0.05, c], [1.25, c]]);
+                }
+            }
+            let found = largest_void_at(&points, &domain, dx, 4.0 * dx);
+            let fine = dx / 8.0;
+            let mut brute: f64 = 0.0;
+            for b in 0..=(0.9 / fine).round() as usize {
+                for a in 0..=(1.2 / fine).round() as usize {
+                    let x = [a as f64 * fine, b as f64 * fine];
+                    let d = points
+                        .iter()
+                        .map(|q| {
+                            let e = domain.displacement(x, *q);
+                            e[0].hypot(e[1])
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    brute = brute.max(d);
+                }
+            }
+            assert!(found.radius >= brute - 1e-9, "periodic {periodic}: {} < {brute}", found.radius);
+            assert!(found.radius <= brute + fine, "periodic {periodic}: {} ≫ {brute}", found.radius);
+            assert!(
+                found.radius > 0.9 * dx,
+                "the removed pair is a hole (a lattice has 0.71): {}",
+                found.radius
+            );
+        }
     }
 }

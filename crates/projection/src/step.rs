@@ -33,7 +33,7 @@ use std::time::{Duration, Instant};
 use tripsph_neighbor_search::{NeighborList, NeighborSearch, SearchError};
 use tripsph_operators::{
     Discretisation, GradientCorrection, Mat2, PairTable, PressureLaplacianForm, Vec2,
-    corrected_vector_gradient_into, number_density, volumes_into,
+    corrected_vector_gradient_into, volumes_into,
 };
 use tripsph_sparse::{LinearSolver, Method, SolveError, SolveInfo, SolverParams};
 use tripsph_sph_kernels::{Kernel, KernelError};
@@ -279,6 +279,19 @@ pub struct Simulation {
     viscous_preconditioner_dt: f64,
     /// Every other buffer a step writes.
     workspace: StepWorkspace,
+    /// The lists, pairs and volumes that [`Simulation::with_discretisation`] and
+    /// [`Simulation::with_force_context`] build at the current positions, kept so that a run's
+    /// diagnostics rows reuse their storage (fresh ones cost page faults every row).
+    fresh: std::sync::Mutex<FreshPairs>,
+}
+
+/// Storage for a discretisation built apart from the step's own.
+#[derive(Debug, Default)]
+struct FreshPairs {
+    search: Option<NeighborSearch>,
+    lists: NeighborList,
+    pairs: PairTable,
+    volumes: Vec<f64>,
 }
 
 /// The buffers of one step, kept by the [`Simulation`] so that a step reuses the storage of the
@@ -513,6 +526,7 @@ impl Simulation {
             refresh_preconditioners: true,
             viscous_preconditioner_dt: f64::NAN,
             workspace,
+            fresh: Default::default(),
         })
     }
 
@@ -525,11 +539,21 @@ impl Simulation {
     /// tensors, densities and pair densities), built at the current positions: for the force
     /// fields of the outputs written before the first step. The step's buffers are untouched.
     pub fn with_force_context<T>(&self, f: impl FnOnce(&ForceContext<'_>) -> T) -> Result<T, SearchError> {
-        let (lists, pairs, volumes) = self.fresh_pairs()?;
-        let disc = Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid);
+        self.with_fresh_pairs(|lists, pairs, volumes| self.force_context_with(lists, pairs, volumes, f))
+    }
+
+    /// [`Simulation::with_force_context`] on the given lists, pairs and volumes.
+    fn force_context_with<T>(
+        &self,
+        lists: &NeighborList,
+        pairs: &PairTable,
+        volumes: &[f64],
+        f: impl FnOnce(&ForceContext<'_>) -> T,
+    ) -> T {
+        let disc = Discretisation::with_boundary(lists, pairs, volumes, self.state.n_fluid);
         let corr = GradientCorrection::new(&disc);
         let mut walls = WallStencils::default();
-        walls.update(&self.state, &lists, &pairs);
+        walls.update(&self.state, lists, pairs);
         let phases = &self.physics.phases;
         let mut density = Vec::new();
         particle_values_into(&self.state, &walls, |p| phases[p as usize].density, Some(1.0), &mut density);
@@ -558,7 +582,7 @@ impl Simulation {
             density: &density,
             inv_pair_density: (!self.plan.uniform_density).then_some(&inv_pair[..]),
         };
-        Ok(f(&ctx))
+        f(&ctx)
     }
 
     /// The current state.
@@ -568,20 +592,35 @@ impl Simulation {
 
     /// Calls `f` with a discretisation (lists, kernel pairs, volumes 1/ψ) built at the current
     /// positions, fluid rows updated and walls as boundary: what diagnostics such as interface
-    /// fits need between steps. Builds its own lists; the step's buffers are untouched.
+    /// fits need between steps. Builds its own lists in storage of its own; the step's buffers are
+    /// untouched.
     pub fn with_discretisation<T>(&self, f: impl FnOnce(&Discretisation<'_>) -> T) -> Result<T, SearchError> {
-        let (lists, pairs, volumes) = self.fresh_pairs()?;
-        Ok(f(&Discretisation::with_boundary(&lists, &pairs, &volumes, self.state.n_fluid)))
+        self.with_fresh_pairs(|lists, pairs, volumes| {
+            f(&Discretisation::with_boundary(lists, pairs, volumes, self.state.n_fluid))
+        })
     }
 
-    /// Lists, kernel pairs and volumes 1/ψ built afresh at the current positions, apart from
-    /// the step's own.
-    fn fresh_pairs(&self) -> Result<(NeighborList, PairTable, Vec<f64>), SearchError> {
-        let mut search = NeighborSearch::new(self.physics.domain, self.kernel.support_radius())?;
-        let lists = search.build(&self.state.position)?;
-        let pairs = PairTable::new(&self.state.position, &self.physics.domain, &lists, &self.kernel);
-        let volumes = tripsph_operators::volumes(&number_density(&lists, &pairs));
-        Ok((lists, pairs, volumes))
+    /// Calls `f` with lists, kernel pairs and volumes 1/ψ built at the current positions, apart
+    /// from the step's own, in storage kept from call to call (fresh storage when a caller is
+    /// already inside one, so a nested call cannot deadlock). Either way the same values.
+    fn with_fresh_pairs<T>(
+        &self,
+        f: impl FnOnce(&NeighborList, &PairTable, &[f64]) -> T,
+    ) -> Result<T, SearchError> {
+        let mut own = FreshPairs::default();
+        let mut kept = self.fresh.try_lock();
+        let fresh: &mut FreshPairs = match kept.as_deref_mut() {
+            Ok(kept) => kept,
+            Err(_) => &mut own,
+        };
+        if fresh.search.is_none() {
+            fresh.search = Some(NeighborSearch::new(self.physics.domain, self.kernel.support_radius())?);
+        }
+        let search = fresh.search.as_mut().expect("set above");
+        search.build_into(&self.state.position, &mut fresh.lists)?;
+        fresh.pairs.update(&self.state.position, &self.physics.domain, &fresh.lists, &self.kernel);
+        volumes_into(&fresh.lists, &fresh.pairs, &mut fresh.volumes);
+        Ok(f(&fresh.lists, &fresh.pairs, &fresh.volumes))
     }
 
     /// The current state, for initial conditions and tests. The next step rebuilds the
