@@ -333,6 +333,14 @@ fn largest_through(points: &mut [([f64; 2], [f64; 2])], hull: &mut [usize], cap:
 mod tests {
     use super::*;
 
+    /// Numbers uniform in [0, 1) from a fixed linear congruential sequence.
+    fn uniform_sequence(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     fn lattice(n: usize, dx: f64) -> Vec<[f64; 2]> {
         (0..n * n).map(|k| [((k % n) as f64 + 0.5) * dx, ((k / n) as f64 + 0.5) * dx]).collect()
     }
@@ -412,11 +420,8 @@ mod tests {
     fn a_mirrored_neighbourhood_gets_the_same_empty_circle_bit_for_bit() {
         // A disordered neighbourhood, with a vacancy, from a fixed linear congruential sequence.
         let dx = 0.1;
-        let mut seed = 12345u64;
-        let mut jitter = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.3 * dx
-        };
+        let mut uniform = uniform_sequence(12345);
+        let mut jitter = || (uniform() - 0.5) * 0.3 * dx;
         let mut offsets = Vec::new();
         for j in -2i32..=2 {
             for i in -2i32..=2 {
@@ -507,11 +512,7 @@ mod tests {
         // one: no point of a grid eight times finer than the lattice is farther from its nearest
         // particle than the radius found, and the best of them is within the grid's resolution.
         let dx = 0.1;
-        let mut seed = 7u64;
-        let mut uniform = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = uniform_sequence(7);
         for periodic in [true, false] {
             let mut domain = Domain::new([0.0, 0.0], [1.2, 0.9]);
             if periodic {
