@@ -218,23 +218,7 @@ fn is_real_folder(path: &Path) -> bool {
     std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_dir())
 }
 
-/// Opens `path` for writing with `options`, refusing a symbolic link at that name (on Unix the
-/// open itself refuses, so nothing can swap a link in between a check and the open).
-pub(crate) fn open_for_writing(options: &mut OpenOptions, path: &Path) -> Result<File> {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::OpenOptionsExt;
-        options.custom_flags(libc::O_NOFOLLOW);
-    }
-    #[cfg(not(unix))]
-    if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
-        return Err(Error::Link { path: path.to_path_buf() });
-    }
-    options.open(path).map_err(|e| {
-        let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
-        if is_link { Error::Link { path: path.to_path_buf() } } else { Error::io(path, e) }
-    })
-}
+pub(crate) use tripsph_formats::atomic::open_for_writing;
 
 /// Creates `dir` (and its parents) unless it exists; a link at that name is refused, so a planted
 /// link cannot send the run's pictures into another folder.

@@ -6,9 +6,9 @@
 //! into solver inputs and solver state into files, atomically, and joins the tension model to the
 //! projection step's interface-force hook ([`SurfaceTension`]), the one place that knows both.
 //!
-//! It holds atomic file replacement ([`write_atomic`]), format-neutral [`Snapshot`]s, VTU files
-//! and PVD collections ([`VtuSeries`]), CSV time series ([`CsvWriter`]), PNG pictures, state
-//! files, scenes ([`Scene`]) and the run folder with its checkpoints and lock ([`run`]).
+//! It holds state files, scenes ([`Scene`]) and the run folder with its checkpoints and lock
+//! ([`run`]); the file formats themselves (atomic replacement, [`Snapshot`]s, VTU/PVD, CSV, PNG)
+//! are `tripsph-formats`, re-exported here, with [`SnapshotOfState`] to picture a particle state.
 //!
 //! A run's outputs, in short:
 //!
@@ -32,23 +32,23 @@
 // start, so its size costs nothing that matters.
 #![allow(clippy::result_large_err)]
 
-pub mod atomic;
-pub mod csv;
-mod error;
 mod folder;
-pub mod picture;
 pub mod run;
 pub mod scene;
-pub mod snapshot;
 pub mod state_file;
+mod state_snapshot;
 mod tension;
-pub mod vtk;
 
-pub use atomic::{write_atomic, write_atomic_with};
-pub use csv::CsvWriter;
-pub use error::{Error, Result};
+// The file formats live in `tripsph-formats`; they are re-exported under their old paths.
+pub use tripsph_formats::{
+    CsvWriter, Encoding, Error, Field, FieldValues, Pvd, PvdEntry, Result, Snapshot, VtuSeries, atomic, csv,
+    picture, snapshot, vtk, write_atomic, write_atomic_with, write_vtu, write_vtu_to,
+};
+/// The error type of every file this crate reads or writes (of `tripsph-formats`).
+pub(crate) mod error {
+    pub use tripsph_formats::{Error, Result};
+}
 pub use scene::{Scene, SceneError, SceneSetup};
-pub use snapshot::{Field, FieldValues, Snapshot};
 pub use state_file::StateFile;
+pub use state_snapshot::SnapshotOfState;
 pub use tension::SurfaceTension;
-pub use vtk::{Encoding, Pvd, PvdEntry, VtuSeries, write_vtu, write_vtu_to};

@@ -15,7 +15,7 @@ use crate::error::Error;
 use crate::folder::{self, LockError};
 use crate::picture::{self, Colouring};
 use crate::scene::{DiagnosticPlan, Scene, SceneError, SceneSetup, Source, Until};
-use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, StateFile, VtuSeries};
+use crate::{CsvWriter, Encoding, Field, PvdEntry, Snapshot, SnapshotOfState, StateFile, VtuSeries};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;

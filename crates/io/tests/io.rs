@@ -6,8 +6,8 @@ use std::fs;
 use std::path::Path;
 
 use tripsph_io::{
-    CsvWriter, Encoding, Error, Field, FieldValues, Snapshot, VtuSeries, write_atomic, write_atomic_with,
-    write_vtu,
+    CsvWriter, Encoding, Error, Field, FieldValues, Snapshot, SnapshotOfState, VtuSeries, write_atomic,
+    write_atomic_with, write_vtu,
 };
 use tripsph_operators::Vec2;
 use tripsph_projection::ParticleState;

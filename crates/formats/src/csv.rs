@@ -44,7 +44,7 @@ impl CsvWriter {
             }
         }
         // A link at the file's name is refused, not followed: it would overwrite its target.
-        let mut file = crate::folder::open_for_writing(
+        let mut file = crate::atomic::open_for_writing(
             std::fs::OpenOptions::new().write(true).create(true).truncate(true),
             &path,
         )?;
@@ -142,7 +142,7 @@ impl CsvWriter {
         // atomic write.
         let text = self.pending.as_deref().unwrap_or_default().to_owned() + &self.line;
         crate::write_atomic(&self.path, text.as_bytes())?;
-        let file = crate::folder::open_for_writing(std::fs::OpenOptions::new().append(true), &self.path)?;
+        let file = crate::atomic::open_for_writing(std::fs::OpenOptions::new().append(true), &self.path)?;
         self.file = Some(file);
         self.pending = None;
         Ok(())

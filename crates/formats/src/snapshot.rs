@@ -4,8 +4,6 @@
 //! derived fields (colour, curvature, tension force) without the writers learning about physics,
 //! and so that the length checks happen once, here, instead of in every format.
 
-use tripsph_projection::ParticleState;
-
 use crate::error::{Error, Result};
 
 /// Values of one point field, one entry per point.
@@ -115,43 +113,6 @@ impl Snapshot {
         Ok(self)
     }
 
-    /// The particles of `state`, with fields `velocity`, `pressure`, `phase` (walls −1) and
-    /// `kind` (0 fluid, 1 wall).
-    pub fn from_state(state: &ParticleState) -> Result<Self> {
-        let n = state.position.len();
-        if state.n_fluid > n {
-            return Err(Error::InconsistentState {
-                what: format!("n_fluid = {} exceeds the {n} particles", state.n_fluid),
-            });
-        }
-        if state.phase.len() != state.n_fluid {
-            return Err(Error::InconsistentState {
-                what: format!("{} phases for {} fluid particles", state.phase.len(), state.n_fluid),
-            });
-        }
-        let n_wall = n - state.n_fluid;
-        let phase = state
-            .phase
-            .iter()
-            .map(|&p| i32::from(p))
-            .chain(std::iter::repeat_n(WALL_PHASE, n_wall))
-            .collect();
-        let kind = std::iter::repeat_n(KIND_FLUID, state.n_fluid)
-            .chain(std::iter::repeat_n(KIND_WALL, n_wall))
-            .collect();
-        Self::new(
-            state.time,
-            state.step,
-            state.position.iter().map(|r| [r.x, r.y]).collect(),
-            vec![
-                Field::vector("velocity", state.velocity.iter().map(|v| [v.x, v.y]).collect()),
-                Field::scalar("pressure", state.pressure.clone()),
-                Field::integer("phase", phase),
-                Field::integer("kind", kind),
-            ],
-        )
-    }
-
     /// Number of points.
     pub fn len(&self) -> usize {
         self.positions.len()
@@ -192,11 +153,5 @@ mod tests {
     fn a_repeated_name_is_rejected() {
         let s = Snapshot::new(0.0, 0, vec![[0.0; 2]], vec![Field::scalar("p", vec![1.0])]).unwrap();
         assert!(matches!(s.with(Field::integer("p", vec![1])), Err(Error::FieldName { .. })));
-    }
-
-    #[test]
-    fn an_inconsistent_state_is_an_error_not_a_panic() {
-        let state = ParticleState { n_fluid: 2, ..ParticleState::default() };
-        assert!(matches!(Snapshot::from_state(&state), Err(Error::InconsistentState { .. })));
     }
 }

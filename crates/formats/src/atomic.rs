@@ -89,6 +89,24 @@ impl Drop for TempFile {
     }
 }
 
+/// Opens `path` for writing with `options`, refusing a symbolic link at that name (on Unix the
+/// open itself refuses, so nothing can swap a link in between a check and the open).
+pub fn open_for_writing(options: &mut OpenOptions, path: &Path) -> Result<File> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW);
+    }
+    #[cfg(not(unix))]
+    if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(Error::Link { path: path.to_path_buf() });
+    }
+    options.open(path).map_err(|e| {
+        let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+        if is_link { Error::Link { path: path.to_path_buf() } } else { Error::io(path, e) }
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

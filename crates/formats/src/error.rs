@@ -113,7 +113,7 @@ pub enum Error {
 
 impl Error {
     /// Wraps an I/O error with the file it concerns.
-    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io { path: path.into(), source }
     }
 }
