@@ -8,7 +8,8 @@
 //! the preconditioner or factors, as every time step must, with the solver kept between
 //! solves; so `direct` redoes only the numeric LU, while `direct_new_pattern` uses a fresh
 //! solver (ordering, symbolic and numeric LU: a step whose neighbour lists changed). Sampling
-//! is flat with few samples to keep the whole run to a couple of minutes on two cores.
+//! is flat with few samples to keep the whole run to a couple of minutes on two cores. The
+//! `pair` group times two right-hand sides on one matrix, solved in lockstep or in turn.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -106,5 +107,41 @@ fn bench_poisson(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_poisson);
+/// Two right-hand sides on one matrix (the two velocity components of an implicit viscous
+/// step), CG + AMG from x = 0: `solve_pair`, which shares each pass over the matrix and each
+/// multigrid cycle between them, against `solve` then `resolve` (the same preconditioner, built
+/// once, in both).
+fn bench_pair(c: &mut Criterion) {
+    let nx = 400;
+    let a = poisson_2d(nx);
+    let n = a.rows();
+    let b0: Vec<f64> = (0..n).map(|i| 1.0 + ((i * 7919) % 101) as f64 / 101.0).collect();
+    let b1: Vec<f64> = (0..n).map(|i| 1.0 - ((i * 104_729) % 97) as f64 / 97.0).collect();
+    let p = params(Method::ConjugateGradient, Preconditioner::Amg);
+    let mut group = c.benchmark_group(format!("pair_{nx}x{nx}"));
+    group.sampling_mode(SamplingMode::Flat);
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(200));
+    group.measurement_time(Duration::from_secs(8));
+    let (mut x0, mut x1) = (vec![0.0; n], vec![0.0; n]);
+    let mut solver = LinearSolver::new(p);
+    group.bench_function(BenchmarkId::from_parameter("one_after_the_other"), |bench| {
+        bench.iter(|| {
+            x0.fill(0.0);
+            x1.fill(0.0);
+            let first = solver.solve(black_box(&a), black_box(&b0), &mut x0).is_ok();
+            black_box(first && solver.resolve(black_box(&a), black_box(&b1), &mut x1).is_ok())
+        })
+    });
+    group.bench_function(BenchmarkId::from_parameter("solve_pair"), |bench| {
+        bench.iter(|| {
+            x0.fill(0.0);
+            x1.fill(0.0);
+            black_box(solver.solve_pair(black_box(&a), [&b0, &b1], [&mut x0, &mut x1]).is_ok())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_poisson, bench_pair);
 criterion_main!(benches);

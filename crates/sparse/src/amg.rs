@@ -31,7 +31,7 @@ use std::sync::{Mutex, PoisonError};
 
 use rayon::prelude::*;
 
-use super::parallel::{CHUNK, Column, CsrView, residual_view};
+use super::parallel::{CHUNK, Column, CsrView, residuals_interleaved};
 use super::precond::{SetupError, jacobi_setup, jacobi_setup_unsorted};
 use super::reserve_headroom;
 
@@ -121,18 +121,35 @@ struct Transfer {
     members: Vec<usize>,
 }
 
-/// Scratch vectors of one level.
-#[derive(Debug, Default)]
-struct Work {
+/// Scratch vectors of one level for a cycle on K right-hand sides at once, interleaved (entry
+/// i holds the K values of unknown i).
+#[derive(Debug)]
+struct Work<const K: usize> {
     /// Right-hand side handed down from the finer level.
-    b: Vec<f64>,
+    b: Vec<[f64; K]>,
     /// Solution of this level's coarse problem.
-    x: Vec<f64>,
+    x: Vec<[f64; K]>,
     /// Residual inside the cycle of this level.
-    r: Vec<f64>,
+    r: Vec<[f64; K]>,
     /// Residual and correction of the second coarse iteration.
-    r2: Vec<f64>,
-    d: Vec<f64>,
+    r2: Vec<[f64; K]>,
+    d: Vec<[f64; K]>,
+}
+
+impl<const K: usize> Default for Work<K> {
+    fn default() -> Self {
+        Self { b: Vec::new(), x: Vec::new(), r: Vec::new(), r2: Vec::new(), d: Vec::new() }
+    }
+}
+
+impl<const K: usize> Work<K> {
+    /// Sizes every vector for a level of `n` unknowns, reusing the storage.
+    fn size_for(&mut self, n: usize) {
+        for v in [&mut self.b, &mut self.x, &mut self.r, &mut self.r2, &mut self.d] {
+            reserve_headroom(v, n);
+            v.resize(n, [0.0; K]);
+        }
+    }
 }
 
 /// Scratch of the pairwise matching, kept between setups.
@@ -170,7 +187,12 @@ pub(crate) struct Amg {
     /// `transfer[k]` maps level k to level k + 1 (level 0 is the caller's matrix), k < `depth`.
     transfer: Vec<Transfer>,
     /// `work[k]` belongs to level k, k ≤ `depth`.
-    work: Vec<Work>,
+    work: Vec<Work<1>>,
+    /// The same for a cycle on two right-hand sides at once ([`Amg::apply_pair`]).
+    work_pair: Vec<Work<2>>,
+    /// The two right-hand sides and results of [`Amg::apply_pair`], interleaved.
+    pair_rhs: Vec<[f64; 2]>,
+    pair_result: Vec<[f64; 2]>,
     /// The pair matrix P₁ᵀ A P₁ halfway through coarsening a level; scratch of the setup.
     pair_matrix: Csr,
     /// The matching of the pair matrix's unknowns into aggregates (no smoother); scratch too.
@@ -257,15 +279,17 @@ impl Amg {
         if self.compact.len() < levels {
             self.compact.resize_with(levels, CompactCsr::default);
             self.work.resize_with(levels, Work::default);
+            self.work_pair.resize_with(levels, Work::default);
         }
         for k in 0..levels {
             let matrix = if k == 0 { a } else { self.coarse[k - 1].view() };
             self.compact[k].copy_from(matrix)?;
-            let work = &mut self.work[k];
-            for v in [&mut work.b, &mut work.x, &mut work.r, &mut work.r2, &mut work.d] {
-                reserve_headroom(v, matrix.n_rows);
-                v.resize(matrix.n_rows, 0.0);
-            }
+            self.work[k].size_for(matrix.n_rows);
+            self.work_pair[k].size_for(matrix.n_rows);
+        }
+        for v in [&mut self.pair_rhs, &mut self.pair_result] {
+            reserve_headroom(v, a.n_rows);
+            v.resize(a.n_rows, [0.0; 2]);
         }
         Ok(())
     }
@@ -281,9 +305,37 @@ impl Amg {
             &self.transfer[..self.depth],
             &mut self.work[..levels],
             coarsest,
-            r,
-            z,
+            r.as_chunks().0,
+            z.as_chunks_mut().0,
         );
+    }
+
+    /// (z₀, z₁) = (B r₀, B r₁): [`apply`](Self::apply) on two right-hand sides in one cycle,
+    /// which reads each level's matrix once for both (the cycle is bound by that traffic).
+    /// Equal bit for bit to two calls of `apply`.
+    pub(crate) fn apply_pair(&mut self, a: CsrView<'_>, r: [&[f64]; 2], z: [&mut [f64]; 2]) {
+        debug_assert_eq!(a.n_rows, self.compact.first().map_or(0, |c| c.n));
+        let levels = self.levels();
+        let coarsest = Coarsest { lu: &self.lu, smoother: &self.coarsest_smoother };
+        let (rhs, result) = (&mut self.pair_rhs, &mut self.pair_result);
+        rhs.par_iter_mut()
+            .zip(r[0].par_iter().zip(r[1].par_iter()))
+            .with_min_len(CHUNK)
+            .for_each(|(pair, (r0, r1))| *pair = [*r0, *r1]);
+        cycle(
+            &self.compact[..levels],
+            &self.transfer[..self.depth],
+            &mut self.work_pair[..levels],
+            coarsest,
+            rhs,
+            result,
+        );
+        let [z0, z1] = z;
+        z0.par_iter_mut()
+            .zip(z1.par_iter_mut())
+            .zip(result.par_iter())
+            .with_min_len(CHUNK)
+            .for_each(|((z0, z1), pair)| [*z0, *z1] = *pair);
     }
 }
 
@@ -541,14 +593,15 @@ struct Coarsest<'a> {
     smoother: &'a [f64],
 }
 
-/// x = B_k b for level k (`levels[0]`), recursing to the coarser levels.
-fn cycle(
+/// x = B_k b for level k (`levels[0]`), recursing to the coarser levels, for K interleaved
+/// right-hand sides; each one follows exactly the arithmetic of a cycle on it alone.
+fn cycle<const K: usize>(
     levels: &[CompactCsr],
     transfer: &[Transfer],
-    work: &mut [Work],
+    work: &mut [Work<K>],
     coarsest: Coarsest<'_>,
-    b: &[f64],
-    x: &mut [f64],
+    b: &[[f64; K]],
+    x: &mut [[f64; K]],
 ) {
     let a = levels[0].view();
     let Some((this, coarser)) = transfer.split_first() else {
@@ -564,9 +617,9 @@ fn cycle(
     let w = &this.weighted_inverse_diagonal;
     // Pre-smoothing from zero: x = ω D⁻¹ b.
     x.par_iter_mut().zip(b.par_iter()).zip(w.par_iter()).with_min_len(CHUNK).for_each(|((xi, bi), wi)| {
-        *xi = wi * bi;
+        *xi = bi.map(|bi| wi * bi);
     });
-    residual_view(a, b, x, &mut here.r);
+    residuals_interleaved(a, b, x, &mut here.r);
     let next = &mut below[0];
     let mut bc = std::mem::take(&mut next.b);
     let mut xc = std::mem::take(&mut next.x);
@@ -577,9 +630,13 @@ fn cycle(
         let next = &mut below[0];
         let mut r2 = std::mem::take(&mut next.r2);
         let mut d = std::mem::take(&mut next.d);
-        residual_view(levels[1].view(), &bc, &xc, &mut r2);
+        residuals_interleaved(levels[1].view(), &bc, &xc, &mut r2);
         cycle(&levels[1..], coarser, below, coarsest, &r2, &mut d);
-        xc.par_iter_mut().zip(d.par_iter()).with_min_len(CHUNK).for_each(|(xi, di)| *xi += di);
+        xc.par_iter_mut().zip(d.par_iter()).with_min_len(CHUNK).for_each(|(xi, di)| {
+            for (xi, di) in xi.iter_mut().zip(di) {
+                *xi += di;
+            }
+        });
         let next = &mut below[0];
         next.r2 = r2;
         next.d = d;
@@ -587,43 +644,49 @@ fn cycle(
     // Prolongation: x += P x_c.
     x.par_iter_mut().zip(this.aggregate.par_iter()).with_min_len(CHUNK).for_each(|(xi, &agg)| {
         if agg != NONE {
-            *xi += xc[agg];
+            for (xi, xc) in xi.iter_mut().zip(&xc[agg]) {
+                *xi += xc;
+            }
         }
     });
     let next = &mut below[0];
     next.b = bc;
     next.x = xc;
     // Post-smoothing: x += ω D⁻¹ (b − A x).
-    residual_view(a, b, x, &mut here.r);
+    residuals_interleaved(a, b, x, &mut here.r);
     x.par_iter_mut().zip(here.r.par_iter()).zip(w.par_iter()).with_min_len(CHUNK).for_each(
         |((xi, ri), wi)| {
-            *xi += wi * ri;
+            for (xi, ri) in xi.iter_mut().zip(ri) {
+                *xi += wi * ri;
+            }
         },
     );
 }
 
 /// b_c = Pᵀ r: the sum of r over each aggregate's members.
-fn restrict(transfer: &Transfer, r: &[f64], bc: &mut [f64]) {
+fn restrict<const K: usize>(transfer: &Transfer, r: &[[f64; K]], bc: &mut [[f64; K]]) {
     bc.par_iter_mut().enumerate().with_min_len(CHUNK / 4).for_each(|(k, bk)| {
-        *bk =
-            transfer.members[transfer.member_ptr[k]..transfer.member_ptr[k + 1]].iter().map(|&i| r[i]).sum();
+        let members = &transfer.members[transfer.member_ptr[k]..transfer.member_ptr[k + 1]];
+        *bk = std::array::from_fn(|c| members.iter().map(|&i| r[i][c]).sum());
     });
 }
 
 /// `sweeps` damped-Jacobi sweeps on A x = b from x = 0.
-fn smooth_from_zero(
+fn smooth_from_zero<const K: usize>(
     w: &[f64],
     a: CsrView<'_, u32, f32>,
-    b: &[f64],
-    x: &mut [f64],
-    r: &mut [f64],
+    b: &[[f64; K]],
+    x: &mut [[f64; K]],
+    r: &mut [[f64; K]],
     sweeps: usize,
 ) {
-    x.fill(0.0);
+    x.fill([0.0; K]);
     for _ in 0..sweeps {
-        residual_view(a, b, x, r);
+        residuals_interleaved(a, b, x, r);
         for ((xi, ri), wi) in x.iter_mut().zip(r.iter()).zip(w) {
-            *xi += wi * ri;
+            for (xi, ri) in xi.iter_mut().zip(ri) {
+                *xi += wi * ri;
+            }
         }
     }
 }
@@ -693,16 +756,21 @@ impl DenseLu {
         Ok(())
     }
 
-    fn solve(&self, b: &[f64], x: &mut [f64]) {
+    /// Solves for K interleaved right-hand sides, each exactly as it would be alone.
+    fn solve<const K: usize>(&self, b: &[[f64; K]], x: &mut [[f64; K]]) {
         let n = self.n;
         for k in 0..n {
             let row = &self.lu[k * n..k * n + k];
-            x[k] = b[self.perm[k]] - row.iter().zip(&x[..k]).map(|(l, xc)| l * xc).sum::<f64>();
+            x[k] = std::array::from_fn(|c| {
+                b[self.perm[k]][c] - row.iter().zip(&x[..k]).map(|(l, xc)| l * xc[c]).sum::<f64>()
+            });
         }
         for k in (0..n).rev() {
             let row = &self.lu[k * n + k + 1..(k + 1) * n];
-            let sum: f64 = row.iter().zip(&x[k + 1..]).map(|(u, xc)| u * xc).sum();
-            x[k] = (x[k] - sum) / self.lu[k * n + k];
+            x[k] = std::array::from_fn(|c| {
+                let sum: f64 = row.iter().zip(&x[k + 1..]).map(|(u, xc)| u * xc[c]).sum();
+                (x[k][c] - sum) / self.lu[k * n + k]
+            });
         }
     }
 }
@@ -855,10 +923,10 @@ mod tests {
         let x_true = [1.0, -2.0, 0.5];
         let mut b = [0.0; 3];
         super::super::parallel::spmv_view(a, &x_true, &mut b);
-        let mut x = [0.0; 3];
-        lu.solve(&b, &mut x);
+        let mut x = [[0.0; 1]; 3];
+        lu.solve(b.as_chunks().0, &mut x);
         for k in 0..3 {
-            assert!((x[k] - x_true[k]).abs() < 1e-14, "{x:?}");
+            assert!((x[k][0] - x_true[k]).abs() < 1e-14, "{x:?}");
         }
         // A singular matrix is refused.
         let singular = (vec![0, 2, 4], vec![0, 1, 0, 1], vec![1.0, 2.0, 2.0, 4.0]);

@@ -187,9 +187,14 @@ pub(crate) fn conjugate_gradient_pair(
     let [w0, w1] = ws;
     let mut cgs = [Cg::new(pbs[0], x0, w0), Cg::new(pbs[1], x1, w1)];
     let mut done: [Option<SolveInfo>; 2] = [None, None];
-    for (cg, done) in cgs.iter_mut().zip(&mut done) {
-        *done = cg.start(pc)?;
+    let mut next = [Next::Idle, Next::Idle];
+    for ((cg, done), next) in cgs.iter_mut().zip(&mut done).zip(&mut next) {
+        *next = cg.start_residual(pc)?;
+        if let Next::Done(info) = *next {
+            *done = Some(info);
+        }
     }
+    precondition_pair(&mut cgs, next, pc);
     loop {
         match done {
             [Some(i0), Some(i1)] => return Ok([i0, i1]),
@@ -206,12 +211,54 @@ pub(crate) fn conjugate_gradient_pair(
                 spmv_view(a, &cg.p[..], &mut cg.q[..]);
             }
         }
-        for (cg, done) in cgs.iter_mut().zip(&mut done) {
+        let mut next = [Next::Idle, Next::Idle];
+        for ((cg, done), next) in cgs.iter_mut().zip(&mut done).zip(&mut next) {
             if done.is_none() {
-                *done = cg.advance(pc)?;
+                *next = cg.update()?;
+                if let Next::Done(info) = *next {
+                    *done = Some(info);
+                }
+            }
+        }
+        precondition_pair(&mut cgs, next, pc);
+    }
+}
+
+/// z = M⁻¹ r for the systems of a lockstep pair that asked for it, both in one application
+/// when both did, and the directions that follow.
+fn precondition_pair(cgs: &mut [Cg<'_, '_, '_>; 2], next: [Next; 2], pc: &mut PreconditionerStorage) {
+    let [c0, c1] = cgs;
+    match next {
+        [Next::Precondition { restart: s0 }, Next::Precondition { restart: s1 }] => {
+            pc.apply_pair(
+                c0.pb.params.preconditioner,
+                c0.pb.a,
+                [&c0.r[..], &c1.r[..]],
+                [&mut c0.z[..], &mut c1.z[..]],
+            );
+            c0.new_directions(s0);
+            c1.new_directions(s1);
+        }
+        _ => {
+            for (cg, next) in [c0, c1].into_iter().zip(next) {
+                if let Next::Precondition { restart } = next {
+                    pc.apply(cg.pb.params.preconditioner, cg.pb.a, cg.r, cg.z);
+                    cg.new_directions(restart);
+                }
             }
         }
     }
+}
+
+/// What a conjugate-gradient system needs after its residual has been updated.
+#[derive(Clone, Copy, Debug)]
+enum Next {
+    /// Converged now: the report.
+    Done(SolveInfo),
+    /// Nothing to do (a system that converged earlier).
+    Idle,
+    /// z = M⁻¹ r, then new directions: restarted from z (`restart`) or the usual update.
+    Precondition { restart: bool },
 }
 
 /// One system's conjugate-gradient state: the iterate, its vectors and r·z.
@@ -242,6 +289,25 @@ impl<'p, 'a, 'x> Cg<'p, 'a, 'x> {
     /// r = b − A x, the preconditioner (unless reused), then z = M⁻¹ r and p = z; the report
     /// at once if the initial guess already meets the tolerance.
     fn start(&mut self, pc: &mut PreconditionerStorage) -> Result<Option<SolveInfo>, SolveError> {
+        let next = self.start_residual(pc)?;
+        Ok(self.finish(next, pc))
+    }
+
+    /// Applies the preconditioner if `next` asks for it: the report if converged.
+    fn finish(&mut self, next: Next, pc: &mut PreconditionerStorage) -> Option<SolveInfo> {
+        match next {
+            Next::Done(info) => Some(info),
+            Next::Idle => None,
+            Next::Precondition { restart } => {
+                pc.apply(self.pb.params.preconditioner, self.pb.a, self.r, self.z);
+                self.new_directions(restart);
+                None
+            }
+        }
+    }
+
+    /// [`start`](Self::start) up to the preconditioner's application.
+    fn start_residual(&mut self, pc: &mut PreconditionerStorage) -> Result<Next, SolveError> {
         let pb = self.pb;
         let r_norm = pb.true_residual(self.x, self.r);
         if !r_norm.is_finite() {
@@ -252,17 +318,23 @@ impl<'p, 'a, 'x> Cg<'p, 'a, 'x> {
             pc.setup(pb.params.preconditioner, pb.a).map_err(|e| pb.setup_failed(Self::METHOD, r_norm, e))?;
         }
         if r_norm <= pb.target {
-            return Ok(Some(pb.info(Self::METHOD, 0, r_norm, true)));
+            return Ok(Next::Done(pb.info(Self::METHOD, 0, r_norm, true)));
         }
-        self.restart_directions(pc);
-        Ok(None)
+        Ok(Next::Precondition { restart: true })
     }
 
-    /// z = M⁻¹ r, p = z.
-    fn restart_directions(&mut self, pc: &mut PreconditionerStorage) {
-        pc.apply(self.pb.params.preconditioner, self.pb.a, self.r, self.z);
-        self.rz = dot(self.r, self.z);
-        copy(self.z, self.p);
+    /// The directions once z = M⁻¹ r is known: p = z (`restart`), or p = z + β p with
+    /// β = r·z / (r·z)₋₁.
+    fn new_directions(&mut self, restart: bool) {
+        let rz_next = dot(self.r, self.z);
+        if restart {
+            self.rz = rz_next;
+            copy(self.z, self.p);
+        } else {
+            let beta = rz_next / self.rz;
+            self.rz = rz_next;
+            xpby(self.z, beta, self.p);
+        }
     }
 
     /// The checks before an iteration's SpMV: r·z finite and positive, iterations left.
@@ -284,6 +356,13 @@ impl<'p, 'a, 'x> Cg<'p, 'a, 'x> {
 
     /// The rest of an iteration once q = A p is known; the report when it has converged.
     fn advance(&mut self, pc: &mut PreconditionerStorage) -> Result<Option<SolveInfo>, SolveError> {
+        let next = self.update()?;
+        Ok(self.finish(next, pc))
+    }
+
+    /// [`advance`](Self::advance) up to the preconditioner's application: x and r updated, and
+    /// the report when converged.
+    fn update(&mut self) -> Result<Next, SolveError> {
         let pq = dot(self.p, self.q);
         if !pq.is_finite() {
             return Err(self.fail(|info| SolveError::NonFinite { info }));
@@ -304,18 +383,12 @@ impl<'p, 'a, 'x> Cg<'p, 'a, 'x> {
         if r_norm <= self.pb.target {
             r_norm = self.pb.true_residual(self.x, self.r);
             if r_norm <= self.pb.target {
-                return Ok(Some(self.pb.info(Self::METHOD, self.iterations, r_norm, true)));
+                return Ok(Next::Done(self.pb.info(Self::METHOD, self.iterations, r_norm, true)));
             }
             // The recurrence drifted from the true residual: restart the directions from it.
-            self.restart_directions(pc);
-            return Ok(None);
+            return Ok(Next::Precondition { restart: true });
         }
-        pc.apply(self.pb.params.preconditioner, self.pb.a, self.r, self.z);
-        let rz_next = dot(self.r, self.z);
-        let beta = rz_next / self.rz;
-        self.rz = rz_next;
-        xpby(self.z, beta, self.p);
-        Ok(None)
+        Ok(Next::Precondition { restart: false })
     }
 }
 

@@ -179,6 +179,55 @@ fn row_dots<C: Column, V: Value, const K: usize>(a: CsrView<'_, C, V>, i: usize,
     })
 }
 
+/// r = b − A x for K interleaved vectors (entry i holds the K values of row i), parallel over
+/// blocks of rows: A's entries are read once for all K, and each vector's residual is formed
+/// exactly as [`residual_view`] forms it.
+pub(crate) fn residuals_interleaved<C: Column, V: Value, const K: usize>(
+    a: CsrView<'_, C, V>,
+    b: &[[f64; K]],
+    x: &[[f64; K]],
+    r: &mut [[f64; K]],
+) {
+    debug_assert_eq!(b.len(), a.n_rows);
+    debug_assert_eq!(x.len(), a.n_cols);
+    r.par_chunks_mut(SPMV_ROWS).zip(b.par_chunks(SPMV_ROWS)).enumerate().for_each(|(block, (rs, bs))| {
+        let first = block * SPMV_ROWS;
+        for (k, (ri, bi)) in rs.iter_mut().zip(bs).enumerate() {
+            let dots = row_dots_interleaved(a, first + k, x);
+            *ri = std::array::from_fn(|c| bi[c] - dots[c]);
+        }
+    });
+}
+
+/// [`row_dots`] for K interleaved vectors: the K values a column index points at are adjacent
+/// in memory, so one gather serves them all.
+#[inline]
+fn row_dots_interleaved<C: Column, V: Value, const K: usize>(
+    a: CsrView<'_, C, V>,
+    i: usize,
+    x: &[[f64; K]],
+) -> [f64; K] {
+    let range = a.row_range(i);
+    let (indices, data) = (&a.indices[range.clone()], &a.data[range]);
+    let mut lanes = [[0.0; 4]; K];
+    let mut index_chunks = indices.chunks_exact(4);
+    let mut data_chunks = data.chunks_exact(4);
+    for (js, vs) in index_chunks.by_ref().zip(data_chunks.by_ref()) {
+        for lane in 0..4 {
+            let (v, xj) = (vs[lane].get(), &x[js[lane].at()]);
+            for (lanes, xj) in lanes.iter_mut().zip(xj) {
+                lanes[lane] += v * xj;
+            }
+        }
+    }
+    let (rest_j, rest_v) = (index_chunks.remainder(), data_chunks.remainder());
+    std::array::from_fn(|k| {
+        let tail: f64 = rest_j.iter().zip(rest_v).map(|(&j, &v)| v.get() * x[j.at()][k]).sum();
+        let l = &lanes[k];
+        (l[0] + l[1]) + (l[2] + l[3]) + tail
+    })
+}
+
 /// (y₀, y₁) = (A x₀, A x₁) in one pass over A, parallel over blocks of rows; equal bit for bit
 /// to two calls of [`spmv_view`].
 pub(crate) fn spmv_pair_view(a: CsrView<'_>, x: [&[f64]; 2], y: [&mut [f64]; 2]) {

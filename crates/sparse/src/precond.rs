@@ -82,6 +82,23 @@ impl PreconditionerStorage {
             Preconditioner::Auto => unreachable!("`resolved` never returns Auto"),
         }
     }
+    /// (z₀, z₁) = (M⁻¹ r₀, M⁻¹ r₁), equal bit for bit to two calls of [`apply`](Self::apply):
+    /// multigrid runs one cycle for both, reading each level's matrix once.
+    pub(crate) fn apply_pair(
+        &mut self,
+        kind: Preconditioner,
+        a: CsrView<'_>,
+        r: [&[f64]; 2],
+        z: [&mut [f64]; 2],
+    ) {
+        let [z0, z1] = z;
+        if self.resolved(kind) == Preconditioner::Amg {
+            self.amg.apply_pair(a, r, [z0, z1]);
+        } else {
+            self.apply(kind, a, r[0], z0);
+            self.apply(kind, a, r[1], z1);
+        }
+    }
 }
 
 /// The Gershgorin bound (1 + r)/(1 − r), r = max_i Σ_{j≠i} |a_ij| / |a_ii|, on the condition
