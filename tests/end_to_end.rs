@@ -282,7 +282,9 @@ fn a_run_stops_at_the_first_row_where_its_diagnostic_has_settled() {
         assert!(window_change(&rows[..rows.len() - 1], k, before, 0.1).abs() > 1e-3);
     }
     let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
-    assert!(pvd.contains(&format!("timestep=\"{:?}\"", settled.time)), "the last state is a snapshot: {pvd}");
+    let last_snapshot: f64 =
+        pvd.split("timestep=\"").last().unwrap().split('"').next().unwrap().parse().unwrap();
+    assert!((last_snapshot - settled.time).abs() < 1e-9, "the last state is a snapshot: {pvd}");
     let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
     assert!(manifest.contains("\"status\": \"finished\""));
 }
@@ -314,6 +316,51 @@ fn an_end_condition_on_a_column_the_scene_does_not_record_is_refused() {
     let scene = Scene::parse("drop.ron", &short).unwrap();
     let err = scene.build(Some(&Source { file: "drop.ron".into(), text: short.clone() })).err().unwrap();
     assert!(format!("{err:?}").contains("until.over"), "{err:?}");
+}
+
+/// The times of a run folder's diagnostics rows and its final state.
+fn rows_and_state(dir: &Path, text: &str) -> (Vec<f64>, Vec<u8>) {
+    let scene = Scene::parse("lens.ron", text).unwrap();
+    let setup = scene.build(Some(&Source { file: "lens.ron".into(), text: text.to_string() })).unwrap();
+    Runner::start(setup, "lens.ron", dir, false, BuildInfo::default())
+        .unwrap()
+        .run(&mut Quiet { stop_after: None, steps: 0 })
+        .unwrap();
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let times = csv.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    (times, std::fs::read(dir.join("state.json")).unwrap())
+}
+
+#[test]
+fn rows_are_taken_at_the_first_step_that_reaches_them_and_never_shorten_a_step() {
+    // A row cadence finer than any step records every step; the default cadence (0.004) must
+    // then give the same steps and the same final state, with each row at the first step at or
+    // after its time.
+    let tmp = tempfile::tempdir().unwrap();
+    let with =
+        |every: &str| lens_text().replace("output: (", &format!("output: (diagnostics_every: {every}, "));
+    let (steps, fine_state) = rows_and_state(&tmp.path().join("fine"), &with("1e-5"));
+    let (rows, state) = rows_and_state(&tmp.path().join("coarse"), &with("0.004"));
+    assert!(fine_state == state, "the row cadence changed the solution");
+    assert!(
+        rows.len() < steps.len(),
+        "{} rows for {} states: some steps span no row time",
+        rows.len(),
+        steps.len()
+    );
+    let end = 0.06;
+    let mut expected = vec![0.0];
+    for k in 1..15 {
+        let mark = k as f64 * 0.004;
+        let first = *steps.iter().find(|&&t| t >= mark - 1e-12).unwrap();
+        if expected.last() != Some(&first) {
+            expected.push(first);
+        }
+    }
+    if expected.last() != Some(&end) {
+        expected.push(*steps.last().unwrap());
+    }
+    assert_eq!(rows, expected, "rows at the first step reaching each multiple of 0.004");
 }
 
 #[test]

@@ -32,7 +32,7 @@ fn check_reports_limits_tensions_and_the_lens_prediction() {
         "Oh",
         "memory",
         "h_over_dx",
-        "2450 steps at the binding limit",
+        "2240 steps at the binding limit",
         "ms a step (steps 2–6 timed here",
         "terms each step computes",
         "CSF, 3 colour fields (top, bottom, lens)",
@@ -159,12 +159,13 @@ fn run_writes_a_folder_refuses_to_overwrite_and_renders() {
 
 #[test]
 fn a_phase_that_does_not_keep_its_area_is_warned_about_at_the_end() {
-    // The crude lens at 20² (about 30 particles across the lens) squeezes its lens phase by
-    // 3.5 % by t = 1.4; at 50² it stays within 1.4 %, below the warning's 2 %.
+    // The crude lens at 30² (about 45 particles across the lens) squeezes its lens phase by
+    // 3.8 % by t = 1.5; at 50² it stays within 1.4 %, below the warning's 2 % (and at 20² the
+    // scene's eight times the capillary step takes it past the 5 % stop).
     let tmp = tempfile::tempdir().unwrap();
     let scene = case("lens-crude.ron");
     let mut args = vec!["run", scene.to_str().unwrap(), "--out", "lens", "--quiet"];
-    for set in ["resolution=20", "end_time=1.5", "output.vtu=false", "output.png=false"] {
+    for set in ["resolution=30", "end_time=1.5", "output.vtu=false", "output.png=false"] {
         args.extend(["--set", set]);
     }
     let out = tripsph(&args, tmp.path());

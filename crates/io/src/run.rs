@@ -547,8 +547,9 @@ impl Runner {
         let end = self.setup.scene.end_time;
         let eps = 1e-9 * end;
         // A fixed step is kept: every step is Δt long and each output lands on the step nearest
-        // its time (within Δt/2). Otherwise the stretch to the next output is split into equal
-        // steps that end on it.
+        // its time (within Δt/2). Otherwise the stretch to the next snapshot is split into equal
+        // steps that end on it; rows, probes and checkpoints are taken at the first step that
+        // reaches their time, so their cadence never shortens a step.
         let fixed = fixed_step(&self.setup);
         let slack = fixed.map_or(eps, |dt| 0.5 * dt);
         let mut settled = None;
@@ -591,11 +592,8 @@ impl Runner {
                 let s = self.setup.simulation.state();
                 return Err(RunError::Interrupted { time: s.time, step: s.step, dir: self.dir.clone() });
             }
-            let target = end
-                .min(self.schedule.next_output)
-                .min(self.schedule.next_diagnostics)
-                .min(self.schedule.next_checkpoint);
-            // Equal steps to the next output, each at most the step the limits allow now (they
+            let target = end.min(self.schedule.next_output);
+            // Equal steps to the next snapshot, each at most the step the limits allow now (they
             // may have grown since the last step: a capped or transient step must not stay).
             let remaining = (target - t).max(eps);
             let next =
@@ -1020,9 +1018,9 @@ pub struct RunPlan {
     pub checkpoints: f64,
 }
 
-/// The plan of a run of `setup` whose every step may be `dt` long: the runner's cadence
-/// (outputs, diagnostics rows, checkpoints, the end) with each stretch split into equal steps no
-/// longer than `dt`, as [`Runner::run`] splits it.
+/// The plan of a run of `setup` whose every step may be `dt` long: each stretch to the next
+/// snapshot (or the end) split into equal steps no longer than `dt`, and a row or checkpoint at
+/// the first step that reaches its time, as [`Runner::run`] does.
 pub fn plan(setup: &SceneSetup, dt: f64) -> RunPlan {
     let end = setup.scene.end_time;
     let eps = 1e-9 * end;
@@ -1056,9 +1054,23 @@ pub fn plan(setup: &SceneSetup, dt: f64) -> RunPlan {
     let mut t = 0.0;
     let mut plan = RunPlan { snapshots: 1.0, diagnostics_rows: 1.0, checkpoints: 1.0, ..RunPlan::default() };
     while t < end - eps {
-        let target = end.min(output).min(diagnostics).min(checkpoint);
+        let start = t;
+        let target = end.min(output);
         let remaining = (target - t).max(eps);
-        plan.steps += if dt.is_finite() { (remaining / (dt * (1.0 + 1e-9))).ceil().max(1.0) } else { 1.0 };
+        let steps = if dt.is_finite() { (remaining / (dt * (1.0 + 1e-9))).ceil().max(1.0) } else { 1.0 };
+        plan.steps += steps;
+        // Rows and checkpoints inside the stretch, each at the first step that reaches it.
+        let step = remaining / steps;
+        for (next, every, count) in [
+            (&mut diagnostics, setup.diagnostics_every, &mut plan.diagnostics_rows),
+            (&mut checkpoint, setup.checkpoint_every, &mut plan.checkpoints),
+        ] {
+            while *next < target - eps {
+                let reached = start + ((*next - eps - start) / step).ceil().max(1.0) * step;
+                *next = next_after(reached, every, eps);
+                *count += 1.0;
+            }
+        }
         t = target;
         for (next, every, count) in [
             (&mut output, setup.output_every, &mut plan.snapshots),

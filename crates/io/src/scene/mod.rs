@@ -808,13 +808,17 @@ pub enum Until {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSpec {
-    /// Simulated time between snapshots. Default: end_time/20.
+    /// Simulated time between snapshots; the steps are shaped to end on each. Default:
+    /// end_time/20.
     pub every: Option<f64>,
-    /// Simulated time between diagnostics rows. Default: every/5.
+    /// Simulated time between diagnostics rows, each taken at the first step that reaches its
+    /// time (so the cadence never shortens a step). Default: every/5.
     pub diagnostics_every: Option<f64>,
-    /// Simulated time between checkpoints. Default: every snapshot.
+    /// Simulated time between checkpoints, each at the first step that reaches its time.
+    /// Default: every snapshot.
     pub checkpoint_every: Option<f64>,
-    /// Simulated time between probe samples. Default: diagnostics_every.
+    /// Simulated time between probe samples, each at the first step that reaches its time.
+    /// Default: diagnostics_every.
     pub probes_every: Option<f64>,
     /// VTU snapshots and the PVD collection. Default true.
     pub vtu: bool,
