@@ -187,6 +187,28 @@ pub enum SetupError {
     /// The neighbour search could not be built.
     #[error(transparent)]
     Search(#[from] SearchError),
+    /// A fixed Δt above one of the step's stability limits ([`Simulation::check_fixed_step`]).
+    #[error(
+        "the fixed Δt = {dt:e} exceeds the {limit} stability limit {value:.3e}; use Δt ≤ {value:.3e}, or the adaptive time step"
+    )]
+    FixedStepAboveLimit {
+        /// The fixed step.
+        dt: f64,
+        /// The first limit it exceeds.
+        limit: Limit,
+        /// That limit's value.
+        value: f64,
+    },
+}
+
+/// The one rule for a fixed Δt, shared by the library's set-up and the scene build: it may not
+/// exceed any stability limit (each at its default factor); the adaptive step is the way to run
+/// at a chosen multiple of a limit.
+fn fixed_step_within(dt: f64, limits: &TimeStepLimits) -> Result<(), SetupError> {
+    match limits.exceeded_by(dt).first() {
+        Some(&(limit, value)) => Err(SetupError::FixedStepAboveLimit { dt, limit, value }),
+        None => Ok(()),
+    }
 }
 
 /// Why a step failed. The state is left as it was when the failure was detected.
@@ -489,11 +511,11 @@ impl Simulation {
             if !(dt.is_finite() && dt > 0.0) {
                 return Err(SetupError::InvalidNumerics(format!("fixed dt must be positive, got {dt}")));
             }
-            let limits = Self::limits_for(&physics, &numerics, &plan, &state, f64::INFINITY);
-            for (limit, value) in limits.exceeded_by(dt) {
-                warnings.push(format!(
-                    "fixed Δt = {dt:.3e} exceeds the {limit} limit {value:.3e}; the run may be unstable"
-                ));
+            // At a fresh start only: a restored run goes on as the run it continues would. The
+            // capillary limit needs the interface force, which the step is handed: the scene
+            // build checks it with [`Simulation::check_fixed_step`].
+            if reorder {
+                fixed_step_within(dt, &Self::limits_for(&physics, &numerics, &plan, &state, f64::INFINITY))?;
             }
         }
         let mut workspace = StepWorkspace::default();
@@ -530,7 +552,7 @@ impl Simulation {
         })
     }
 
-    /// Warnings found at set-up (e.g. a fixed Δt above a stability limit).
+    /// Warnings found at set-up (e.g. conjugate gradients replaced for a non-symmetric matrix).
     pub fn warnings(&self) -> &[String] {
         &self.warnings
     }
@@ -722,6 +744,15 @@ impl Simulation {
     pub fn limits(&self, force: Option<&dyn InterfaceForce>) -> TimeStepLimits {
         let cap = force.map_or(f64::INFINITY, |f| f.capillary_time_scale());
         Self::limits_for(&self.physics, &self.numerics, &self.plan, &self.state, cap)
+    }
+
+    /// Refuses a fixed Δt above any stability limit of the current state, the capillary one
+    /// of `force` included (the set-up checks the others); `Ok` for an adaptive step.
+    pub fn check_fixed_step(&self, force: Option<&dyn InterfaceForce>) -> Result<(), SetupError> {
+        match self.numerics.time_step {
+            crate::config::TimeStepMode::Fixed { dt } => fixed_step_within(dt, &self.limits(force)),
+            crate::config::TimeStepMode::Adaptive { .. } => Ok(()),
+        }
     }
 
     /// The Δt the next step takes before any cap ([`Simulation::step_capped`]): the binding limit

@@ -309,20 +309,30 @@ fn a_step_is_bit_identical_for_one_and_two_threads() {
 }
 
 #[test]
-fn fixed_time_step_above_a_limit_warns_and_names_it() {
+fn a_fixed_time_step_above_a_limit_is_refused_and_names_it() {
+    // The same rule as the scene build's: the first limit exceeded, its value, and the way out.
     let (physics, mut numerics, state) = taylor_green(20, 100.0);
     numerics.viscosity.mode = ViscosityMode::Explicit;
     numerics.time_step = TimeStepMode::Fixed { dt: 0.1 };
+    let err = Simulation::new(physics.clone(), numerics.clone(), state.clone()).err().expect("refused");
+    let msg = err.to_string();
+    assert!(matches!(err, SetupError::FixedStepAboveLimit { .. }), "{msg}");
+    assert!(msg.contains("advection") && msg.contains("adaptive time step"), "{msg}");
+    // Within every limit it runs.
+    numerics.time_step = TimeStepMode::Fixed { dt: 1e-3 };
     let sim = Simulation::new(physics, numerics, state).unwrap();
-    let w = sim.warnings().join("\n");
-    assert!(w.contains("explicit viscous"), "{w}");
-    assert!(w.contains("advection"), "{w}");
+    assert!(sim.check_fixed_step(None).is_ok());
 }
 
 #[test]
 fn a_time_step_far_above_the_limit_stops_with_a_diagnosis() {
+    // Thirty-two times the advection limit, as an adaptive factor (a fixed Δt that large is
+    // refused at set-up).
     let (physics, mut numerics, state) = taylor_green(20, 100.0);
-    numerics.time_step = TimeStepMode::Fixed { dt: 0.5 };
+    numerics.time_step = TimeStepMode::Adaptive {
+        factors: TimeStepFactors { advection: 8.0, ..TimeStepFactors::default() },
+        max: f64::INFINITY,
+    };
     let mut sim = Simulation::new(physics, numerics, state).unwrap();
     let err = (0..20).find_map(|_| sim.step().err()).expect("the run must be stopped");
     let msg = err.to_string();

@@ -14,7 +14,8 @@ use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 use tripsph_projection::{
     DEFAULT_HOLE_FILLING_SPEED, HoleFilling, Numerics, ParticleState, PhaseProperties, Physics,
-    ReferenceLattice, ShiftingKind, ShiftingSettings, Simulation, TimeStepFactors, TimeStepMode, WallSides,
+    ReferenceLattice, SetupError, ShiftingKind, ShiftingSettings, Simulation, TimeStepFactors, TimeStepMode,
+    WallSides,
 };
 
 use crate::SurfaceTension;
@@ -450,17 +451,14 @@ impl Scene {
         } else {
             Simulation::new(physics, numerics, state)
         }
-        .map_err(|e| ctx.invalid("scene", e.to_string(), None))?;
-        if let TimeStep::Fixed { dt } = self.solver.time_step {
-            let limits =
-                simulation.limits(tension.as_ref().map(|t| t as &dyn tripsph_projection::InterfaceForce));
-            if let Some((limit, value)) = limits.exceeded_by(dt).first() {
-                return Err(ctx.invalid(
-                    "solver.time_step",
-                    format!("the fixed Δt = {dt:e} exceeds the {limit} stability limit {value:.3e}"),
-                    Some(format!("use Δt ≤ {value:.3e}, or the adaptive time step")),
-                ));
-            }
+        .map_err(|e| match e {
+            SetupError::FixedStepAboveLimit { .. } => ctx.invalid("solver.time_step", e.to_string(), None),
+            e => ctx.invalid("scene", e.to_string(), None),
+        })?;
+        if !restoring {
+            simulation
+                .check_fixed_step(tension.as_ref().map(|t| t as &dyn tripsph_projection::InterfaceForce))
+                .map_err(|e| ctx.invalid("solver.time_step", e.to_string(), None))?;
         }
 
         if let (Some(_), TimeStep::Adaptive { capillary, .. }) = (&tension, &self.solver.time_step) {

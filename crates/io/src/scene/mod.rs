@@ -559,7 +559,8 @@ pub enum TimeStep {
         #[serde(default)]
         max: Option<f64>,
     },
-    /// A fixed Δt; refused if above a stability limit.
+    /// A fixed Δt; refused at the start of a run if above any stability limit at its default
+    /// factor (the library's own rule); the adaptive step runs at other multiples of a limit.
     Fixed {
         /// Δt.
         dt: f64,
