@@ -6,7 +6,7 @@
 //! not in the library crates, so no library carries a harness.
 //!
 //! The library part holds what the studies and the operator tests share: particle lattices with
-//! their SPH data ([`lattice`]).
+//! their SPH data ([`lattice`]), and the scenes of `cases/` built with overrides ([`scenes`]).
 //!
 //! ```
 //! use tripsph_validation::lattice::{Setup, orders};
@@ -18,3 +18,4 @@
 #![forbid(unsafe_code)]
 
 pub mod lattice;
+pub mod scenes;

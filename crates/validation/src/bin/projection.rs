@@ -1,15 +1,28 @@
 //! The projection step's validation for `cargo xtask validate`: each case printed as measured
 //! against its analytic value and goal, with pass or fail; exits non-zero if a goal is missed.
-//! Cases (docs/theory.md §3): Taylor–Green decay at Re = 100 (25², 50², 100², and
-//! the time-step factor table), Poiseuille flow at 40 across (steady profile and transient),
-//! fluids at rest under gravity (one fluid, and densities 1 and 1000), and the speed–accuracy
-//! table of the numerical knobs. Name parts to run only those: taylor-green, poiseuille, rest,
+//! Cases (docs/theory.md §3), each the scene of `cases/` with overrides: Taylor–Green decay at
+//! Re = 100 (`taylor-green.ron` at 25², 50², 100², and the time-step factor table), Poiseuille
+//! flow at 40 across (`poiseuille.ron`: steady profile and transient), fluids at rest under
+//! gravity (`stratified.ron`: one fluid, and densities 1 and 1000), and the speed–accuracy table
+//! of the numerical knobs. Name parts to run only those: taylor-green, poiseuille, rest,
 //! trade-offs.
 
 use std::f64::consts::PI;
 use std::time::Instant;
-use tripsph_projection::cases::*;
+use tripsph_projection::cases::{poiseuille_velocity, stratified_pressure};
 use tripsph_projection::*;
+use tripsph_validation::scenes;
+
+/// The simulation of scene `file` with the overrides; a scene that does not build ends the
+/// validation.
+fn scene(file: &str, overrides: &[String]) -> Simulation {
+    scenes::build(file, overrides)
+        .unwrap_or_else(|e| {
+            eprintln!("{file}: {e}");
+            std::process::exit(1)
+        })
+        .simulation
+}
 
 fn try_run_to(
     sim: &mut Simulation,
@@ -35,100 +48,74 @@ fn run_to(sim: &mut Simulation, t_end: f64, each: impl FnMut(&Simulation, &StepI
 }
 
 fn taylor_green_error(n: usize, advection: f64) -> (f64, usize, f64) {
-    let (e, steps, wall, _) = taylor_green_run(n, |numerics| {
-        numerics.time_step = TimeStepMode::Adaptive {
-            factors: TimeStepFactors { advection, ..Default::default() },
-            max: f64::INFINITY,
-        };
-    })
-    .unwrap_or_else(|e| {
+    let (e, steps, wall, _) = taylor_green_run(n, advection, &[]).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(1)
     });
     (e, steps, wall)
 }
 
-/// Taylor–Green at Re = 100 to t = 0.2 with the numerics changed by `tune`: (signed decay-rate
-/// error, steps, wall seconds, mean PPE iterations).
-fn taylor_green_run(n: usize, tune: impl FnOnce(&mut Numerics)) -> Result<(f64, usize, f64, f64), StepError> {
-    let (physics, mut numerics, state) = taylor_green(n, 100.0);
-    tune(&mut numerics);
-    let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
+/// `cases/taylor-green.ron` (Re = 100) at n² with advection factor `advection` and the further
+/// overrides, to t = 0.2: (signed decay-rate error, steps, wall seconds, mean PPE iterations).
+fn taylor_green_run(n: usize, advection: f64, overrides: &[&str]) -> Result<(f64, usize, f64, f64), String> {
+    let mut all =
+        vec![format!("resolution={n}"), format!("solver.time_step=adaptive(advection: {advection})")];
+    all.extend(overrides.iter().map(|o| o.to_string()));
+    let mut sim = scenes::build("taylor-green.ron", &all)?.simulation;
+    let nu = sim.physics().phases[0].viscosity / sim.physics().phases[0].density;
     let mut series = vec![(0.0, sim.integrals().kinetic_energy)];
     let mut iterations = 0usize;
     let t0 = Instant::now();
     let steps = try_run_to(&mut sim, 0.2, |s, info| {
         series.push((s.state().time, s.integrals().kinetic_energy));
         iterations += info.pressure.iterations;
-    })?;
+    })
+    .map_err(|e| e.to_string())?;
     let wall = t0.elapsed().as_secs_f64();
     let m = series.len() as f64;
     let (mt, ml) = series.iter().fold((0.0, 0.0), |(a, b), &(t, e)| (a + t / m, b + e.ln() / m));
     let (num, den) = series
         .iter()
         .fold((0.0, 0.0), |(a, b), &(t, e)| (a + (t - mt) * (e.ln() - ml), b + (t - mt).powi(2)));
-    let exact = 16.0 * PI * PI / 100.0;
+    let exact = 16.0 * PI * PI * nu;
     Ok(((-num / den - exact) / exact, steps, wall, iterations as f64 / steps.max(1) as f64))
 }
 
-/// The speed–accuracy table: each knob changed alone from the defaults, Taylor–Green 50²,
-/// advection factor 0.1.
+/// The speed–accuracy table: each knob changed alone from the scene's settings, Taylor–Green
+/// 50², advection factor 0.1.
 fn trade_offs() {
-    use tripsph_sparse::{Method, Preconditioner};
-    use tripsph_sph_kernels::KernelKind;
     println!(
         "\nSpeed–accuracy trade-offs, Taylor–Green 50², Re = 100, t = 0 … 0.2, C_adv = 0.1, one knob at a time"
     );
     println!("  {:<40} {:>11} {:>6} {:>8} {:>9}", "setting", "rate error", "steps", "wall s", "PPE it.");
-    let base = |n: &mut Numerics| {
-        n.time_step = TimeStepMode::Adaptive {
-            factors: TimeStepFactors { advection: 0.1, ..Default::default() },
-            max: f64::INFINITY,
-        };
-    };
-    type Tune = Box<dyn Fn(&mut Numerics)>;
-    let mut rows: Vec<(String, Tune)> = Vec::new();
-    rows.push(("defaults (quintic, h=1.3Δx, CG+AMG 1e-8)".into(), Box::new(|_| {})));
+    let mut rows: Vec<(String, Vec<String>)> =
+        vec![("defaults (quintic, h=1.3Δx, CG+AMG 1e-8)".into(), vec![])];
     for tol in [1e-4, 1e-6, 1e-10] {
-        rows.push((format!("PPE rel_tol {tol:e}"), Box::new(move |n| n.pressure.solver.rel_tol = tol)));
+        rows.push((format!("PPE rel_tol {tol:e}"), vec![format!("solver.tolerance={tol:e}")]));
     }
-    for (name, m, p) in [
-        ("PPE CG + ILU(0)", Method::ConjugateGradient, Preconditioner::Ilu0),
-        ("PPE CG + Jacobi", Method::ConjugateGradient, Preconditioner::Jacobi),
-        ("PPE BiCGSTAB + AMG", Method::BiCgStab, Preconditioner::Amg),
-        ("PPE BiCGSTAB + ILU(0)", Method::BiCgStab, Preconditioner::Ilu0),
+    for (name, solver) in [
+        ("PPE CG + ILU(0)", "cg_ilu0"),
+        ("PPE CG + Jacobi", "cg_jacobi"),
+        ("PPE BiCGSTAB + AMG", "bicgstab_amg"),
+        ("PPE BiCGSTAB + ILU(0)", "bicgstab_ilu0"),
     ] {
-        rows.push((
-            name.into(),
-            Box::new(move |n| {
-                n.pressure.solver.method = m;
-                n.pressure.solver.preconditioner = p;
-            }),
-        ));
+        rows.push((name.into(), vec![format!("experimental.pressure_solver={solver}")]));
     }
-    for k in [KernelKind::CubicSpline, KernelKind::WendlandC2, KernelKind::WendlandC4] {
-        rows.push((format!("kernel {k}"), Box::new(move |n| n.kernel = k)));
+    for (name, kernel) in
+        [("cubic spline", "cubic_spline"), ("Wendland C2", "wendland_c2"), ("Wendland C4", "wendland_c4")]
+    {
+        rows.push((format!("kernel {name}"), vec![format!("kernel={kernel}")]));
     }
     for r in [1.0, 1.6] {
-        rows.push((format!("h/Δx {r}"), Box::new(move |n| n.h_over_dx = r)));
+        rows.push((format!("h/Δx {r}"), vec![format!("h_over_dx={r}")]));
     }
-    rows.push(("explicit viscosity".into(), Box::new(|n| n.viscosity.mode = ViscosityMode::Explicit)));
-    rows.push(("incremental projection".into(), Box::new(|n| n.pressure.incremental = true)));
-    rows.push(("no shifting".into(), Box::new(|n| n.shifting = None)));
-    rows.push((
-        "Fickian shifting (A = 2)".into(),
-        Box::new(|n| {
-            n.shifting = Some(ShiftingSettings {
-                kind: ShiftingKind::Fickian { coefficient: 2.0 },
-                ..Default::default()
-            })
-        }),
-    ));
-    for (name, tune) in rows {
-        match taylor_green_run(50, |n| {
-            base(n);
-            tune(n);
-        }) {
+    rows.push(("explicit viscosity".into(), vec!["solver.viscosity=explicit".into()]));
+    rows.push(("incremental projection".into(), vec!["solver.incremental_pressure=true".into()]));
+    rows.push(("no shifting".into(), vec!["solver.shifting=off".into()]));
+    rows.push(("Fickian shifting (A = 2)".into(), vec!["solver.shifting=fickian(coefficient: 2.0)".into()]));
+    for (name, overrides) in rows {
+        let overrides: Vec<&str> = overrides.iter().map(String::as_str).collect();
+        match taylor_green_run(50, 0.1, &overrides) {
             Ok((e, steps, wall, it)) => println!("  {name:<40} {e:>+11.3e} {steps:>6} {wall:>8.2} {it:>9.1}"),
             Err(e) => println!("  {name:<40} unstable: {e}"),
         }
@@ -199,10 +186,10 @@ fn taylor_green_study() -> bool {
 /// Poiseuille flow: the transient against the series solution and the steady profile.
 fn poiseuille_study() -> bool {
     let mut all_ok = true;
-    println!("\nPoiseuille flow, 40 particles across, u_max = 1, Re = 1, Δt = 0.0025 (implicit viscosity)");
-    let (physics, mut numerics, state) = poiseuille(40, 0.5);
-    numerics.time_step = TimeStepMode::Fixed { dt: 0.0025 };
-    let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
+    println!(
+        "\nPoiseuille flow (cases/poiseuille.ron), 40 particles across, u_max = 1, Re = 1, Δt = 0.0025 (implicit viscosity)"
+    );
+    let mut sim = scene("poiseuille.ron", &[]);
     let l2 = |sim: &Simulation, t: f64| {
         let s = sim.state();
         let (mut num, mut den) = (0.0, 0.0);
@@ -228,11 +215,20 @@ fn poiseuille_study() -> bool {
 /// Fluids at rest under gravity: one fluid, and densities 1 and 1000.
 fn rest_study() -> bool {
     let mut all_ok = true;
-    println!("\nFluids at rest in a closed box under gravity (0, −1), Neumann walls, 40², to t = 1");
+    println!(
+        "\nFluids at rest in a closed box under gravity (0, −1), Neumann walls (cases/stratified.ron, ν = 0.05 in both), 40², to t = 1"
+    );
     for heavy in [1.0, 1000.0] {
-        let (physics, mut numerics, state) = stratified(40, heavy, 0.05);
-        numerics.time_step = TimeStepMode::Adaptive { factors: Default::default(), max: 0.02 };
-        let mut sim = Simulation::new(physics, numerics, state).expect("valid case");
+        let mut sim = scene(
+            "stratified.ron",
+            &[
+                "resolution=40".into(),
+                "phases.0.viscosity=0.05".into(),
+                format!("phases.1.density={heavy}"),
+                format!("phases.1.viscosity={}", heavy * 0.05),
+                "solver.time_step=adaptive(max: 0.02)".into(),
+            ],
+        );
         let mut vmax: f64 = 0.0;
         run_to(&mut sim, 1.0, |_, info| vmax = vmax.max(info.max_speed));
         let s = sim.state();
