@@ -8,8 +8,8 @@
 //!   to `target/bench-summary.md` and `docs/benchmarks.md`.
 //! - `time-to-answer`: the wall time per simulated time unit of every scene, beside a baseline
 //!   build, into `docs/time-to-answer.md`.
-//! - `tidy`: repository rules that rustfmt and clippy cannot check (every `.rs` file opens with a
-//!   `//!` paragraph).
+//! - `tidy`: that `docs/scenes.md` is current (the other repository rules are tests, in
+//!   `tests/repository.rs`).
 
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
@@ -18,7 +18,6 @@ use std::process::Command;
 mod answer;
 mod bench;
 mod scenes;
-mod tidy;
 
 const USAGE: &str = "\
 usage: cargo xtask <command>
@@ -44,8 +43,8 @@ commands:
              beside a baseline build if given; writes docs/time-to-answer.md
   scenes     write docs/scenes.md, the scene format's reference, from the schema's doc comments
              and defaults
-  tidy       check repository rules (every .rs file opens with a //! paragraph; docs/scenes.md
-             is current)
+  tidy       check that docs/scenes.md is current (the other repository rules run under
+             cargo test: tests/repository.rs)
 ";
 
 fn main() -> Result<()> {
@@ -56,7 +55,7 @@ fn main() -> Result<()> {
         Some("bench") => bench::run(&root, &args[1..]),
         Some("time-to-answer") => answer::run(&root, &args[1..]),
         Some("scenes") => scenes::run(&root),
-        Some("tidy") => tidy::run(&root).and_then(|()| scenes::check(&root)),
+        Some("tidy") => scenes::check(&root).map(|()| println!("tidy: docs/scenes.md is current")),
         Some("help" | "--help" | "-h") | None => {
             print!("{USAGE}");
             Ok(())

@@ -1,6 +1,6 @@
 //! A format-neutral picture of the particles at one instant: positions plus named point fields.
 //!
-//! Writers (VTU today) take a [`Snapshot`] rather than a `ParticleState`, so that a scene can add
+//! Writers (the VTU writer) take a [`Snapshot`] rather than a `ParticleState`, so that a scene can add
 //! derived fields (colour, curvature, tension force) without the writers learning about physics,
 //! and so that the length checks happen once, here, instead of in every format.
 
