@@ -33,6 +33,7 @@
 #![allow(clippy::result_large_err)]
 
 mod folder;
+mod rows;
 pub mod run;
 pub mod scene;
 pub mod state_file;

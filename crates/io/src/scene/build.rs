@@ -1060,13 +1060,13 @@ impl Scene {
                 }
             });
         }
-        let columns = crate::run::column_names(&diagnostics, names);
+        let columns = crate::rows::column_names(&diagnostics, names);
         if let Some(k) = (0..columns.len()).find(|&k| columns[..k].contains(&columns[k])) {
             // The first diagnostic whose columns include the repeated name.
             let repeated = &columns[k];
             let at = (0..diagnostics.len())
                 .find(|&j| {
-                    crate::run::column_names(&diagnostics[..=j], names)
+                    crate::rows::column_names(&diagnostics[..=j], names)
                         .iter()
                         .filter(|c| *c == repeated)
                         .count()

@@ -1,0 +1,301 @@
+//! The rows of `diagnostics.csv`: the columns by name (the standard ones every run writes, then
+//! each diagnostic's), and the values of one row measured on the simulation's current state, with
+//! the physics of each measure in `tripsph_multiphase_tension::diagnostics`.
+
+/// Holes beyond this many spacings are reported as this many (the search stays local).
+const MAX_VOID_CAP: f64 = 4.0;
+
+use crate::scene::{DiagnosticPlan, SceneSetup};
+use tripsph_multiphase_tension::diagnostics as idiag;
+use tripsph_multiphase_tension::theory::{LensTheory, laplace_jump};
+use tripsph_neighbor_search::largest_void_at;
+use tripsph_operators::{Discretisation, GradientCorrection, Vec2};
+use tripsph_projection::ParticleState;
+
+pub(crate) fn columns(setup: &SceneSetup) -> Vec<String> {
+    column_names(&setup.diagnostics, &setup.phase_names)
+}
+
+/// The columns every run's `diagnostics.csv` opens with, in the order [`standard_row`] gives
+/// them.
+const STANDARD_COLUMNS: [&str; 12] = [
+    "time",
+    "step",
+    "dt",
+    "kinetic_energy",
+    "max_speed",
+    "rms_speed",
+    "pressure_iterations",
+    "pressure_residual",
+    "max_void",
+    "max_void_x",
+    "max_void_y",
+    "max_dilatation",
+];
+
+/// The columns of the phase-area diagnostic, once per phase with the phase's name appended
+/// (`area_water`), in the order [`phase_row`] gives them.
+const PHASE_COLUMNS: [&str; 3] = ["area", "volume", "interface_length"];
+
+/// The columns of a lens diagnostic, in the order [`lens_row`] gives them.
+const LENS_COLUMNS: [&str; 17] = [
+    "lens_diameter",
+    "lens_theory",
+    "phi_top",
+    "phi_bottom",
+    "phi_lens",
+    "lens_area",
+    "lens_jump_top",
+    "lens_laplace_top",
+    "lens_jump_bottom",
+    "lens_laplace_bottom",
+    "flat_jump",
+    "phi_left_top",
+    "phi_left_bottom",
+    "phi_left_lens",
+    "phi_right_top",
+    "phi_right_bottom",
+    "phi_right_lens",
+];
+
+/// The columns of a drop diagnostic, in the order [`drop_row`] gives them.
+const DROP_COLUMNS: [&str; 6] = [
+    "drop_radius",
+    "drop_circularity",
+    "drop_mode2",
+    "drop_pressure_jump",
+    "drop_laplace",
+    "drop_capillary_number",
+];
+
+/// The columns of `diagnostics.csv` for these diagnostics and phases, in order: the standard
+/// ones, then each diagnostic's own, as the scene lists them.
+pub(crate) fn column_names(diagnostics: &[DiagnosticPlan], phase_names: &[String]) -> Vec<String> {
+    let mut c: Vec<String> = STANDARD_COLUMNS.iter().map(|s| s.to_string()).collect();
+    for d in diagnostics {
+        match d {
+            DiagnosticPlan::PhaseAreas => {
+                for n in phase_names {
+                    c.extend(PHASE_COLUMNS.iter().map(|col| format!("{col}_{n}")));
+                }
+            }
+            DiagnosticPlan::Lens { .. } => c.extend(LENS_COLUMNS.iter().map(|s| s.to_string())),
+            DiagnosticPlan::Bubble { .. } => c.extend(BUBBLE_COLUMNS.iter().map(|s| s.to_string())),
+            DiagnosticPlan::Drop { .. } => c.extend(DROP_COLUMNS.iter().map(|s| s.to_string())),
+        }
+    }
+    c
+}
+
+/// Phase areas, lens and drop measurements at the current state (NaN where a measurement does
+/// not apply, e.g. a lens that has not formed junctions yet), one value per column of
+/// [`column_names`]: each part returns an array as long as its column table.
+pub(crate) fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> Vec<f64> {
+    let mut row = standard_row(setup, last_dt, pressure).to_vec();
+    if setup.diagnostics.is_empty() {
+        // Nothing to measure on a discretisation: the lists are not built for nothing.
+        return row;
+    }
+    let sim = &setup.simulation;
+    let measured = sim.with_discretisation(|disc| {
+        let ctx = RowContext::new(setup, disc);
+        for d in &setup.diagnostics {
+            match *d {
+                DiagnosticPlan::PhaseAreas => {
+                    for phase in 0..setup.phase_names.len() {
+                        row.extend(phase_row(&ctx, phase));
+                    }
+                }
+                DiagnosticPlan::Lens { top, bottom, lens } => row.extend(lens_row(&ctx, top, bottom, lens)),
+                DiagnosticPlan::Bubble { phase } => {
+                    row.extend(bubble_measures(ctx.s, phase, ctx.perimeter(phase)));
+                }
+                DiagnosticPlan::Drop { phase } => row.extend(drop_row(&ctx, phase)),
+            }
+        }
+    });
+    let width = columns(setup).len();
+    if measured.is_err() {
+        // No neighbour lists for this state (a diverged one): only the standard columns hold.
+        row.resize(width, f64::NAN);
+    }
+    debug_assert_eq!(row.len(), width, "every diagnostic gives one value per column");
+    row
+}
+
+/// Time, step, Δt, energies, the pressure solve, the largest hole and the largest phase
+/// dilatation ([`STANDARD_COLUMNS`]).
+fn standard_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, f64)) -> [f64; STANDARD_COLUMNS.len()] {
+    let sim = &setup.simulation;
+    let s = sim.state();
+    let integrals = sim.integrals();
+    let dx = sim.numerics().dx;
+    // The largest hole in the fluid, in spacings (walls bound it; a lattice has 0.71), and where.
+    let hole = largest_void_at(&s.position, &sim.physics().domain, dx, MAX_VOID_CAP * dx);
+    [
+        s.time,
+        s.step as f64,
+        if last_dt.is_finite() { last_dt } else { f64::NAN },
+        integrals.kinetic_energy,
+        integrals.max_speed,
+        integrals.rms_speed,
+        pressure.0,
+        pressure.1,
+        hole.radius / dx,
+        hole.centre[0],
+        hole.centre[1],
+        // The signed dilatation of the phase that has drifted most (NaN before the first step).
+        integrals.worst_dilatation().map_or(f64::NAN, |(_, d)| d),
+    ]
+}
+
+/// What the diagnostics of one row read: the state, its discretisation and the scales.
+struct RowContext<'a> {
+    setup: &'a SceneSetup,
+    s: &'a ParticleState,
+    disc: &'a Discretisation<'a>,
+    dx: f64,
+    h: f64,
+    /// Interface points sit on the smoothed colour's ½ contour, inside a curved interface by
+    /// this much per unit curvature; fitted circles are moved back (see the diagnostics module).
+    contour_shift: f64,
+    /// The reference area of each phase.
+    areas: Vec<f64>,
+    /// The gradient correction of the discretisation, built once for the row by the first
+    /// diagnostic that takes a perimeter.
+    correction: std::cell::OnceCell<GradientCorrection>,
+}
+
+impl<'a> RowContext<'a> {
+    fn new(setup: &'a SceneSetup, disc: &'a Discretisation<'a>) -> Self {
+        let sim = &setup.simulation;
+        Self {
+            setup,
+            s: sim.state(),
+            disc,
+            dx: sim.numerics().dx,
+            h: sim.kernel().h(),
+            contour_shift: 0.5 * tripsph_sph_kernels::quadrature::line_second_moment(sim.kernel()),
+            areas: {
+                let s = sim.state();
+                idiag::phase_areas(&s.phase, &s.reference_volume[..s.n_fluid], setup.phase_names.len())
+            },
+            correction: std::cell::OnceCell::new(),
+        }
+    }
+
+    /// The perimeter of `phase` ([`idiag::phase_perimeter`]).
+    fn perimeter(&self, phase: usize) -> f64 {
+        let corr = self.correction.get_or_init(|| GradientCorrection::new(self.disc));
+        idiag::phase_perimeter(self.disc, corr, &self.s.phase, phase)
+    }
+}
+
+/// The area of `phase`, the area its particles fill (Σ 1/ψ, which incompressibility should keep
+/// at the area) and its interface length ([`PHASE_COLUMNS`]).
+fn phase_row(ctx: &RowContext<'_>, phase: usize) -> [f64; PHASE_COLUMNS.len()] {
+    let (s, disc) = (ctx.s, ctx.disc);
+    let filled = (0..s.n_fluid).filter(|&i| s.phase[i] as usize == phase).map(|i| disc.volumes[i]).sum();
+    [ctx.areas[phase], filled, ctx.perimeter(phase)]
+}
+
+/// The lens's diameter against theory, its junction angles, the Laplace jumps across its caps
+/// and the angles of each junction on its own, the left one first ([`LENS_COLUMNS`]).
+fn lens_row(ctx: &RowContext<'_>, top: usize, bottom: usize, lens: usize) -> [f64; LENS_COLUMNS.len()] {
+    let (s, disc, h) = (ctx.s, ctx.disc, ctx.h);
+    let nf = s.n_fluid;
+    let area = ctx.areas[lens];
+    let t = &ctx.setup.tensions;
+    let theory = LensTheory::new(area, t.get(top, bottom), t.get(top, lens), t.get(bottom, lens));
+    let m = idiag::measure_lens(
+        disc,
+        &s.position,
+        &s.phase,
+        top,
+        bottom,
+        lens,
+        ctx.dx,
+        3.0 * h,
+        ctx.contour_shift,
+    );
+    let (d, ang) = m.map_or((f64::NAN, [f64::NAN; 3]), |m| (m.diameter, m.angles[0].map(f64::to_degrees)));
+    // Laplace across each cap, with the cap's fitted (sharp) radius.
+    let jumps = m.as_ref().and_then(|m| {
+        idiag::lens_pressure_jumps(
+            &s.position[..nf],
+            &s.pressure[..nf],
+            &s.phase[..nf],
+            top,
+            bottom,
+            lens,
+            m,
+            3.0 * h,
+        )
+    });
+    let laplace = m.map_or([f64::NAN; 2], |m| {
+        [t.get(top, lens) / m.caps[0].radius, t.get(bottom, lens) / m.caps[1].radius]
+    });
+    let j = jumps.unwrap_or([f64::NAN; 3]);
+    // Each junction on its own, the left one (smaller x) first.
+    let local = m.map_or([[f64::NAN; 3]; 2], |m| {
+        let left = usize::from(m.junctions[1].x < m.junctions[0].x);
+        [m.local_angles[left], m.local_angles[1 - left]]
+    });
+    let [l, r] = local.map(|a| a.map(f64::to_degrees));
+    let theory = theory.map_or(f64::NAN, |t| t.diameter);
+    [
+        d, theory, ang[0], ang[1], ang[2], area, j[0], laplace[0], j[1], laplace[1], j[2], l[0], l[1], l[2],
+        r[0], r[1], r[2],
+    ]
+}
+
+/// The drop's fitted radius and circularity, its mode-2 deformation, the pressure jump against
+/// Laplace's and the spurious capillary number μ max|v|/γ ([`DROP_COLUMNS`]).
+fn drop_row(ctx: &RowContext<'_>, phase: usize) -> [f64; DROP_COLUMNS.len()] {
+    let (s, disc, h) = (ctx.s, ctx.disc, ctx.h);
+    let sim = &ctx.setup.simulation;
+    let nf = s.n_fluid;
+    let n_phases = ctx.setup.phase_names.len();
+    let mut pts = Vec::new();
+    let c = idiag::smoothed_colour(disc, &s.phase, phase);
+    for other in (0..n_phases).filter(|&b| b != phase) {
+        pts.extend(idiag::interface_points(disc, &s.position, &s.phase, &c, phase, other, ctx.dx));
+    }
+    let radius = (ctx.areas[phase] / std::f64::consts::PI).sqrt();
+    let gamma = (0..n_phases)
+        .map(|b| if b == phase { 0.0 } else { ctx.setup.tensions.get(phase, b) })
+        .fold(0.0, f64::max);
+    let shape = idiag::circularity(&pts, 6).map(|(k, c)| (k, c.sharp(ctx.contour_shift)));
+    let centre = shape.map_or(Vec2::new(f64::NAN, f64::NAN), |(_, c)| c.centre);
+    let mode2 = idiag::mode_two(&pts, centre, radius);
+    let circle = idiag::Circle { centre, radius };
+    let dp = idiag::pressure_jump(&s.position[..nf], &s.pressure[..nf], &circle, 3.0 * h).unwrap_or(f64::NAN);
+    let mu = sim.physics().phases[phase].viscosity;
+    let max_speed = sim.integrals().max_speed;
+    [
+        shape.map_or(f64::NAN, |(_, c)| c.radius),
+        shape.map_or(f64::NAN, |(k, _)| k),
+        mode2,
+        dp,
+        if gamma > 0.0 { laplace_jump(gamma, radius) } else { f64::NAN },
+        if gamma > 0.0 { mu * max_speed / gamma } else { f64::NAN },
+    ]
+}
+
+/// The columns of a bubble diagnostic, in the order [`bubble_measures`] gives them.
+const BUBBLE_COLUMNS: [&str; 4] = ["bubble_x", "bubble_y", "bubble_rise_velocity", "bubble_circularity"];
+
+/// Hysing et al.'s benchmark quantities of `phase` in `s` ([`idiag::bubble_measures`]), in the
+/// order of [`BUBBLE_COLUMNS`].
+pub(crate) fn bubble_measures(s: &ParticleState, phase: usize, perimeter: f64) -> [f64; 4] {
+    let nf = s.n_fluid;
+    let m = idiag::bubble_measures(
+        &s.position[..nf],
+        &s.velocity[..nf],
+        &s.phase[..nf],
+        &s.reference_volume[..nf],
+        phase,
+        perimeter,
+    );
+    [m.centroid.x, m.centroid.y, m.rise_velocity, m.circularity]
+}
