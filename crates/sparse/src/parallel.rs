@@ -157,6 +157,19 @@ fn row_dot<C: Column, V: Value>(a: CsrView<'_, C, V>, i: usize, x: &[f64]) -> f6
 /// formed exactly as `row_dot` forms it.
 #[inline]
 fn row_dots<C: Column, V: Value, const K: usize>(a: CsrView<'_, C, V>, i: usize, x: [&[f64]; K]) -> [f64; K] {
+    row_dots_with(a, i, |j, k| x[k][j])
+}
+
+/// Σ_j a_ij x_k(j) for k < K over the stored entries of row `i`, with `x(j, k)` the k-th
+/// vector's value at column j: whole groups of four entries go to four lanes per vector, the
+/// remainder to a fifth sum, combined in a fixed order, so every way of storing the vectors
+/// gives the same sums bit for bit.
+#[inline]
+fn row_dots_with<C: Column, V: Value, const K: usize>(
+    a: CsrView<'_, C, V>,
+    i: usize,
+    x: impl Fn(usize, usize) -> f64,
+) -> [f64; K] {
     let range = a.row_range(i);
     let (indices, data) = (&a.indices[range.clone()], &a.data[range]);
     // Four independent partial sums: one running sum would serialise every row on the
@@ -165,15 +178,16 @@ fn row_dots<C: Column, V: Value, const K: usize>(a: CsrView<'_, C, V>, i: usize,
     let mut index_chunks = indices.chunks_exact(4);
     let mut data_chunks = data.chunks_exact(4);
     for (js, vs) in index_chunks.by_ref().zip(data_chunks.by_ref()) {
-        for (lanes, x) in lanes.iter_mut().zip(&x) {
-            for lane in 0..4 {
-                lanes[lane] += vs[lane].get() * x[js[lane].at()];
+        for lane in 0..4 {
+            let (v, j) = (vs[lane].get(), js[lane].at());
+            for (k, lanes) in lanes.iter_mut().enumerate() {
+                lanes[lane] += v * x(j, k);
             }
         }
     }
     let (rest_j, rest_v) = (index_chunks.remainder(), data_chunks.remainder());
     std::array::from_fn(|k| {
-        let tail: f64 = rest_j.iter().zip(rest_v).map(|(&j, &v)| v.get() * x[k][j.at()]).sum();
+        let tail: f64 = rest_j.iter().zip(rest_v).map(|(&j, &v)| v.get() * x(j.at(), k)).sum();
         let l = &lanes[k];
         (l[0] + l[1]) + (l[2] + l[3]) + tail
     })
@@ -193,39 +207,11 @@ pub(crate) fn residuals_interleaved<C: Column, V: Value, const K: usize>(
     r.par_chunks_mut(SPMV_ROWS).zip(b.par_chunks(SPMV_ROWS)).enumerate().for_each(|(block, (rs, bs))| {
         let first = block * SPMV_ROWS;
         for (k, (ri, bi)) in rs.iter_mut().zip(bs).enumerate() {
-            let dots = row_dots_interleaved(a, first + k, x);
+            // The K values a column points at are adjacent: one gather serves them all.
+            let dots: [f64; K] = row_dots_with(a, first + k, |j, c| x[j][c]);
             *ri = std::array::from_fn(|c| bi[c] - dots[c]);
         }
     });
-}
-
-/// [`row_dots`] for K interleaved vectors: the K values a column index points at are adjacent
-/// in memory, so one gather serves them all.
-#[inline]
-fn row_dots_interleaved<C: Column, V: Value, const K: usize>(
-    a: CsrView<'_, C, V>,
-    i: usize,
-    x: &[[f64; K]],
-) -> [f64; K] {
-    let range = a.row_range(i);
-    let (indices, data) = (&a.indices[range.clone()], &a.data[range]);
-    let mut lanes = [[0.0; 4]; K];
-    let mut index_chunks = indices.chunks_exact(4);
-    let mut data_chunks = data.chunks_exact(4);
-    for (js, vs) in index_chunks.by_ref().zip(data_chunks.by_ref()) {
-        for lane in 0..4 {
-            let (v, xj) = (vs[lane].get(), &x[js[lane].at()]);
-            for (lanes, xj) in lanes.iter_mut().zip(xj) {
-                lanes[lane] += v * xj;
-            }
-        }
-    }
-    let (rest_j, rest_v) = (index_chunks.remainder(), data_chunks.remainder());
-    std::array::from_fn(|k| {
-        let tail: f64 = rest_j.iter().zip(rest_v).map(|(&j, &v)| v.get() * x[j.at()][k]).sum();
-        let l = &lanes[k];
-        (l[0] + l[1]) + (l[2] + l[3]) + tail
-    })
 }
 
 /// (y₀, y₁) = (A x₀, A x₁) in one pass over A, parallel over blocks of rows; equal bit for bit
