@@ -50,7 +50,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
         None => None,
     };
     let after = run_suite(root, &root.join("target"), &extra)?;
-    let summary = render(&after, before.as_ref(), before_rev.as_deref());
+    let summary = render(&after, before.as_ref(), before_rev.as_deref(), &extra);
     for out in [root.join("target").join("bench-summary.md"), root.join("docs").join("benchmarks.md")] {
         std::fs::write(&out, &summary).with_context(|| format!("writing {}", out.display()))?;
     }
@@ -99,6 +99,8 @@ fn run_suite(src: &Path, target: &Path, extra: &[String]) -> Result<Suite> {
         .stderr(Stdio::piped())
         .spawn()
         .with_context(|| format!("could not start `{cargo}`"))?;
+    // Only the estimates this run writes: a filtered run leaves earlier runs' groups on disk.
+    let started = std::time::SystemTime::now();
     let mut suite = Suite::default();
     if let Some(stderr) = child.stderr.take() {
         for line in BufReader::new(stderr).lines() {
@@ -116,6 +118,7 @@ fn run_suite(src: &Path, target: &Path, extra: &[String]) -> Result<Suite> {
     let criterion = target.join("criterion");
     let mut rows = Vec::new();
     find_estimates(&criterion, &mut rows);
+    rows.retain(|p| std::fs::metadata(p).and_then(|m| m.modified()).is_ok_and(|t| t >= started));
     for path in rows {
         let Some(bench_dir) = path.parent().and_then(Path::parent) else { continue };
         let id = bench_dir.strip_prefix(&criterion).unwrap_or(bench_dir).display().to_string();
@@ -161,11 +164,19 @@ fn parse_split(line: &str) -> Option<(String, Split)> {
 }
 
 /// The summary: medians (beside the earlier revision's), then the step's split per stage.
-fn render(after: &Suite, before: Option<&Suite>, rev: Option<&str>) -> String {
+fn render(after: &Suite, before: Option<&Suite>, rev: Option<&str>, extra: &[String]) -> String {
     let mut out = String::from("# Benchmarks\n\n");
     out.push_str("Written by `cargo xtask bench");
     if let Some(rev) = rev {
         let _ = write!(out, " --before {rev}");
+    }
+    for arg in extra {
+        // Quoted where a shell would need it, so the line can be run as written.
+        if arg.contains(['|', ' ', '*']) {
+            let _ = write!(out, " '{arg}'");
+        } else {
+            let _ = write!(out, " {arg}");
+        }
     }
     out.push_str(
         "` from one run of the criterion suites on this machine (2 cores); medians of criterion's \

@@ -109,7 +109,10 @@ fn bench_step(c: &mut Criterion) {
             if method == Method::Direct && n > 200 {
                 continue; // the LU fill at 1.6e5 particles takes seconds per step; see the note
             }
-            if filter.as_ref().is_some_and(|f| !format!("step/{name}/{particles}").contains(f.as_str())) {
+            // Criterion's filter is a regular expression; its alternatives are enough here to
+            // skip building the cases it will not time.
+            let id = format!("step/{name}/{particles}");
+            if filter.as_ref().is_some_and(|f| !f.split('|').any(|alt| id.contains(alt))) {
                 continue;
             }
             let case = pool.install(|| developed(n, method, pre));
