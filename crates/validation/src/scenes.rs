@@ -9,15 +9,21 @@ pub fn cases_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases")
 }
 
-/// Reads `cases/<file>`, applies each override (`path.to.field=value`, as `tripsph run --set`
-/// takes them) in turn and builds the scene: the simulation, walls laid, and what goes with it.
-pub fn build(file: &str, overrides: &[String]) -> Result<SceneSetup, String> {
+/// Reads `cases/<file>` and applies each override (`path.to.field=value`, as `tripsph run --set`
+/// takes them) in turn: the scene, and its file as the run records it.
+pub fn read(file: &str, overrides: &[String]) -> Result<(Scene, Source), String> {
     let path = cases_dir().join(file);
     let (mut scene, text) = Scene::read(&path).map_err(|e| e.to_string())?;
     for o in overrides {
         scene = scene.set(o).map_err(|e| e.to_string())?;
     }
-    scene.build(Some(&Source { file: path.display().to_string(), text })).map_err(|e| e.to_string())
+    Ok((scene, Source { file: path.display().to_string(), text }))
+}
+
+/// [`read`], then the scene built: the simulation, walls laid, and what goes with it.
+pub fn build(file: &str, overrides: &[String]) -> Result<SceneSetup, String> {
+    let (scene, source) = read(file, overrides)?;
+    scene.build(Some(&source)).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -43,9 +43,10 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use tripsph_io::picture;
 use tripsph_io::run::{BuildInfo, Observer, Progress, Runner, files};
-use tripsph_io::scene::{Initial, Scene, Source};
+use tripsph_io::scene::Initial;
 use tripsph_multiphase_tension::diagnostics;
 use tripsph_multiphase_tension::theory::{DropMode, DropModeProblem, Fluid, NeumannAngles, lamb_period};
+use tripsph_validation::scenes;
 
 struct Quiet;
 impl Observer for Quiet {
@@ -172,19 +173,14 @@ fn run(case: &str, name: &str, set: &[String]) -> (Table, PathBuf) {
 
 /// [`run`], with the scene's refusal or the solver's stop as the answer instead of a panic.
 fn try_run(case: &str, name: &str, set: &[String]) -> Result<(Table, PathBuf), String> {
-    let path = root().join("cases").join(case);
-    let (mut scene, text) = Scene::read(&path).unwrap_or_else(|e| panic!("{e}"));
-    for s in set {
-        scene = scene.set(s).unwrap_or_else(|e| panic!("{e}"));
-    }
+    let (scene, source) = scenes::read(case, set).unwrap_or_else(|e| panic!("{e}"));
     let dir = root().join("target/validation").join(name);
     let start_state = match &scene.initial {
-        Initial::Run { path: state, .. } => Some(path.parent().unwrap_or(Path::new("")).join(state)),
+        Initial::Run { path: state, .. } => Some(scenes::cases_dir().join(state)),
         Initial::Lattice => None,
     };
     let start = std::time::Instant::now();
     let build = BuildInfo { version: env!("CARGO_PKG_VERSION").into(), commit: None };
-    let source = Source { file: path.display().to_string(), text };
     let setup = scene.build(Some(&source)).map_err(|e| e.to_string())?;
     let ran_here = RAN.lock().expect("not poisoned").iter().any(|n| n == name);
     // The folder records the scene with its defaults resolved, as the setup holds it.
