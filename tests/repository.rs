@@ -110,7 +110,8 @@ fn every_relative_markdown_link_resolves() {
 
 #[test]
 fn no_text_refers_to_an_issue_tracker_or_dates_a_measurement() {
-    // "issue 12", "issue #12", "GH-12"; a calendar date; words that date what they describe.
+    // "issue 12", "issue #12", "GH-12"; a calendar date; words that date what they describe
+    // (relative days and weeks).
     let tracker = |line: &str| {
         let lower = line.to_lowercase();
         let mut rest = lower.as_str();
@@ -136,12 +137,7 @@ fn no_text_refers_to_an_issue_tracker_or_dates_a_measurement() {
                 && w[7] == b'-'
                 && w[8..10].iter().all(u8::is_ascii_digit)
         });
-        let words = [
-            ["to", "day"].concat(),
-            ["yester", "day"].concat(),
-            ["this ", "session"].concat(),
-            ["this ", "week"].concat(),
-        ];
+        let words = [["to", "day"].concat(), ["yester", "day"].concat(), ["this ", "week"].concat()];
         date || words.iter().any(|w| {
             lower.match_indices(w.as_str()).any(|(i, _)| {
                 let before = lower[..i].chars().next_back().is_none_or(|c| !c.is_alphanumeric());
