@@ -68,6 +68,11 @@ fn force_removes_the_earlier_runs_files_and_nothing_else() {
     for f in &listed {
         assert!(dir.join(f).exists(), "{f} is listed and exists");
     }
+    // The peak memory the matrix reports, where the system tells it.
+    if cfg!(target_os = "linux") {
+        let peak = manifest["peak_memory_bytes"].as_u64().expect("Linux reports the peak memory");
+        assert!(peak > 1 << 20, "a run holds more than a MiB: {peak}");
+    }
 
     // The user's own files beside the run's.
     std::fs::write(dir.join("notes.txt"), "mine").unwrap();

@@ -2,7 +2,8 @@
 //! `cargo xtask <command>` through the alias in `.cargo/config.toml`.
 //!
 //! - `validate`: the long accuracy studies that do not belong in `cargo test` (finer
-//!   resolutions), each printing measured against expected.
+//!   resolutions), each printing measured against expected; with `--tier`, the speed–accuracy
+//!   matrix into `docs/matrix.md`.
 //! - `bench`: every crate's criterion benchmarks, then a summary of medians and of the
 //!   projection step's split by stage (beside an earlier revision's with `--before REV`) written
 //!   to `target/bench-summary.md` and `docs/benchmarks.md`.
@@ -17,6 +18,7 @@ use std::process::Command;
 
 mod answer;
 mod bench;
+mod matrix;
 mod scenes;
 
 const USAGE: &str = "\
@@ -32,6 +34,13 @@ commands:
              and, only when named, extremes (the stability map into docs/stability.md); --fast
              for the coarse versions, --resume to reuse finished runs and continue interrupted
              ones; the projection parts: taylor-green, poiseuille, rest, trade-offs)
+  validate --tier quick|default|full [CASE...] [--fresh] [--jobs N]
+             the speed–accuracy matrix: every case of the matrix (taylor-green, static-drop,
+             lens-crude) over its resolution ladder and with each knob changed alone; rows are
+             kept in docs/matrix.json and reused while the code and settings are the same
+             (--fresh recomputes them; --report only rewrites the report from them); writes
+             docs/matrix.md; exits non-zero when a case misses
+             its goal. quick takes about five minutes on two cores, default under two hours
   bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]
              run all criterion benchmarks and write target/bench-summary.md and
              docs/benchmarks.md: medians and the projection step's split by stage; with
@@ -120,6 +129,9 @@ const STUDIES: [(&str, &str, &str, Target); 4] = [
 /// values and exits non-zero when a goal is missed. `args` are study keys, then optionally `--`
 /// and arguments forwarded to every selected example.
 fn validate(root: &Path, args: &[String]) -> Result<()> {
+    if args.iter().any(|a| a == "--tier") {
+        return matrix::run(root, args);
+    }
     let (only, forwarded) = match args.iter().position(|a| a == "--") {
         Some(k) => (&args[..k], &args[k + 1..]),
         None => (args, &[][..]),

@@ -241,9 +241,20 @@ struct Manifest<'a> {
     time: f64,
     wall_seconds: f64,
     wall_seconds_by_part: Vec<(&'static str, f64)>,
+    /// The process's peak resident memory so far, where the system reports it (Linux).
+    peak_memory_bytes: Option<u64>,
     warnings: &'a [String],
     /// Every file the run wrote, relative to the folder: what `--force` may remove.
     files: Vec<String>,
+}
+
+/// The process's peak resident set size (`VmHWM` of /proc/self/status), or `None` where the
+/// system does not report it.
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 /// The end-of-run summary: the last diagnostics row by column name.
@@ -834,6 +845,7 @@ impl Runner {
             time: s.time,
             wall_seconds: self.schedule.wall_seconds,
             wall_seconds_by_part: parts,
+            peak_memory_bytes: peak_memory_bytes(),
             warnings: &self.setup.warnings,
             files: self.written_files(),
         }

@@ -1,0 +1,1134 @@
+//! `cargo xtask validate --tier quick|default|full`: the speed–accuracy matrix.
+//!
+//! Every case is a scene of `cases/` measured against its analytic value (docs/theory.md), over
+//! a ladder of resolutions and with each knob that trades speed for accuracy changed alone from
+//! the scene's settings. A run is the release `tripsph run` on one thread with VTU and PNG off,
+//! as many at a time as `--jobs` (the machine's cores by default). A row records the error, the
+//! wall time, the steps, the particle-steps per second, the peak memory, the code's fingerprint
+//! and every setting.
+//!
+//! The rows live in `docs/matrix.json`. A row with the same fingerprint, case, resolution and
+//! settings is reused, so an interrupted validation resumes and a rerun after a change computes
+//! only what changed; `--fresh` recomputes every row. `docs/matrix.md` is written from the
+//! stored rows: per case the errors against resolution with the observed order, the Pareto
+//! front of error against wall time, and the cheapest setting that reaches each target error.
+//! The exit status is non-zero when a case misses its goal, with the failing rows named.
+
+use anyhow::{Context, Result, bail};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+use tripsph_formats::picture::Canvas;
+
+/// How much of the matrix runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Tier {
+    /// The coarse ladder and the knobs at one resolution: about five minutes on two cores (CI).
+    Quick,
+    /// One resolution more per case and the knobs at two: under two hours.
+    Default,
+    /// Everything, resumable.
+    Full,
+}
+
+impl Tier {
+    fn parse(s: &str) -> Result<Self> {
+        match s {
+            "quick" => Ok(Self::Quick),
+            "default" => Ok(Self::Default),
+            "full" => Ok(Self::Full),
+            other => bail!("unknown tier `{other}`; the tiers are quick, default and full"),
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// How a case's error is measured from a run's `diagnostics.csv`, in percent.
+#[derive(Clone, Copy, Debug)]
+enum Metric {
+    /// The lens's transverse diameter against the corrected eq. 13 (`lens_theory`), mean over
+    /// the last `over` time units.
+    LensDiameter { over: f64 },
+    /// The drop's pressure jump against Laplace's γ/R (`drop_laplace`), mean over the last
+    /// `over` time units.
+    LaplaceJump { over: f64 },
+    /// The kinetic energy's decay rate, fitted by least squares to ln E(t) over every row,
+    /// against the Taylor–Green rate 16π²ν.
+    DecayRate { nu: f64 },
+}
+
+impl Metric {
+    fn describe(self) -> String {
+        match self {
+            Self::LensDiameter { over } => {
+                format!(
+                    "transverse diameter against the corrected eq. 13, mean over the last {over} time units"
+                )
+            }
+            Self::LaplaceJump { over } => {
+                format!("pressure jump against Laplace's γ/R, mean over the last {over} time units")
+            }
+            Self::DecayRate { .. } => {
+                "kinetic-energy decay rate (least squares on ln E) against 16π²ν".into()
+            }
+        }
+    }
+
+    /// The signed error in percent of the rows `rows` (columns by name).
+    fn error(self, table: &Table) -> Result<f64> {
+        let time = table.column("time")?;
+        let end = time.last().copied().context("the run wrote no diagnostics rows")?;
+        let window_mean = |num: &str, den: &str, over: f64| -> Result<f64> {
+            let (n, d) = (table.column(num)?, table.column(den)?);
+            let picked: Vec<f64> = (0..time.len())
+                .filter(|&k| time[k] >= end - over - 1e-9)
+                .map(|k| (n[k] / d[k] - 1.0) * 100.0)
+                .filter(|e| e.is_finite())
+                .collect();
+            if picked.is_empty() {
+                bail!("no finite `{num}` rows in the last {over} time units");
+            }
+            Ok(picked.iter().sum::<f64>() / picked.len() as f64)
+        };
+        match self {
+            Self::LensDiameter { over } => window_mean("lens_diameter", "lens_theory", over),
+            Self::LaplaceJump { over } => window_mean("drop_pressure_jump", "drop_laplace", over),
+            Self::DecayRate { nu } => {
+                let energy = table.column("kinetic_energy")?;
+                let points: Vec<(f64, f64)> = time
+                    .iter()
+                    .zip(&energy)
+                    .filter(|(t, e)| t.is_finite() && **e > 0.0)
+                    .map(|(&t, &e)| (t, e.ln()))
+                    .collect();
+                if points.len() < 3 {
+                    bail!("fewer than three kinetic-energy rows to fit");
+                }
+                let m = points.len() as f64;
+                let (mt, ml) = points.iter().fold((0.0, 0.0), |(a, b), &(t, l)| (a + t / m, b + l / m));
+                let (num, den) = points
+                    .iter()
+                    .fold((0.0, 0.0), |(a, b), &(t, l)| (a + (t - mt) * (l - ml), b + (t - mt).powi(2)));
+                let exact = 16.0 * std::f64::consts::PI.powi(2) * nu;
+                Ok((-num / den - exact) / exact * 100.0)
+            }
+        }
+    }
+}
+
+/// A knob changed alone from the scene's settings.
+#[derive(Clone, Copy, Debug)]
+struct Knob {
+    /// What the row is called in the report.
+    label: &'static str,
+    /// The `--set` overrides.
+    set: &'static [&'static str],
+    /// The first tier that runs it.
+    tier: Tier,
+}
+
+/// The scene's own settings.
+const DEFAULTS: &str = "scene settings";
+
+/// A validation case.
+#[derive(Clone, Copy, Debug)]
+struct Case {
+    /// The scene file in `cases/`, without `.ron`.
+    scene: &'static str,
+    metric: Metric,
+    /// Resolutions of the scene's settings, per tier (quick, default, full).
+    ladder: [&'static [u32]; 3],
+    /// Resolutions the knobs run at, per tier.
+    knob_resolutions: [&'static [u32]; 3],
+    knobs: &'static [Knob],
+    /// The goal: the row labelled `.0` at resolution `.1` within `.2` percent.
+    goal: (&'static str, u32, f64),
+}
+
+/// The matrix. The goals are the validated figures of docs/validation.md and docs/performance.md:
+/// the lens within 0.5 % at 100², the Laplace jump within 2 % at R/Δx = 20 and the Taylor–Green
+/// decay rate within 1 % at 100² (the projection study's goal).
+const CASES: [Case; 3] = [
+    Case {
+        scene: "taylor-green",
+        metric: Metric::DecayRate { nu: 0.01 },
+        ladder: [&[25, 50, 100], &[25, 50, 100, 200], &[25, 50, 100, 200]],
+        knob_resolutions: [&[50], &[50, 100], &[25, 50, 100, 200]],
+        knobs: &[
+            Knob {
+                label: "advection factor 0.25",
+                set: &["solver.time_step=adaptive(advection: 0.25)"],
+                tier: Tier::Quick,
+            },
+            Knob { label: "PPE tolerance 1e-6", set: &["solver.tolerance=1e-6"], tier: Tier::Quick },
+            Knob { label: "kernel Wendland C2", set: &["kernel=wendland_c2"], tier: Tier::Quick },
+            Knob { label: "h/Δx 1.6", set: &["h_over_dx=1.6"], tier: Tier::Quick },
+            Knob { label: "no shifting", set: &["solver.shifting=off"], tier: Tier::Quick },
+            Knob { label: "explicit viscosity", set: &["solver.viscosity=explicit"], tier: Tier::Default },
+            Knob { label: "kernel cubic spline", set: &["kernel=cubic_spline"], tier: Tier::Default },
+        ],
+        goal: (DEFAULTS, 100, 1.0),
+    },
+    Case {
+        scene: "static-drop",
+        metric: Metric::LaplaceJump { over: 0.25 },
+        ladder: [&[50, 100], &[50, 100, 200], &[50, 100, 200]],
+        knob_resolutions: [&[50], &[50, 100], &[50, 100, 200]],
+        knobs: &[
+            Knob {
+                label: "incremental projection",
+                set: &["solver.incremental_pressure=true"],
+                tier: Tier::Quick,
+            },
+            Knob { label: "smoothed curvature", set: &["csf.smooth_curvature=true"], tier: Tier::Quick },
+            Knob {
+                label: "capillary factor 0.5",
+                set: &["solver.time_step=adaptive(capillary: 0.5)"],
+                tier: Tier::Quick,
+            },
+            Knob { label: "kernel Wendland C2", set: &["kernel=wendland_c2"], tier: Tier::Quick },
+            Knob {
+                label: "Morris curvature (experimental)",
+                set: &["experimental.curvature=morris"],
+                tier: Tier::Default,
+            },
+            Knob { label: "h/Δx 1.6", set: &["h_over_dx=1.6"], tier: Tier::Default },
+        ],
+        goal: (DEFAULTS, 100, 2.0),
+    },
+    Case {
+        scene: "lens-crude",
+        metric: Metric::LensDiameter { over: 0.5 },
+        ladder: [&[50, 100], &[50, 100, 200], &[50, 100, 200]],
+        knob_resolutions: [&[50], &[50, 100], &[50, 100, 200]],
+        knobs: &[
+            Knob {
+                label: "capillary factor 4",
+                set: &["solver.time_step=adaptive(capillary: 4.0)"],
+                tier: Tier::Quick,
+            },
+            Knob {
+                label: "no hole filling",
+                set: &["solver.shifting=xu(fill_holes: 0.0)"],
+                tier: Tier::Quick,
+            },
+            Knob { label: "no curvature smoothing", set: &["csf.smooth_curvature=false"], tier: Tier::Quick },
+            Knob { label: "PPE tolerance 1e-6", set: &["solver.tolerance=1e-6"], tier: Tier::Quick },
+            Knob {
+                label: "plain projection, capillary factor 1",
+                set: &["solver.incremental_pressure=false", "solver.time_step=adaptive(capillary: 1.0)"],
+                tier: Tier::Default,
+            },
+        ],
+        goal: (DEFAULTS, 100, 0.5),
+    },
+];
+
+/// The error targets of the "what to pick" tables, in percent.
+const TARGETS: [f64; 4] = [10.0, 1.0, 0.3, 0.1];
+
+/// A run to make: one row of the matrix.
+#[derive(Clone, Debug)]
+struct Job {
+    case: &'static Case,
+    resolution: u32,
+    label: &'static str,
+    set: Vec<String>,
+}
+
+impl Job {
+    /// The identity a stored row is matched by (besides the fingerprint).
+    fn key(&self) -> String {
+        format!("{}|{}|{}", self.case.scene, self.resolution, self.set.join(";"))
+    }
+
+    fn folder_name(&self) -> String {
+        let slug: String = self
+            .label
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+            .collect();
+        format!("{}-{}-{}", self.case.scene, self.resolution, slug)
+    }
+}
+
+/// The rows a tier asks for, in the order they run (coarse first, so a short run gives a
+/// complete coarse picture).
+fn jobs(tier: Tier, only: &[String]) -> Vec<Job> {
+    let mut out = Vec::new();
+    for case in CASES.iter().filter(|c| only.is_empty() || only.iter().any(|o| o == c.scene)) {
+        for &n in case.ladder[tier.index()] {
+            out.push(Job { case, resolution: n, label: DEFAULTS, set: Vec::new() });
+        }
+        for knob in case.knobs.iter().filter(|k| k.tier <= tier) {
+            for &n in case.knob_resolutions[tier.index()] {
+                out.push(Job {
+                    case,
+                    resolution: n,
+                    label: knob.label,
+                    set: knob.set.iter().map(|s| s.to_string()).collect(),
+                });
+            }
+        }
+    }
+    // The goal's row runs whatever the tier, so every tier can pass or fail.
+    for case in CASES.iter().filter(|c| only.is_empty() || only.iter().any(|o| o == c.scene)) {
+        let (label, n, _) = case.goal;
+        if !out.iter().any(|j| j.case.scene == case.scene && j.label == label && j.resolution == n) {
+            let set = case
+                .knobs
+                .iter()
+                .find(|k| k.label == label)
+                .map(|k| k.set.iter().map(|s| s.to_string()).collect())
+                .unwrap_or_default();
+            out.push(Job { case, resolution: n, label, set });
+        }
+    }
+    out.sort_by_key(|j| j.resolution);
+    out
+}
+
+/// The options after `validate`.
+struct Options {
+    tier: Tier,
+    fresh: bool,
+    /// Only write the report from the stored rows.
+    report_only: bool,
+    jobs: usize,
+    only: Vec<String>,
+}
+
+fn parse(args: &[String]) -> Result<Options> {
+    let mut tier = None;
+    let mut fresh = false;
+    let mut report_only = false;
+    let mut jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut only = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--tier" => tier = Some(Tier::parse(it.next().context("--tier needs quick, default or full")?)?),
+            "--fresh" => fresh = true,
+            "--report" => report_only = true,
+            "--jobs" => {
+                jobs = it
+                    .next()
+                    .and_then(|j| j.parse().ok())
+                    .filter(|&j: &usize| j > 0)
+                    .context("--jobs needs a positive number")?;
+            }
+            other if other.starts_with("--") => bail!("unknown option `{other}` of the matrix"),
+            other => {
+                if !CASES.iter().any(|c| c.scene == other) {
+                    let names: Vec<&str> = CASES.iter().map(|c| c.scene).collect();
+                    bail!("`{other}` is not a case of the matrix; the cases are {}", names.join(", "));
+                }
+                only.push(other.to_string());
+            }
+        }
+    }
+    Ok(Options { tier: tier.context("--tier is required")?, fresh, report_only, jobs, only })
+}
+
+/// A diagnostics CSV read by column name.
+struct Table {
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let mut lines = text.lines();
+        let columns: Vec<String> =
+            lines.next().context("an empty diagnostics file")?.split(',').map(String::from).collect();
+        let rows = lines
+            .filter(|l| !l.is_empty())
+            .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN)).collect())
+            .collect();
+        Ok(Self { columns, rows })
+    }
+
+    fn column(&self, name: &str) -> Result<Vec<f64>> {
+        let k = self
+            .columns
+            .iter()
+            .position(|c| c == name)
+            .with_context(|| format!("the diagnostics have no `{name}` column"))?;
+        Ok(self.rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
+    }
+}
+
+/// The code's fingerprint: a hash of every source file of the crates, the lock file and the
+/// scene's settings (its text without comment lines), as they are in the work tree, committed
+/// or not.
+fn fingerprint(root: &Path, scene: &str) -> Result<String> {
+    let mut files = Vec::new();
+    collect_sources(&root.join("crates"), &mut files)?;
+    files.sort();
+    files.push(root.join("Cargo.lock"));
+    // FNV-1a, 64 bits: stable across builds and platforms, which `DefaultHasher` is not.
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for file in files {
+        let relative = file.strip_prefix(root).unwrap_or(&file).to_string_lossy().replace('\\', "/");
+        let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
+        for b in relative.bytes().chain([0]).chain(bytes) {
+            hash ^= u64::from(b);
+            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    // The scene without its comments, so that rewording them keeps the rows.
+    let path = root.join("cases").join(format!("{scene}.ron"));
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let settings: String = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .flat_map(|l| l.chars().chain(['\n']))
+        .collect();
+    for b in settings.bytes() {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    Ok(format!("{hash:016x}"))
+}
+
+/// The commit the work tree is at, with `+changes` when its crates or scenes differ from it.
+fn commit_of(root: &Path) -> String {
+    let git = |args: &[&str]| {
+        Command::new("git")
+            .args(args)
+            .current_dir(root)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let head = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    let dirty =
+        git(&["status", "--porcelain", "--", "crates", "cases", "Cargo.lock"]).is_some_and(|s| !s.is_empty());
+    if dirty { format!("{head}+changes") } else { head }
+}
+
+/// The `.rs` files under every `src/` folder of `dir` and the crates' manifests.
+fn collect_sources(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
+    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        if path.is_dir() {
+            if !matches!(name, "tests" | "benches" | "examples" | "target") {
+                collect_sources(&path, out)?;
+            }
+        } else if name.ends_with(".rs") || name == "Cargo.toml" {
+            out.push(path);
+        }
+    }
+    Ok(())
+}
+
+/// Runs one job; the row to store.
+fn measure(binary: &Path, root: &Path, out_dir: &Path, job: &Job) -> Value {
+    let out = out_dir.join(job.folder_name());
+    let scene = root.join("cases").join(format!("{}.ron", job.case.scene));
+    let mut command = Command::new(binary);
+    command.arg("run").arg(&scene).args(["--set", &format!("resolution={}", job.resolution)]).args([
+        "--set",
+        "output.vtu=false",
+        "--set",
+        "output.png=false",
+    ]);
+    for s in &job.set {
+        command.args(["--set", s]);
+    }
+    command.args(["--threads", "1", "--quiet", "--force", "--out"]).arg(&out);
+    let base = json!({
+        "case": job.case.scene, "resolution": job.resolution, "label": job.label, "set": job.set,
+        "threads": 1,
+    });
+    let result = (|| -> Result<Value> {
+        let output = command.output().with_context(|| format!("could not start {}", binary.display()))?;
+        let manifest: Option<Value> = std::fs::read_to_string(out.join("manifest.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        if !output.status.success() {
+            let stderr = String::from_utf8_lossy(&output.stderr);
+            let why =
+                stderr.lines().find(|l| !l.trim().is_empty()).unwrap_or("no message").trim().to_string();
+            return Ok(json!({ "status": "stopped", "diagnosis": why,
+                "steps": manifest.as_ref().and_then(|m| m["steps"].as_u64()) }));
+        }
+        let manifest = manifest.context("the run wrote no manifest")?;
+        let table = Table::read(&out.join("diagnostics.csv"))?;
+        let error = job.case.metric.error(&table)?;
+        let voids = table.column("max_void")?;
+        let max_void = voids.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
+        let steps = manifest["steps"].as_u64().context("manifest without steps")?;
+        let wall = manifest["wall_seconds"].as_f64().context("manifest without wall_seconds")?;
+        let particles = manifest["particles"].as_u64().unwrap_or(0);
+        Ok(json!({
+            "status": "finished",
+            "error_percent": error,
+            "max_void": max_void,
+            "steps": steps,
+            "wall_seconds": wall,
+            "particles": particles,
+            "particle_steps_per_second": if wall > 0.0 { (particles * steps) as f64 / wall } else { 0.0 },
+            "peak_memory_bytes": manifest["peak_memory_bytes"],
+        }))
+    })();
+    let mut row = base;
+    match result {
+        Ok(Value::Object(fields)) => {
+            for (k, v) in fields {
+                row[k] = v;
+            }
+        }
+        Ok(_) => {}
+        Err(e) => {
+            row["status"] = json!("failed");
+            row["diagnosis"] = json!(format!("{e:#}"));
+        }
+    }
+    row
+}
+
+/// Runs the matrix for `validate --tier …` and writes docs/matrix.json and docs/matrix.md.
+pub fn run(root: &Path, args: &[String]) -> Result<()> {
+    let options = parse(args)?;
+    let docs = root.join("docs");
+    let stored_path = docs.join("matrix.json");
+    let earlier: Vec<Value> = std::fs::read_to_string(&stored_path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .and_then(|v| v["rows"].as_array().cloned())
+        .unwrap_or_default();
+    if options.report_only {
+        return report(&docs, &earlier, &options.only);
+    }
+    crate::cargo(root, &["build", "--release", "--quiet", "-p", "tripsph-cli"])?;
+    let binary = root.join("target").join("release").join("tripsph");
+    let out_dir = root.join("target").join("matrix");
+    std::fs::create_dir_all(&out_dir)?;
+    let mut fingerprints = BTreeMap::new();
+    for case in &CASES {
+        fingerprints.insert(case.scene, fingerprint(root, case.scene)?);
+    }
+    let commit = commit_of(root);
+    let wanted = jobs(options.tier, &options.only);
+    let stored_key = |r: &Value| {
+        format!("{}|{}|{}", r["case"].as_str().unwrap_or(""), r["resolution"], set_of(r).join(";"))
+    };
+    // A row asked for is reused when it was measured on this code (and `--fresh` is not given);
+    // otherwise it is run again and replaces the stored one. Rows this run does not ask for
+    // (another tier's, another case's) stay as they are, each naming the commit it was
+    // measured at.
+    let current = |r: &Value| {
+        let case = r["case"].as_str().unwrap_or("");
+        !options.fresh
+            && fingerprints.get(case).is_some_and(|f| r["fingerprint"].as_str() == Some(f.as_str()))
+    };
+    let todo: Vec<Job> = wanted
+        .iter()
+        .filter(|j| !earlier.iter().any(|r| stored_key(r) == j.key() && current(r)))
+        .cloned()
+        .collect();
+    // Rows of knobs or resolutions the matrix no longer has are dropped.
+    let known: Vec<String> = jobs(Tier::Full, &[]).iter().map(Job::key).collect();
+    let mut rows: Vec<Value> = earlier
+        .into_iter()
+        .filter(|r| known.contains(&stored_key(r)) && !todo.iter().any(|j| j.key() == stored_key(r)))
+        .collect();
+    println!(
+        "matrix, tier {:?}: {} rows asked, {} reused, {} to run ({} at a time, one thread each)",
+        options.tier,
+        wanted.len(),
+        wanted.len() - todo.len(),
+        todo.len(),
+        options.jobs
+    );
+    let queue = Mutex::new(todo.into_iter());
+    let shared = Mutex::new(&mut rows);
+    let write_error = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..options.jobs {
+            scope.spawn(|| {
+                loop {
+                    let Some(job) = queue.lock().unwrap_or_else(std::sync::PoisonError::into_inner).next()
+                    else {
+                        break;
+                    };
+                    let mut row = measure(&binary, root, &out_dir, &job);
+                    row["fingerprint"] = json!(fingerprints[job.case.scene]);
+                    row["commit"] = json!(commit);
+                    println!("{}", summary_line(&row));
+                    let mut rows = shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    rows.push(row);
+                    // Written after every row: an interrupted matrix keeps what it measured.
+                    if let Err(e) = store(&stored_path, &rows) {
+                        *write_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(e);
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = write_error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
+        return Err(e);
+    }
+    rows.sort_by_key(|r| {
+        (r["case"].as_str().unwrap_or("").to_string(), r["resolution"].as_u64(), label_order(r))
+    });
+    store(&stored_path, &rows)?;
+    report(&docs, &rows, &options.only)
+}
+
+/// Writes docs/matrix.md and the plots from `rows`; fails when a goal of the cases in `only`
+/// (all when empty) is missed.
+fn report(docs: &Path, rows: &[Value], only: &[String]) -> Result<()> {
+    let report = render(rows);
+    std::fs::write(docs.join("matrix.md"), &report)?;
+    for case in &CASES {
+        let mine: Vec<&Value> = rows.iter().filter(|r| r["case"].as_str() == Some(case.scene)).collect();
+        if !mine.is_empty() {
+            plot(case, &mine).write(docs.join(format!("matrix-{}.png", case.scene)))?;
+        }
+    }
+    println!("wrote docs/matrix.md and its plots");
+    let failures = goal_failures(rows, only);
+    if failures.is_empty() {
+        println!("matrix: every case met its goal");
+        Ok(())
+    } else {
+        bail!(
+            "matrix: {} goal{} missed:\n  {}",
+            failures.len(),
+            if failures.len() == 1 { "" } else { "s" },
+            failures.join("\n  ")
+        )
+    }
+}
+
+/// The scene settings first, then the knobs in the order the case lists them.
+fn label_order(row: &Value) -> usize {
+    let label = row["label"].as_str().unwrap_or("");
+    let case = CASES.iter().find(|c| Some(c.scene) == row["case"].as_str());
+    if label == DEFAULTS {
+        return 0;
+    }
+    case.and_then(|c| c.knobs.iter().position(|k| k.label == label)).map_or(usize::MAX, |k| k + 1)
+}
+
+fn set_of(row: &Value) -> Vec<String> {
+    row["set"].as_array().into_iter().flatten().filter_map(|s| s.as_str().map(String::from)).collect()
+}
+
+fn store(path: &Path, rows: &[Value]) -> Result<()> {
+    let text = serde_json::to_string_pretty(&json!({ "format": "tripsph-matrix", "rows": rows }))? + "\n";
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+fn summary_line(row: &Value) -> String {
+    let head = format!(
+        "{} {}² {}",
+        row["case"].as_str().unwrap_or("?"),
+        row["resolution"],
+        row["label"].as_str().unwrap_or("?")
+    );
+    match row["status"].as_str() {
+        Some("finished") => format!(
+            "{head}: error {:+.3} %, {} steps, {:.1} s",
+            row["error_percent"].as_f64().unwrap_or(f64::NAN),
+            row["steps"],
+            row["wall_seconds"].as_f64().unwrap_or(f64::NAN)
+        ),
+        other => format!("{head}: {} ({})", other.unwrap_or("?"), row["diagnosis"].as_str().unwrap_or("")),
+    }
+}
+
+/// The goals the stored rows miss (a goal whose row is absent counts as missed when its case
+/// was asked for).
+fn goal_failures(rows: &[Value], only: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    for case in CASES.iter().filter(|c| only.is_empty() || only.iter().any(|o| o == c.scene)) {
+        let (label, n, limit) = case.goal;
+        let row = rows.iter().find(|r| {
+            r["case"].as_str() == Some(case.scene)
+                && r["label"].as_str() == Some(label)
+                && r["resolution"].as_u64() == Some(u64::from(n))
+        });
+        match row {
+            None => out.push(format!("{} {n}² {label}: no row", case.scene)),
+            Some(r) if r["status"].as_str() == Some("finished") && !sound(r) => out.push(format!(
+                "{} {n}² {label}: a hole of {:.3} Δx opened (at most {HOLE_LIMIT})",
+                case.scene,
+                r["max_void"].as_f64().unwrap_or(f64::NAN)
+            )),
+            Some(r) => match r["error_percent"].as_f64() {
+                Some(e) if e.abs() <= limit => {}
+                Some(e) => {
+                    out.push(format!("{} {n}² {label}: error {e:+.3} % against ±{limit} %", case.scene))
+                }
+                None => out.push(format!(
+                    "{} {n}² {label}: {} ({})",
+                    case.scene,
+                    r["status"].as_str().unwrap_or("?"),
+                    r["diagnosis"].as_str().unwrap_or("")
+                )),
+            },
+        }
+    }
+    out
+}
+
+/// The largest hole a row may show and still count as an answer: a lattice has 0.71 Δx, and
+/// past 1 Δx the fluid has a hole (docs/stability.md counts those runs as garbage).
+const HOLE_LIMIT: f64 = 1.0;
+
+/// Whether a row ran to the end without a hole.
+fn sound(row: &Value) -> bool {
+    row["status"].as_str() == Some("finished") && row["max_void"].as_f64().is_some_and(|v| v <= HOLE_LIMIT)
+}
+
+/// A sound row's (|error| %, wall s); rows with holes are no answer, however close their error.
+fn point(row: &Value) -> Option<(f64, f64)> {
+    if !sound(row) {
+        return None;
+    }
+    Some((row["error_percent"].as_f64()?.abs(), row["wall_seconds"].as_f64()?))
+}
+
+/// Whether `row` is on the Pareto front of the sound `rows`: no other is at least as accurate
+/// and at least as fast, and better in one.
+fn on_front(row: &Value, rows: &[&Value]) -> bool {
+    let Some((e, w)) = point(row) else { return false };
+    !rows.iter().filter_map(|r| point(r)).any(|(e2, w2)| e2 <= e && w2 <= w && (e2 < e || w2 < w))
+}
+
+/// The observed order between successive resolutions of the scene's settings, and the least-
+/// squares slope over all of them: −d ln|e| / d ln n.
+fn orders(points: &[(u32, f64)]) -> (Vec<f64>, Option<f64>) {
+    let logs: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(_, e)| e.abs() > 0.0)
+        .map(|&(n, e)| (f64::from(n).ln(), e.abs().ln()))
+        .collect();
+    let pairwise = logs.windows(2).map(|w| -(w[1].1 - w[0].1) / (w[1].0 - w[0].0)).collect();
+    if logs.len() < 3 {
+        return (pairwise, None);
+    }
+    let m = logs.len() as f64;
+    let (mx, my) = logs.iter().fold((0.0, 0.0), |(a, b), &(x, y)| (a + x / m, b + y / m));
+    let (num, den) =
+        logs.iter().fold((0.0, 0.0), |(a, b), &(x, y)| (a + (x - mx) * (y - my), b + (x - mx).powi(2)));
+    (pairwise, Some(-num / den))
+}
+
+/// A signed number with a typographic minus.
+fn signed(x: f64, decimals: usize) -> String {
+    format!("{x:+.decimals$}").replace('-', "−")
+}
+
+fn percent(e: f64) -> String {
+    signed(e, 3) + " %"
+}
+
+fn memory(row: &Value) -> String {
+    row["peak_memory_bytes"].as_f64().map_or_else(|| "–".into(), |b| format!("{:.0}", b / 1048576.0))
+}
+
+/// docs/matrix.md from the stored rows.
+fn render(rows: &[Value]) -> String {
+    let mut out = String::from(
+        "# The speed–accuracy matrix\n\n\
+         Written by `cargo xtask validate --tier quick|default|full` from `docs/matrix.json`; do not\n\
+         edit. Each row is one `tripsph run` of a scene in `cases/` (release build, one thread, VTU and\n\
+         PNG off, as many runs at a time as the machine has cores), changed by the `--set` overrides\n\
+         shown. Errors are signed, in percent of the analytic value (docs/theory.md); wall times are\n\
+         the run's stepping and diagnostics; the largest hole is in Δx over every row of the run.\n\
+         A row whose fluid opened a hole (an empty circle past 1 Δx; a lattice has 0.71 Δx) is\n\
+         marked and is no answer: it is left out of the front and of the picks. The front (●)\n\
+         holds the rows that no other row beats in both error and wall time. Rows of one case are\n\
+         comparable with each other; across machines only their ratios are.\n",
+    );
+    let mut commits: Vec<&str> = rows.iter().filter_map(|r| r["commit"].as_str()).collect();
+    commits.sort_unstable();
+    commits.dedup();
+    if !commits.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nMeasured at commit{} `{}`.",
+            if commits.len() == 1 { "" } else { "s" },
+            commits.join("`, `")
+        );
+    }
+    for case in &CASES {
+        let mine: Vec<&Value> = rows.iter().filter(|r| r["case"].as_str() == Some(case.scene)).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let (goal_label, goal_n, goal_limit) = case.goal;
+        let _ = write!(
+            out,
+            "\n## `{}`\n\nError: {}. Goal: {goal_label} at {goal_n}² within ±{goal_limit} %.\n\n",
+            case.scene,
+            case.metric.describe()
+        );
+        let _ = write!(
+            out,
+            "![{0}: error against resolution and against wall time](matrix-{0}.png)\n\n",
+            case.scene
+        );
+        out.push_str("| resolution | setting | error | wall s | steps | particle-steps/s | peak MiB | largest hole | front | commit |\n|---|---|---|---|---|---|---|---|---|---|\n");
+        for r in &mine {
+            let label = r["label"].as_str().unwrap_or("?");
+            let settings = if set_of(r).is_empty() {
+                label.to_string()
+            } else {
+                format!("{label} (`{}`)", set_of(r).join("`, `").replace('|', "\\|"))
+            };
+            match r["status"].as_str() {
+                Some("finished") => {
+                    let _ = writeln!(
+                        out,
+                        "| {}² | {settings} | {} | {:.1} | {} | {:.2e} | {} | {:.2} Δx | {} | {} |",
+                        r["resolution"],
+                        percent(r["error_percent"].as_f64().unwrap_or(f64::NAN)),
+                        r["wall_seconds"].as_f64().unwrap_or(f64::NAN),
+                        r["steps"],
+                        r["particle_steps_per_second"].as_f64().unwrap_or(f64::NAN),
+                        memory(r),
+                        r["max_void"].as_f64().unwrap_or(f64::NAN),
+                        if !sound(r) {
+                            "hole"
+                        } else if on_front(r, &mine) {
+                            "●"
+                        } else {
+                            ""
+                        },
+                        r["commit"].as_str().unwrap_or("")
+                    );
+                }
+                other => {
+                    let _ = writeln!(
+                        out,
+                        "| {}² | {settings} | {}: {} | | {} | | | | | {} |",
+                        r["resolution"],
+                        other.unwrap_or("?"),
+                        r["diagnosis"].as_str().unwrap_or("").replace('|', "\\|"),
+                        r["steps"].as_u64().map_or(String::new(), |s| s.to_string()),
+                        r["commit"].as_str().unwrap_or("")
+                    );
+                }
+            }
+        }
+        // Convergence of the scene's settings.
+        let ladder: Vec<(u32, f64)> = mine
+            .iter()
+            .filter(|r| r["label"].as_str() == Some(DEFAULTS))
+            .filter_map(|r| {
+                Some((u32::try_from(r["resolution"].as_u64()?).ok()?, r["error_percent"].as_f64()?))
+            })
+            .collect();
+        if ladder.windows(2).any(|w| w[0].1.signum() != w[1].1.signum()) {
+            out.push_str(
+                "\nThe error of the scene's settings changes sign along the ladder, so it has no observed order.\n",
+            );
+        } else if ladder.len() >= 2 {
+            let (pairwise, fitted) = orders(&ladder);
+            let steps: Vec<String> = ladder
+                .windows(2)
+                .zip(&pairwise)
+                .map(|(w, p)| format!("{}² → {}²: {}", w[0].0, w[1].0, format!("{p:.2}").replace('-', "−")))
+                .collect();
+            let _ =
+                write!(out, "\nObserved order of |error| with the scene's settings: {}", steps.join("; "));
+            if let Some(f) = fitted {
+                let _ =
+                    write!(out, "; least squares over the ladder: {}", format!("{f:.2}").replace('-', "−"));
+            }
+            out.push_str(".\n");
+        }
+        // What to pick.
+        out.push_str("\n| target | cheapest row that reaches it | error | wall s |\n|---|---|---|---|\n");
+        for target in TARGETS {
+            let best = mine
+                .iter()
+                .filter_map(|r| point(r).map(|p| (r, p)))
+                .filter(|(_, (e, _))| *e <= target)
+                .min_by(|a, b| a.1.1.total_cmp(&b.1.1));
+            match best {
+                Some((r, (_, w))) => {
+                    let _ = writeln!(
+                        out,
+                        "| {target} % | {}², {} | {} | {w:.1} |",
+                        r["resolution"],
+                        r["label"].as_str().unwrap_or("?"),
+                        percent(r["error_percent"].as_f64().unwrap_or(f64::NAN))
+                    );
+                }
+                None => {
+                    let _ = writeln!(out, "| {target} % | no row reaches it | | |");
+                }
+            }
+        }
+        // Each knob against the scene's settings at the same resolution.
+        let mut knob_lines = String::new();
+        for r in mine.iter().filter(|r| r["label"].as_str() != Some(DEFAULTS)) {
+            let base = mine
+                .iter()
+                .find(|b| b["label"].as_str() == Some(DEFAULTS) && b["resolution"] == r["resolution"]);
+            let raw = |r: &Value| Some((r["error_percent"].as_f64()?.abs(), r["wall_seconds"].as_f64()?));
+            if let (Some((e, w)), Some((e0, w0))) = (raw(r), base.and_then(|b| raw(b))) {
+                let hole = if sound(r) { "" } else { " (hole)" };
+                let _ = writeln!(
+                    knob_lines,
+                    "| {}{hole} | {}² | {} | {:.2}× |",
+                    r["label"].as_str().unwrap_or("?"),
+                    r["resolution"],
+                    signed(e - e0, 3),
+                    w / w0
+                );
+            }
+        }
+        if !knob_lines.is_empty() {
+            out.push_str(
+                "\nEach knob beside the scene's settings at the same resolution (change of |error| in \
+                 percentage points; negative is more accurate):\n\n| knob | resolution | Δ\\|error\\| | wall ratio |\n|---|---|---|---|\n",
+            );
+            out.push_str(&knob_lines);
+        }
+    }
+    out
+}
+
+/// Colours of the knobs in the plots, after the scene's settings (black).
+const KNOB_COLOURS: [[u8; 3]; 7] = [
+    [230, 159, 0],
+    [86, 180, 233],
+    [0, 158, 115],
+    [204, 121, 167],
+    [213, 94, 0],
+    [0, 114, 178],
+    [240, 228, 66],
+];
+
+/// A line through points, in one colour.
+type Polyline = (Vec<(f64, f64)>, [u8; 3]);
+
+/// A log–log panel of `points` (x, y, colour) in the rectangle at (`left`, `top`) of size `w`×`h`,
+/// with decade ticks and `line` drawn through its points in order.
+fn log_panel(
+    c: &mut Canvas,
+    (left, top, w, h): (f64, f64, f64, f64),
+    points: &[(f64, f64, [u8; 3])],
+    lines: &[Polyline],
+    x_label: &str,
+    y_label: &str,
+) {
+    const BLACK: [u8; 3] = [0, 0, 0];
+    const GREY: [u8; 3] = [210, 210, 210];
+    let logs: Vec<(f64, f64)> =
+        points.iter().filter(|p| p.0 > 0.0 && p.1 > 0.0).map(|p| (p.0.log10(), p.1.log10())).collect();
+    if logs.is_empty() {
+        return;
+    }
+    let range = |v: Vec<f64>| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let pad = ((hi - lo) * 0.08).max(0.15);
+        (lo - pad, hi + pad)
+    };
+    let (x0, x1) = range(logs.iter().map(|p| p.0).collect());
+    let (y0, y1) = range(logs.iter().map(|p| p.1).collect());
+    let px = |x: f64| left + (x.log10() - x0) / (x1 - x0) * w;
+    let py = |y: f64| top + h - (y.log10() - y0) / (y1 - y0) * h;
+    for e in (x0.floor() as i32)..=(x1.ceil() as i32) {
+        for m in [1.0, 2.0, 5.0] {
+            let v = m * 10f64.powi(e);
+            if (x0..=x1).contains(&v.log10()) {
+                c.line((px(v), top), (px(v), top + h), GREY);
+                let label = format!("{v}");
+                c.text(px(v) as i64 - 4 * label.len() as i64, (top + h + 6.0) as i64, &label, 1, BLACK);
+            }
+        }
+    }
+    for e in (y0.floor() as i32)..=(y1.ceil() as i32) {
+        for m in [1.0, 2.0, 5.0] {
+            let v = m * 10f64.powi(e);
+            if (y0..=y1).contains(&v.log10()) {
+                c.line((left, py(v)), (left + w, py(v)), GREY);
+                let label = format!("{v}");
+                c.text(left as i64 - 6 - 8 * label.len() as i64, py(v) as i64 - 4, &label, 1, BLACK);
+            }
+        }
+    }
+    c.line((left, top), (left, top + h), BLACK);
+    c.line((left, top + h), (left + w, top + h), BLACK);
+    for (line, colour) in lines {
+        for s in line.windows(2) {
+            c.line((px(s[0].0), py(s[0].1)), (px(s[1].0), py(s[1].1)), *colour);
+        }
+    }
+    for &(x, y, colour) in points {
+        if x > 0.0 && y > 0.0 {
+            c.disc(px(x), py(y), 4.0, colour);
+        }
+    }
+    c.text((left + w / 2.0) as i64 - 4 * x_label.len() as i64, (top + h + 22.0) as i64, x_label, 1, BLACK);
+    c.text(left as i64, top as i64 - 14, y_label, 1, BLACK);
+}
+
+/// The case's picture: |error| against resolution (the scene's settings as a line, each knob in
+/// its colour) and against wall time with the front as a line; rows with holes in grey.
+fn plot(case: &Case, rows: &[&Value]) -> Canvas {
+    let (width, height) = (1000_u32, 420_u32);
+    let mut c = Canvas::new(width, height);
+    let colour = |r: &Value| -> [u8; 3] {
+        if !sound(r) {
+            return [170, 170, 170];
+        }
+        let label = r["label"].as_str().unwrap_or("");
+        case.knobs
+            .iter()
+            .position(|k| k.label == label)
+            .map_or([0, 0, 0], |k| KNOB_COLOURS[k % KNOB_COLOURS.len()])
+    };
+    let error = |r: &Value| r["error_percent"].as_f64().map(f64::abs);
+    let by_resolution: Vec<(f64, f64, [u8; 3])> =
+        rows.iter().filter_map(|r| Some((r["resolution"].as_f64()?, error(r)?, colour(r)))).collect();
+    let ladder: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r["label"].as_str() == Some(DEFAULTS))
+        .filter_map(|r| Some((r["resolution"].as_f64()?, error(r)?)))
+        .collect();
+    let by_wall: Vec<(f64, f64, [u8; 3])> =
+        rows.iter().filter_map(|r| Some((r["wall_seconds"].as_f64()?, error(r)?, colour(r)))).collect();
+    let mut front: Vec<(f64, f64)> =
+        rows.iter().filter(|r| on_front(r, rows)).filter_map(|r| point(r).map(|(e, w)| (w, e))).collect();
+    front.sort_by(|a, b| a.0.total_cmp(&b.0));
+    c.text(70, 10, &format!("{}: |error| in percent", case.scene), 2, [0, 0, 0]);
+    log_panel(
+        &mut c,
+        (90.0, 60.0, 360.0, 290.0),
+        &by_resolution,
+        &[(ladder, [0, 0, 0])],
+        "particles per unit length",
+        "|error| %",
+    );
+    log_panel(
+        &mut c,
+        (560.0, 60.0, 360.0, 290.0),
+        &by_wall,
+        &[(front, [120, 120, 120])],
+        "wall seconds (one thread)",
+        "|error| %",
+    );
+    // Legend: the scene's settings, then each knob that has a row.
+    let mut y = height as i64 - 36;
+    let mut x = 20_i64;
+    let mut entries = vec![(DEFAULTS, [0, 0, 0])];
+    for (k, knob) in case.knobs.iter().enumerate() {
+        if rows.iter().any(|r| r["label"].as_str() == Some(knob.label)) {
+            entries.push((knob.label, KNOB_COLOURS[k % KNOB_COLOURS.len()]));
+        }
+    }
+    entries.push(("hole (no answer)", [170, 170, 170]));
+    for (label, colour) in entries {
+        let text: String = label.chars().map(|ch| if ch.is_ascii() { ch } else { '?' }).collect();
+        let span = 24 + 8 * text.len() as i64;
+        if x + span > width as i64 - 10 {
+            x = 20;
+            y += 16;
+        }
+        c.disc(x as f64 + 5.0, y as f64 + 4.0, 4.0, colour);
+        c.text(x + 14, y, &text, 1, [0, 0, 0]);
+        x += span;
+    }
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(columns: &[&str], rows: &[&[f64]]) -> Table {
+        Table {
+            columns: columns.iter().map(|c| c.to_string()).collect(),
+            rows: rows.iter().map(|r| r.to_vec()).collect(),
+        }
+    }
+
+    #[test]
+    fn the_lens_error_is_the_mean_over_the_last_window() {
+        let t = table(
+            &["time", "lens_diameter", "lens_theory"],
+            &[&[0.0, 0.0, 1.0], &[6.4, 0.9, 1.0], &[6.6, 0.99, 1.0], &[7.0, 1.01, 1.0]],
+        );
+        let e = Metric::LensDiameter { over: 0.5 }.error(&t).unwrap();
+        assert!((e - 0.0).abs() < 1e-9, "{e}");
+    }
+
+    #[test]
+    fn an_exact_decay_has_no_rate_error() {
+        let nu = 0.01;
+        let rate = 16.0 * std::f64::consts::PI.powi(2) * nu;
+        let rows: Vec<Vec<f64>> =
+            (0..11).map(|k| f64::from(k) * 0.02).map(|t| vec![t, (-rate * t).exp()]).collect();
+        let t = Table { columns: vec!["time".into(), "kinetic_energy".into()], rows };
+        let e = Metric::DecayRate { nu }.error(&t).unwrap();
+        assert!(e.abs() < 1e-9, "{e}");
+        let slower = Metric::DecayRate { nu: nu * 1.02 }.error(&t).unwrap();
+        assert!((slower + 100.0 * 0.02 / 1.02).abs() < 1e-9, "{slower}");
+    }
+
+    #[test]
+    fn a_first_order_ladder_has_order_one() {
+        let (pairwise, fitted) = orders(&[(25, 4.0), (50, 2.0), (100, 1.0)]);
+        assert!(pairwise.iter().all(|p| (p - 1.0).abs() < 1e-12), "{pairwise:?}");
+        assert!((fitted.unwrap() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_front_keeps_only_rows_nothing_beats_and_no_row_with_a_hole() {
+        let row = |e: f64, w: f64, void: f64| json!({"status": "finished", "error_percent": e, "wall_seconds": w, "max_void": void});
+        let rows = [row(1.0, 10.0, 0.9), row(-0.5, 20.0, 0.9), row(2.0, 30.0, 0.9), row(0.1, 5.0, 1.2)];
+        let refs: Vec<&Value> = rows.iter().collect();
+        let front: Vec<bool> = rows.iter().map(|r| on_front(r, &refs)).collect();
+        // The fast, accurate row has a hole: it is no answer, and beats nothing.
+        assert_eq!(front, [true, true, false, false]);
+    }
+
+    #[test]
+    fn every_tier_asks_for_every_goal_and_every_knob_names_a_setting() {
+        for tier in [Tier::Quick, Tier::Default, Tier::Full] {
+            let wanted = jobs(tier, &[]);
+            for case in &CASES {
+                let (label, n, _) = case.goal;
+                assert!(
+                    wanted
+                        .iter()
+                        .any(|j| j.case.scene == case.scene && j.label == label && j.resolution == n),
+                    "{tier:?}: {} has no goal row",
+                    case.scene
+                );
+                assert!(case.knobs.iter().all(|k| !k.set.is_empty()));
+            }
+            let mut keys: Vec<String> = wanted.iter().map(Job::key).collect();
+            keys.sort();
+            keys.dedup();
+            assert_eq!(keys.len(), wanted.len(), "{tier:?} asks for a row twice");
+        }
+    }
+
+    #[test]
+    fn every_case_is_a_scene_of_the_cases_folder() {
+        let root = crate::workspace_root();
+        for case in &CASES {
+            assert!(root.join("cases").join(format!("{}.ron", case.scene)).is_file(), "{}", case.scene);
+        }
+    }
+}
