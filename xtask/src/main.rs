@@ -40,7 +40,7 @@ commands:
              kept in docs/matrix.json and reused while the code and settings are the same
              (--fresh recomputes them; --report only rewrites the report from them); writes
              docs/matrix.md; exits non-zero when a case misses
-             its goal. quick takes about five minutes on two cores, default under two hours
+             its goal. quick takes about five minutes on two cores, default about an hour
   bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]
              run all criterion benchmarks and write target/bench-summary.md and
              docs/benchmarks.md: medians and the projection step's split by stage; with

@@ -28,7 +28,7 @@ use tripsph_formats::picture::Canvas;
 pub enum Tier {
     /// The coarse ladder and the knobs at one resolution: about five minutes on two cores (CI).
     Quick,
-    /// One resolution more per case and the knobs at two: under two hours.
+    /// One resolution more per case and the knobs at two: about an hour on two cores.
     Default,
     /// Everything, resumable.
     Full,
@@ -223,7 +223,7 @@ const CASES: [Case; 3] = [
             Knob {
                 label: "plain projection, capillary factor 1",
                 set: &["solver.incremental_pressure=false", "solver.time_step=adaptive(capillary: 1.0)"],
-                tier: Tier::Default,
+                tier: Tier::Full,
             },
         ],
         goal: (DEFAULTS, 100, 0.5),
