@@ -131,6 +131,19 @@ struct Knob {
     set: &'static [&'static str],
     /// The first tier that runs it.
     tier: Tier,
+    /// Whether it runs at the tier's coarsest knob resolution only: a knob whose effect the
+    /// coarse row shows well enough, or one that changes the cost and not the answer.
+    coarse_only: bool,
+}
+
+/// A knob that runs at every knob resolution of its tier and above.
+const fn knob(label: &'static str, set: &'static [&'static str], tier: Tier) -> Knob {
+    Knob { label, set, tier, coarse_only: false }
+}
+
+/// A knob that runs from the default tier on, at the coarsest knob resolution only.
+const fn coarse(label: &'static str, set: &'static [&'static str]) -> Knob {
+    Knob { label, set, tier: Tier::Default, coarse_only: true }
 }
 
 /// The scene's own settings.
@@ -161,17 +174,18 @@ const CASES: [Case; 3] = [
         ladder: [&[25, 50, 100], &[25, 50, 100, 200], &[25, 50, 100, 200]],
         knob_resolutions: [&[50], &[50, 100], &[25, 50, 100, 200]],
         knobs: &[
-            Knob {
-                label: "advection factor 0.25",
-                set: &["solver.time_step=adaptive(advection: 0.25)"],
-                tier: Tier::Quick,
-            },
-            Knob { label: "PPE tolerance 1e-6", set: &["solver.tolerance=1e-6"], tier: Tier::Quick },
-            Knob { label: "kernel Wendland C2", set: &["kernel=wendland_c2"], tier: Tier::Quick },
-            Knob { label: "h/Δx 1.6", set: &["h_over_dx=1.6"], tier: Tier::Quick },
-            Knob { label: "no shifting", set: &["solver.shifting=off"], tier: Tier::Quick },
-            Knob { label: "explicit viscosity", set: &["solver.viscosity=explicit"], tier: Tier::Default },
-            Knob { label: "kernel cubic spline", set: &["kernel=cubic_spline"], tier: Tier::Default },
+            knob("advection factor 0.25", &["solver.time_step=adaptive(advection: 0.25)"], Tier::Quick),
+            knob("PPE tolerance 1e-6", &["solver.tolerance=1e-6"], Tier::Quick),
+            knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Quick),
+            knob("h/Δx 1.6", &["h_over_dx=1.6"], Tier::Quick),
+            knob("no shifting", &["solver.shifting=off"], Tier::Quick),
+            knob("explicit viscosity", &["solver.viscosity=explicit"], Tier::Default),
+            knob("kernel cubic spline", &["kernel=cubic_spline"], Tier::Default),
+            coarse("Xu β 0.02", &["solver.shifting=xu(beta: 0.02, fill_holes: 0.5)"]),
+            coarse("Fickian shifting", &["solver.shifting=fickian(coefficient: 2.0, fill_holes: 0.5)"]),
+            coarse("hexagonal lattice", &["lattice=hexagonal"]),
+            coarse("viscous tolerance 1e-6", &["solver.viscous_tolerance=1e-6"]),
+            coarse("density invariance 0.05", &["solver.density_invariance=0.05"]),
         ],
         goal: (DEFAULTS, 100, 1.0),
     },
@@ -181,24 +195,22 @@ const CASES: [Case; 3] = [
         ladder: [&[50, 100], &[50, 100, 200], &[50, 100, 200]],
         knob_resolutions: [&[50], &[50, 100], &[50, 100, 200]],
         knobs: &[
-            Knob {
-                label: "incremental projection",
-                set: &["solver.incremental_pressure=true"],
-                tier: Tier::Quick,
-            },
-            Knob { label: "smoothed curvature", set: &["csf.smooth_curvature=true"], tier: Tier::Quick },
-            Knob {
-                label: "capillary factor 0.5",
-                set: &["solver.time_step=adaptive(capillary: 0.5)"],
-                tier: Tier::Quick,
-            },
-            Knob { label: "kernel Wendland C2", set: &["kernel=wendland_c2"], tier: Tier::Quick },
-            Knob {
-                label: "Morris curvature (experimental)",
-                set: &["experimental.curvature=morris"],
-                tier: Tier::Default,
-            },
-            Knob { label: "h/Δx 1.6", set: &["h_over_dx=1.6"], tier: Tier::Default },
+            knob("incremental projection", &["solver.incremental_pressure=true"], Tier::Quick),
+            knob("smoothed curvature", &["csf.smooth_curvature=true"], Tier::Quick),
+            knob("capillary factor 0.5", &["solver.time_step=adaptive(capillary: 0.5)"], Tier::Quick),
+            knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Quick),
+            knob("Morris curvature (experimental)", &["experimental.curvature=morris"], Tier::Default),
+            knob("h/Δx 1.6", &["h_over_dx=1.6"], Tier::Default),
+            coarse("pressure corrections 3", &["solver.pressure_corrections=3"]),
+            coarse(
+                "incremental projection, β = 1",
+                &["solver.incremental_pressure=true", "solver.incremental_weight=1.0"],
+            ),
+            coarse("normal threshold 0.05", &["csf.normal_threshold=0.05"]),
+            coarse("extended curvature", &["csf.extend_curvature=true"]),
+            coarse("normal smoothing 2", &["csf.normal_smoothing=2"]),
+            coarse("hexagonal lattice", &["lattice=hexagonal"]),
+            coarse("no density invariance", &["solver.density_invariance=0.0"]),
         ],
         goal: (DEFAULTS, 100, 2.0),
     },
@@ -208,26 +220,36 @@ const CASES: [Case; 3] = [
         ladder: [&[50, 100], &[50, 100, 200], &[50, 100, 200]],
         knob_resolutions: [&[50], &[50, 100], &[50, 100, 200]],
         knobs: &[
-            Knob {
-                label: "capillary factor 4",
-                set: &["solver.time_step=adaptive(capillary: 4.0)"],
-                tier: Tier::Quick,
-            },
-            Knob {
-                label: "no hole filling",
-                set: &["solver.shifting=xu(fill_holes: 0.0)"],
-                tier: Tier::Quick,
-            },
-            Knob { label: "no curvature smoothing", set: &["csf.smooth_curvature=false"], tier: Tier::Quick },
-            Knob { label: "PPE tolerance 1e-6", set: &["solver.tolerance=1e-6"], tier: Tier::Quick },
-            Knob {
-                label: "plain projection, capillary factor 1",
-                set: &["solver.incremental_pressure=false", "solver.time_step=adaptive(capillary: 1.0)"],
-                tier: Tier::Full,
-            },
+            knob("capillary factor 4", &["solver.time_step=adaptive(capillary: 4.0)"], Tier::Quick),
+            knob("no hole filling", &["solver.shifting=xu(fill_holes: 0.0)"], Tier::Quick),
+            knob("no curvature smoothing", &["csf.smooth_curvature=false"], Tier::Quick),
+            knob("PPE tolerance 1e-6", &["solver.tolerance=1e-6"], Tier::Quick),
+            knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Quick),
+            knob(
+                "plain projection, capillary factor 1",
+                &["solver.incremental_pressure=false", "solver.time_step=adaptive(capillary: 1.0)"],
+                Tier::Full,
+            ),
+            coarse("shifting across interfaces", &["solver.shifting=xu(across_interfaces: true)"]),
+            coarse("density invariance 0.01", &["solver.density_invariance=0.01"]),
+            coarse("viscous tolerance 1e-6", &["solver.viscous_tolerance=1e-6"]),
+            coarse("preconditioners rebuilt every step", &["solver.preconditioner_every=1"]),
+            coarse("AMG for the viscous solves", &["solver.viscous_preconditioner=amg"]),
+            coarse("BiCGSTAB + ILU(0) (experimental)", &["experimental.pressure_solver=bicgstab_ilu0"]),
         ],
         goal: (DEFAULTS, 100, 0.5),
     },
+];
+
+/// The settings of the scene format that trade nothing the matrix could show, each with why;
+/// every other field of `solver`, `csf` and `experimental`, and the kernel, h/Δx and lattice,
+/// has a knob in some case (a test checks it).
+const NOT_KNOBS: [(&str, &str); 2] = [
+    ("solver.max_iterations", "a safety cap: a solve that reaches it stops the run with a diagnosis"),
+    (
+        "experimental.pair_density",
+        "matters only across a density jump, which no case of the matrix has (decisions.md)",
+    ),
 ];
 
 /// The error targets of the "what to pick" tables, in percent.
@@ -267,7 +289,9 @@ fn jobs(tier: Tier, only: &[String]) -> Vec<Job> {
             out.push(Job { case, resolution: n, label: DEFAULTS, set: Vec::new() });
         }
         for knob in case.knobs.iter().filter(|k| k.tier <= tier) {
-            for &n in case.knob_resolutions[tier.index()] {
+            let resolutions = case.knob_resolutions[tier.index()];
+            let resolutions = if knob.coarse_only { &resolutions[..1] } else { resolutions };
+            for &n in resolutions {
                 out.push(Job {
                     case,
                     resolution: n,
@@ -765,6 +789,13 @@ fn render(rows: &[Value]) -> String {
             commits.join("`, `")
         );
     }
+    out.push_str(
+        "\nEvery setting of the scene format (docs/scenes.md) has knob rows below, except these, which trade\n\
+         nothing a case here could show:\n\n",
+    );
+    for (field, why) in NOT_KNOBS {
+        let _ = writeln!(out, "- `{field}`: {why}.");
+    }
     for case in &CASES {
         let mine: Vec<&Value> = rows.iter().filter(|r| r["case"].as_str() == Some(case.scene)).collect();
         if mine.is_empty() {
@@ -1121,6 +1152,30 @@ mod tests {
             keys.sort();
             keys.dedup();
             assert_eq!(keys.len(), wanted.len(), "{tier:?} asks for a row twice");
+        }
+    }
+
+    /// Every knob of the scene format has a row in the matrix that shows what it buys, or is
+    /// named in [`NOT_KNOBS`] with why it has none.
+    #[test]
+    fn every_setting_of_the_scene_format_has_a_row_or_a_reason() {
+        let minimal =
+            r#"(domain: (max: (1.0, 1.0)), phases: [(name: "fluid")], resolution: 10, end_time: 1.0)"#;
+        let scene = tripsph_io::Scene::parse("minimal.ron", minimal).expect("the minimal scene parses");
+        let defaults = serde_json::to_value(&scene).expect("the scene serialises");
+        let mut fields: Vec<String> =
+            ["kernel", "h_over_dx", "lattice"].iter().map(|f| f.to_string()).collect();
+        for section in ["solver", "csf", "experimental"] {
+            let object = defaults[section].as_object().unwrap_or_else(|| panic!("no `{section}` section"));
+            fields.extend(object.keys().map(|k| format!("{section}.{k}")));
+        }
+        let sets: Vec<&str> =
+            CASES.iter().flat_map(|c| c.knobs.iter().flat_map(|k| k.set.iter().copied())).collect();
+        for field in fields {
+            let covered = sets.iter().any(|s| s.starts_with(&format!("{field}=")));
+            let excused = NOT_KNOBS.iter().any(|(f, _)| *f == field);
+            assert!(covered || excused, "`{field}` has no row in the matrix and no reason in NOT_KNOBS");
+            assert!(!(covered && excused), "`{field}` has a row and is also excused");
         }
     }
 

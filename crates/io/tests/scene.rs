@@ -593,3 +593,46 @@ fn settings_that_buy_nothing_are_experimental() {
     );
     assert!(build(DROP).unwrap().warnings.iter().all(|w| !w.contains("experimental")));
 }
+
+/// The library checks its own settings (`Numerics::validate`, `PhaseProperties::validate`,
+/// `CsfParams::validate`); the scene build reports the same rule at the scene's path for the
+/// field, located in the text, so a rule and its range live in one place.
+#[test]
+fn the_librarys_rules_are_reported_at_the_scenes_path() {
+    for (setting, path, rule) in [
+        ("solver: (tolerance: 2.0),", "solver.tolerance", "must be in (0, 1)"),
+        ("solver: (max_iterations: 0),", "solver.max_iterations", "at least 1"),
+        ("solver: (preconditioner_every: 0),", "solver.preconditioner_every", "at least 1"),
+        ("solver: (pressure_corrections: 50),", "solver.pressure_corrections", "more than 20"),
+        ("solver: (density_invariance: 2.0),", "solver.density_invariance", "α = 2 is outside [0, 1]"),
+        ("solver: (incremental_weight: -1.0),", "solver.incremental_weight", "β = -1 is outside [0, 1]"),
+        ("solver: (viscous_tolerance: 0.0),", "solver.viscous_tolerance", "must be in (0, 1)"),
+        ("solver: (shifting: xu(beta: 3.0)),", "solver.shifting", "β = 3 is outside [0, 1]"),
+        ("solver: (shifting: xu(fill_holes: -0.5)),", "solver.shifting", "fill_holes = -0.5"),
+        ("solver: (shifting: fickian(coefficient: 50.0)),", "solver.shifting", "A = 50 is outside [0, 20]"),
+        (
+            "solver: (time_step: adaptive(capillary: 0.0)),",
+            "solver.time_step.capillary",
+            "factor 0 is outside",
+        ),
+        (
+            "solver: (time_step: adaptive(advection: 3.0)),",
+            "solver.time_step.advection",
+            "factor 3 is outside",
+        ),
+        ("solver: (time_step: adaptive(max: -1.0)),", "solver.time_step.max", "must be positive"),
+        ("solver: (time_step: fixed(dt: 0.0)),", "solver.time_step", "fixed dt must be positive"),
+        ("h_over_dx: 9.0,", "h_over_dx", "9 is outside [0.5, 4]"),
+        ("csf: (normal_threshold: 0.0),", "csf.normal_threshold", "must be positive"),
+    ] {
+        let text = DROP.replace("    end_time: 0.1,", &format!("    {setting}\n    end_time: 0.1,"));
+        let (field, shown, located) = invalid(&text);
+        assert_eq!(field, path, "{setting}");
+        assert!(shown.contains(rule), "{setting}: {shown}");
+        assert!(located, "{setting}: the field is found in the text");
+    }
+    let text = DROP.replace("(name: \"drop\", density: 2.0)", "(name: \"drop\", density: -2.0)");
+    let (field, shown, _) = invalid(&text);
+    assert_eq!(field, "phases[drop].density");
+    assert!(shown.contains("density must be positive"), "{shown}");
+}

@@ -118,6 +118,20 @@ enum Plan {
     Colours(Vec<(usize, f64)>),
 }
 
+impl CsfParams {
+    /// Checks the knobs: a positive, finite normal threshold. [`Csf::new`] refuses what this
+    /// refuses, and the scene build reports it at `csf.FIELD`.
+    pub fn validate(&self) -> Result<(), TensionError> {
+        if !(self.normal_threshold.is_finite() && self.normal_threshold > 0.0) {
+            return Err(TensionError::InvalidParameter {
+                field: "normal_threshold",
+                rule: format!("must be positive, got {}", self.normal_threshold),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// The surface-tension force model of a scene.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Csf {
@@ -132,6 +146,7 @@ impl Csf {
     /// colour for two phases, one colour per phase with γ^a ≠ 0 otherwise. Refuses an
     /// ill-posed table (see [`TensionTable::phase_specific`]).
     pub fn new(table: TensionTable, params: CsfParams) -> Result<Self, TensionError> {
+        params.validate()?;
         let phase_specific = table.phase_specific()?;
         let plan = if table.is_zero() {
             Plan::None
@@ -148,6 +163,7 @@ impl Csf {
     /// The model that evaluates Σ_a γ^a κ^a ∇C̃^a over every phase with γ^a ≠ 0, even for two
     /// phases: the literal form of the paper, kept to test the shortcuts against.
     pub fn general(table: TensionTable, params: CsfParams) -> Result<Self, TensionError> {
+        params.validate()?;
         let phase_specific = table.phase_specific()?;
         let plan = if table.is_zero() {
             Plan::None

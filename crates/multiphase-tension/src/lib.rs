@@ -70,6 +70,14 @@ pub enum TensionError {
         /// The offending sum.
         sum: f64,
     },
+    /// A knob of the force model outside its range ([`CsfParams::validate`]).
+    #[error("csf.{field}: {rule}")]
+    InvalidParameter {
+        /// The field of [`CsfParams`].
+        field: &'static str,
+        /// What is wrong, with the value.
+        rule: String,
+    },
     /// Phase-specific tensions exist for two or three phases only.
     #[error(
         "{n_phases} phases with surface tension: phase-specific tensions exist for two or three phases only"

@@ -295,3 +295,17 @@ fn normals_from_a_smoother_colour_lower_the_curvature_noise_of_a_disordered_drop
     // A second pass lowers the noise further (measured 0.48).
     assert!(spread(2).1 < rms1, "two passes are smoother than one");
 }
+
+/// The force model refuses a normal threshold that is not positive, naming the field, as the
+/// scene build does for `csf.normal_threshold`.
+#[test]
+fn a_normal_threshold_that_is_not_positive_is_refused() {
+    let table = TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap();
+    for bad in [0.0, -0.01, f64::NAN] {
+        let params = CsfParams { normal_threshold: bad, ..CsfParams::default() };
+        let shown = Csf::new(table.clone(), params).expect_err("refused").to_string();
+        assert!(shown.starts_with("csf.normal_threshold: must be positive"), "{shown}");
+        assert!(Csf::general(table.clone(), params).is_err());
+    }
+    assert!(Csf::new(table, CsfParams::default()).is_ok());
+}

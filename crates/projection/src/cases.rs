@@ -1,8 +1,11 @@
-//! Canonical validation set-ups with analytic references (docs/theory.md §3):
-//! Taylor–Green vortex, body-force-driven Poiseuille flow, and a stably stratified two-layer
-//! fluid at rest; and the capillary cases of the paper (diamond, liquid lens) and beyond (static
-//! drop). Shared by the tests, `cargo xtask validate` and the benchmarks, so all three
-//! run the same case.
+//! Set-ups built from the library's types alone, with their analytic references
+//! (docs/theory.md §3): the Taylor–Green vortex, body-force-driven Poiseuille flow, a stably
+//! stratified two-layer fluid at rest, and the capillary cases of the paper (diamond, liquid
+//! lens) and beyond (static drop). They are what this crate's tests and benchmarks, and the
+//! cross-crate tests, start from, at the library's default numerics. The set-ups a user runs
+//! are the scene files of `cases/`, whose settings are tuned and measured per case; the
+//! validation studies and the speed–accuracy matrix run those, and use only the analytic
+//! references (`poiseuille_velocity`, `stratified_pressure`, …) from here.
 
 use crate::config::{Numerics, Physics};
 use crate::state::{ParticleState, PhaseProperties};

@@ -285,7 +285,7 @@ pub const STABLE_CAPILLARY_FACTOR: f64 = 1.5;
 /// The largest capillary factor measured accurate with the incremental projection
 /// (`PressureSettings::incremental`), which solves for the pressure's change only, so the defect
 /// acts on that: the static drop's jump at t = 1 errs by +2.0 % at factor 1 and at 8, and the
-/// crude lens at 100² ends at −0.22 % at t = 7 in 2 450 steps (docs/performance.md).
+/// crude lens at 100² ends at −0.37 % over t ∈ [6.5, 7] in 2 240 steps (docs/performance.md).
 pub const STABLE_INCREMENTAL_CAPILLARY_FACTOR: f64 = 8.0;
 
 /// Default of [`Numerics::preconditioner_every`].
@@ -325,7 +325,8 @@ pub enum TimeStepMode {
         /// Upper bound (also used when no limit binds, e.g. a fluid at rest).
         max: f64,
     },
-    /// A fixed Δt; a value above a limit is allowed but reported as a warning naming the limit.
+    /// A fixed Δt; at the start of a run a value above a stability limit (at its default
+    /// factor) is refused, naming the limit ([`crate::Simulation::check_fixed_step`]).
     Fixed {
         /// Δt.
         dt: f64,
@@ -426,7 +427,227 @@ impl ReferenceLattice {
     }
 }
 
+/// A setting outside the range where the step is defined: the field as a path in
+/// [`Numerics`] (e.g. `pressure.solver.rel_tol`), the rule it breaks and, where it helps, what
+/// to use. The scene format reports the same rule at its own path for the field.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {rule}")]
+pub struct InvalidSetting {
+    /// The field's path.
+    pub field: &'static str,
+    /// What is wrong, with the value.
+    pub rule: String,
+    /// What to use instead, if there is something to say.
+    pub help: Option<String>,
+}
+
+impl InvalidSetting {
+    fn new(field: &'static str, rule: String, help: Option<String>) -> Self {
+        Self { field, rule, help }
+    }
+}
+
+/// A relative tolerance must lie in (0, 1).
+fn tolerance(field: &'static str, value: f64, default: f64) -> Result<(), InvalidSetting> {
+    if value.is_finite() && value > 0.0 && value < 1.0 {
+        return Ok(());
+    }
+    Err(InvalidSetting::new(
+        field,
+        format!("must be in (0, 1), got {value}"),
+        Some(format!("the default is {default:e}")),
+    ))
+}
+
+/// A weight such as α or β must lie in [0, 1].
+fn unit_interval(field: &'static str, symbol: &str, value: f64, help: String) -> Result<(), InvalidSetting> {
+    if value.is_finite() && (0.0..=1.0).contains(&value) {
+        return Ok(());
+    }
+    Err(InvalidSetting::new(field, format!("{symbol} = {value} is outside [0, 1]"), Some(help)))
+}
+
+impl PhaseProperties {
+    /// Checks the phase: a positive density and a viscosity that is zero or positive. The
+    /// field is `density` or `viscosity`.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        if !(self.density.is_finite() && self.density > 0.0) {
+            return Err(InvalidSetting::new(
+                "density",
+                format!("density must be positive, got {}", self.density),
+                None,
+            ));
+        }
+        if !(self.viscosity.is_finite() && self.viscosity >= 0.0) {
+            return Err(InvalidSetting::new(
+                "viscosity",
+                format!("viscosity must be zero or positive, got {}", self.viscosity),
+                None,
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl ShiftingSettings {
+    /// Checks the law's coefficient and the hole filling; the field is `shifting`.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        let bad = |rule: String, help: Option<String>| Err(InvalidSetting::new("shifting", rule, help));
+        match self.kind {
+            ShiftingKind::Xu { beta } if !(beta.is_finite() && (0.0..=1.0).contains(&beta)) => {
+                return bad(
+                    format!("β = {beta} is outside [0, 1]"),
+                    Some(format!("the default is {DEFAULT_XU_BETA}")),
+                );
+            }
+            ShiftingKind::Fickian { coefficient }
+                if !(coefficient.is_finite() && (0.0..=20.0).contains(&coefficient)) =>
+            {
+                return bad(
+                    format!("A = {coefficient} is outside [0, 20]"),
+                    Some(format!("the default is {DEFAULT_FICKIAN_COEFFICIENT}")),
+                );
+            }
+            _ => {}
+        }
+        if let Some(f) = self.fill_holes {
+            if !(f.speed.is_finite() && f.speed > 0.0 && f.speed <= 1.0) {
+                return bad(
+                    format!("fill_holes = {} is outside [0, 1] (a speed in Δx/Δt)", f.speed),
+                    Some(format!("0 turns it off; {DEFAULT_HOLE_FILLING_SPEED} is the measured choice")),
+                );
+            }
+            if !(f.onset.is_finite() && f.onset > 0.0 && f.full > f.onset && f.full.is_finite()) {
+                return bad(
+                    format!(
+                        "hole filling from {} Δx in full at {} Δx: needs 0 < onset < full",
+                        f.onset, f.full
+                    ),
+                    None,
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+impl TimeStepMode {
+    /// Checks the factors (each in (0, 2], the capillary one in (0, [`MAX_CAPILLARY_FACTOR`]]),
+    /// the upper bound and a fixed Δt; the field is `time_step.NAME`, or `time_step.dt`.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        match *self {
+            Self::Adaptive { factors, max } => {
+                let f = factors;
+                for (field, name, v) in [
+                    ("time_step.advection", "advection", f.advection),
+                    ("time_step.viscous", "viscous", f.viscous),
+                    ("time_step.capillary", "capillary", f.capillary),
+                    ("time_step.body_force", "body_force", f.body_force),
+                ] {
+                    // The capillary factor can go well beyond 2 with the incremental projection.
+                    let most = if name == "capillary" { MAX_CAPILLARY_FACTOR } else { 2.0 };
+                    if !(v.is_finite() && v > 0.0 && v <= most) {
+                        let d = TimeStepFactors::default();
+                        return Err(InvalidSetting::new(
+                            field,
+                            format!("factor {v} is outside (0, {most}]"),
+                            Some(format!(
+                                "the factors scale the stability limits; the defaults are {}, {}, {}, {}",
+                                d.advection, d.viscous, d.capillary, d.body_force
+                            )),
+                        ));
+                    }
+                }
+                if max.is_nan() || max <= 0.0 {
+                    return Err(InvalidSetting::new(
+                        "time_step.max",
+                        format!("must be positive, got {max}"),
+                        None,
+                    ));
+                }
+            }
+            Self::Fixed { dt } => {
+                if !(dt.is_finite() && dt > 0.0) {
+                    return Err(InvalidSetting::new(
+                        "time_step.dt",
+                        format!("fixed dt must be positive, got {dt}"),
+                        None,
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Numerics {
+    /// Checks every setting against the range where the step is defined: the first one
+    /// outside it. [`crate::Simulation::new`] refuses such numerics, and the scene build
+    /// reports the same rule at the scene's path for the field.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        if !(self.dx.is_finite() && self.dx > 0.0) {
+            return Err(InvalidSetting::new("dx", format!("must be positive, got {}", self.dx), None));
+        }
+        if !(self.h_over_dx >= 0.5 && self.h_over_dx <= 4.0) {
+            return Err(InvalidSetting::new(
+                "h_over_dx",
+                format!("{} is outside [0.5, 4]", self.h_over_dx),
+                Some("SPH sums need h/Δx of about 1 to 2; 1.3 is the default".into()),
+            ));
+        }
+        let p = &self.pressure;
+        let defaults = PressureSettings::default();
+        tolerance("pressure.solver.rel_tol", p.solver.rel_tol, defaults.solver.rel_tol)?;
+        if p.solver.max_iter == 0 {
+            return Err(InvalidSetting::new("pressure.solver.max_iter", "must be at least 1".into(), None));
+        }
+        if self.preconditioner_every == 0 {
+            return Err(InvalidSetting::new(
+                "preconditioner_every",
+                "must be at least 1 (1 rebuilds the preconditioners every step)".into(),
+                Some(format!("the default is {PRECONDITIONER_EVERY}")),
+            ));
+        }
+        if p.corrections > 20 {
+            return Err(InvalidSetting::new(
+                "pressure.corrections",
+                format!("{} passes; more than 20 buy nothing", p.corrections),
+                None,
+            ));
+        }
+        unit_interval(
+            "pressure.density_invariance",
+            "α",
+            p.density_invariance,
+            "0.01 to 0.1 is usual".into(),
+        )?;
+        unit_interval(
+            "pressure.incremental_weight",
+            "β",
+            p.incremental_weight,
+            format!("the default is {DEFAULT_INCREMENTAL_WEIGHT}; 1 lets pressure errors accumulate"),
+        )?;
+        tolerance(
+            "viscosity.solver.rel_tol",
+            self.viscosity.solver.rel_tol,
+            ViscositySettings::default().solver.rel_tol,
+        )?;
+        if let Some(shifting) = &self.shifting {
+            shifting.validate()?;
+        }
+        self.time_step.validate()?;
+        if let ReferenceLattice::Staggered { dx, dy } = self.lattice
+            && !(dx > 0.0 && dy > 0.0 && dx.is_finite() && dy.is_finite())
+        {
+            return Err(InvalidSetting::new(
+                "lattice",
+                format!("the staggered reference lattice needs positive spacings, got dx = {dx}, dy = {dy}"),
+                None,
+            ));
+        }
+        Ok(())
+    }
+
     /// Defaults for spacing `dx`: quintic spline, h = 1.3Δx, CG + AMG to 1e-8,
     /// implicit viscosity, Xu shifting β = 0.04, adaptive Δt.
     pub fn with_spacing(dx: f64) -> Self {
@@ -447,5 +668,91 @@ impl Numerics {
     /// Smoothing length h.
     pub fn h(&self) -> f64 {
         self.h_over_dx * self.dx
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The defaults pass, and each setting out of range is refused with its own field named:
+    /// the one list of rules that `Simulation::new` and the scene build share.
+    #[test]
+    fn every_rule_names_its_field() {
+        let good = Numerics::with_spacing(0.01);
+        assert_eq!(good.validate(), Ok(()));
+        type Spoil = fn(&mut Numerics);
+        let cases: [(&str, Spoil); 17] = [
+            ("dx", |n| n.dx = 0.0),
+            ("h_over_dx", |n| n.h_over_dx = 5.0),
+            ("pressure.solver.rel_tol", |n| n.pressure.solver.rel_tol = 1.0),
+            ("pressure.solver.max_iter", |n| n.pressure.solver.max_iter = 0),
+            ("preconditioner_every", |n| n.preconditioner_every = 0),
+            ("pressure.corrections", |n| n.pressure.corrections = 21),
+            ("pressure.density_invariance", |n| n.pressure.density_invariance = f64::NAN),
+            ("pressure.incremental_weight", |n| n.pressure.incremental_weight = 1.5),
+            ("viscosity.solver.rel_tol", |n| n.viscosity.solver.rel_tol = -1e-8),
+            ("shifting", |n| {
+                n.shifting = Some(ShiftingSettings {
+                    kind: ShiftingKind::Xu { beta: -0.1 },
+                    ..ShiftingSettings::default()
+                })
+            }),
+            ("shifting", |n| {
+                n.shifting = Some(ShiftingSettings {
+                    fill_holes: Some(HoleFilling { speed: 2.0, ..HoleFilling::default() }),
+                    ..ShiftingSettings::default()
+                })
+            }),
+            ("shifting", |n| {
+                n.shifting = Some(ShiftingSettings {
+                    fill_holes: Some(HoleFilling { onset: 0.9, full: 0.9, ..HoleFilling::default() }),
+                    ..ShiftingSettings::default()
+                })
+            }),
+            ("time_step.advection", |n| {
+                n.time_step = TimeStepMode::Adaptive {
+                    factors: TimeStepFactors { advection: 0.0, ..TimeStepFactors::default() },
+                    max: 1.0,
+                }
+            }),
+            ("time_step.capillary", |n| {
+                n.time_step = TimeStepMode::Adaptive {
+                    factors: TimeStepFactors {
+                        capillary: MAX_CAPILLARY_FACTOR * 2.0,
+                        ..TimeStepFactors::default()
+                    },
+                    max: 1.0,
+                }
+            }),
+            ("time_step.max", |n| {
+                n.time_step = TimeStepMode::Adaptive { factors: TimeStepFactors::default(), max: 0.0 }
+            }),
+            ("time_step.dt", |n| n.time_step = TimeStepMode::Fixed { dt: f64::INFINITY }),
+            ("lattice", |n| n.lattice = ReferenceLattice::Staggered { dx: 0.01, dy: -0.01 }),
+        ];
+        for (field, spoil) in cases {
+            let mut n = good.clone();
+            spoil(&mut n);
+            let e = n.validate().expect_err(field);
+            assert_eq!(e.field, field, "{e}");
+        }
+        // The capillary factor may go far past the others' 2 with the incremental projection.
+        let mut n = good.clone();
+        n.time_step = TimeStepMode::Adaptive {
+            factors: TimeStepFactors { capillary: 8.0, ..TimeStepFactors::default() },
+            max: f64::INFINITY,
+        };
+        assert_eq!(n.validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_phase_needs_a_positive_density_and_no_negative_viscosity() {
+        assert!(PhaseProperties { density: 1.0, viscosity: 0.0 }.validate().is_ok());
+        assert_eq!(PhaseProperties { density: 0.0, viscosity: 1.0 }.validate().unwrap_err().field, "density");
+        assert_eq!(
+            PhaseProperties { density: 1.0, viscosity: -1.0 }.validate().unwrap_err().field,
+            "viscosity"
+        );
     }
 }

@@ -34,7 +34,7 @@ pub mod walls;
 
 pub use config::{
     DEFAULT_DENSITY_INVARIANCE, DEFAULT_FICKIAN_COEFFICIENT, DEFAULT_HOLE_FILLING_SPEED,
-    DEFAULT_INCREMENTAL_WEIGHT, DEFAULT_XU_BETA, HoleFilling, MAX_CAPILLARY_FACTOR, Numerics,
+    DEFAULT_INCREMENTAL_WEIGHT, DEFAULT_XU_BETA, HoleFilling, InvalidSetting, MAX_CAPILLARY_FACTOR, Numerics,
     PRECONDITIONER_EVERY, Physics, PressureGradient, PressureSettings, ReferenceLattice,
     STABLE_CAPILLARY_FACTOR, STABLE_INCREMENTAL_CAPILLARY_FACTOR, ShiftingKind, ShiftingSettings,
     TimeStepFactors, TimeStepMode, ViscosityMode, ViscositySettings,

@@ -17,9 +17,7 @@
 //! shifting unless asked for.
 
 use crate::assembly::CsrStorage;
-use crate::config::{
-    DEFAULT_INCREMENTAL_WEIGHT, Numerics, Physics, ReferenceLattice, ShiftingSettings, ViscosityMode,
-};
+use crate::config::{Numerics, Physics, ReferenceLattice, ShiftingSettings, ViscosityMode};
 use crate::diagnostics::{Integrals, MAX_DILATATION, dilatation, integrals, worst_dilatation};
 use crate::pair_density::{PairDensity, PairDensitySettings, inverse_pair_density_into};
 use crate::pressure::{self, WallPressure};
@@ -165,9 +163,9 @@ pub enum SetupError {
     /// There are no fluid particles.
     #[error("the state has no fluid particles")]
     NoFluid,
-    /// A numerical setting is out of range.
-    #[error("numerics: {0}")]
-    InvalidNumerics(String),
+    /// A numerical setting is out of range ([`Numerics::validate`]).
+    #[error("numerics.{0}")]
+    InvalidNumerics(crate::InvalidSetting),
     /// Walls cannot be laid on this box.
     #[error(
         "walls: the box {lengths:?} is not a whole number of the lattice's spacings {spacing:?} (x, y) across{}; resize the box or choose the resolution so that it is",
@@ -419,19 +417,9 @@ impl Simulation {
         reorder: bool,
     ) -> Result<Self, SetupError> {
         for (index, p) in physics.phases.iter().enumerate() {
-            if !(p.density.is_finite() && p.density > 0.0) {
-                return Err(SetupError::InvalidPhase {
-                    index,
-                    what: format!("density must be positive, got {}", p.density),
-                });
-            }
-            if !(p.viscosity.is_finite() && p.viscosity >= 0.0) {
-                return Err(SetupError::InvalidPhase {
-                    index,
-                    what: format!("viscosity must be zero or positive, got {}", p.viscosity),
-                });
-            }
+            p.validate().map_err(|e| SetupError::InvalidPhase { index, what: e.rule })?;
         }
+        numerics.validate().map_err(SetupError::InvalidNumerics)?;
         if state.n_fluid == 0 {
             return Err(SetupError::NoFluid);
         }
@@ -440,29 +428,7 @@ impl Simulation {
         {
             return Err(SetupError::UnknownPhase { particle, phase, count: physics.phases.len() });
         }
-        if !(numerics.dx.is_finite() && numerics.dx > 0.0) {
-            return Err(SetupError::InvalidNumerics(format!("dx must be positive, got {}", numerics.dx)));
-        }
-        let beta = numerics.pressure.incremental_weight;
-        if !(0.0..=1.0).contains(&beta) {
-            return Err(SetupError::InvalidNumerics(format!(
-                "the incremental projection's weight β = {beta} is outside [0, 1]; {DEFAULT_INCREMENTAL_WEIGHT} is the default"
-            )));
-        }
-        if !(numerics.h_over_dx >= 0.5 && numerics.h_over_dx <= 4.0) {
-            return Err(SetupError::InvalidNumerics(format!(
-                "h/dx = {} is outside [0.5, 4]; SPH sums need h/dx of about 1 to 2",
-                numerics.h_over_dx
-            )));
-        }
         let kernel = Kernel::new(numerics.kernel, numerics.h())?;
-        if let ReferenceLattice::Staggered { dx, dy } = numerics.lattice
-            && !(dx > 0.0 && dy > 0.0 && dx.is_finite() && dy.is_finite())
-        {
-            return Err(SetupError::InvalidNumerics(format!(
-                "the staggered reference lattice needs positive spacings, got dx = {dx}, dy = {dy}"
-            )));
-        }
         let lattice_volume_factor = numerics.lattice.volume_factor(&kernel, numerics.dx);
         if state.n_wall() == 0 && physics.walls.any() {
             let (min, max) = (physics.domain.min, physics.domain.max);
@@ -508,9 +474,6 @@ impl Simulation {
             );
         }
         if let crate::config::TimeStepMode::Fixed { dt } = numerics.time_step {
-            if !(dt.is_finite() && dt > 0.0) {
-                return Err(SetupError::InvalidNumerics(format!("fixed dt must be positive, got {dt}")));
-            }
             // At a fresh start only: a restored run goes on as the run it continues would. The
             // capillary limit needs the interface force, which the step is handed: the scene
             // build checks it with [`Simulation::check_fixed_step`].

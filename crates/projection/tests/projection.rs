@@ -326,11 +326,21 @@ fn a_fixed_time_step_above_a_limit_is_refused_and_names_it() {
 
 #[test]
 fn a_time_step_far_above_the_limit_stops_with_a_diagnosis() {
-    // Thirty-two times the advection limit, as an adaptive factor (a fixed Δt that large is
-    // refused at set-up).
+    // Thirty-two times the advection limit as an adaptive factor is refused at set-up (factors
+    // go up to 2, the capillary one further); so is a fixed Δt above a limit.
     let (physics, mut numerics, state) = taylor_green(20, 100.0);
     numerics.time_step = TimeStepMode::Adaptive {
         factors: TimeStepFactors { advection: 8.0, ..TimeStepFactors::default() },
+        max: f64::INFINITY,
+    };
+    match Simulation::new(physics.clone(), numerics.clone(), state.clone()) {
+        Err(SetupError::InvalidNumerics(e)) => assert_eq!(e.field, "time_step.advection"),
+        Err(other) => panic!("expected the factor to be refused, got {other}"),
+        Ok(_) => panic!("an advection factor of 8 was accepted"),
+    }
+    // The largest factor allowed, eight times the default, still stops with a diagnosis.
+    numerics.time_step = TimeStepMode::Adaptive {
+        factors: TimeStepFactors { advection: 2.0, ..TimeStepFactors::default() },
         max: f64::INFINITY,
     };
     let mut sim = Simulation::new(physics, numerics, state).unwrap();
@@ -654,4 +664,35 @@ fn hole_filling_changes_nothing_where_there_is_no_hole() {
             .collect::<Vec<u64>>()
     };
     assert_eq!(run(None), run(Some(HoleFilling::default())));
+}
+
+/// A library user gets the rules a scene gets: numerics outside their range are refused at set-up
+/// with the field named, and so are a phase's properties.
+#[test]
+fn a_simulation_refuses_settings_out_of_range_naming_the_field() {
+    let (physics, numerics, state) = taylor_green(10, 100.0);
+    let mut bad = numerics.clone();
+    bad.pressure.solver.rel_tol = 2.0;
+    match Simulation::new(physics.clone(), bad, state.clone()) {
+        Err(SetupError::InvalidNumerics(e)) => {
+            assert_eq!(e.field, "pressure.solver.rel_tol");
+            assert!(e.rule.contains("must be in (0, 1)"), "{e}");
+        }
+        Err(other) => panic!("expected the tolerance to be refused, got {other}"),
+        Ok(_) => panic!("a relative tolerance of 2 was accepted"),
+    }
+    let mut bad = numerics.clone();
+    bad.time_step = TimeStepMode::Adaptive {
+        factors: TimeStepFactors { advection: -1.0, ..TimeStepFactors::default() },
+        max: f64::INFINITY,
+    };
+    let shown = Simulation::new(physics.clone(), bad, state.clone()).err().expect("refused").to_string();
+    assert!(shown.starts_with("numerics.time_step.advection: factor -1"), "{shown}");
+    let mut thick = physics;
+    thick.phases[0].viscosity = -1.0;
+    match Simulation::new(thick, numerics, state) {
+        Err(SetupError::InvalidPhase { index: 0, what }) => assert!(what.contains("viscosity"), "{what}"),
+        Err(other) => panic!("expected the phase to be refused, got {other}"),
+        Ok(_) => panic!("a negative viscosity was accepted"),
+    }
 }

@@ -13,9 +13,8 @@ use tripsph_multiphase_tension::{CsfParams, TensionError, TensionTable};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 use tripsph_projection::{
-    DEFAULT_HOLE_FILLING_SPEED, HoleFilling, Numerics, ParticleState, PhaseProperties, Physics,
-    ReferenceLattice, SetupError, ShiftingKind, ShiftingSettings, Simulation, TimeStepFactors, TimeStepMode,
-    WallSides,
+    HoleFilling, Numerics, ParticleState, PhaseProperties, Physics, ReferenceLattice, SetupError,
+    ShiftingKind, ShiftingSettings, Simulation, TimeStepFactors, TimeStepMode, WallSides,
 };
 
 use crate::SurfaceTension;
@@ -109,15 +108,7 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    /// `value` if it lies in [0, 1], else the error for `field` (named `symbol` in the rule).
-    fn unit_interval(&self, field: &str, symbol: &str, value: f64, help: &str) -> Result<f64, SceneError> {
-        if value.is_finite() && (0.0..=1.0).contains(&value) {
-            Ok(value)
-        } else {
-            Err(self.invalid(field, format!("{symbol} = {value} is outside [0, 1]"), Some(help.into())))
-        }
-    }
-
+    /// The error for `field`, located in the scene's text where the field is written.
     fn invalid(&self, field: impl Into<String>, rule: impl Into<String>, help: Option<String>) -> SceneError {
         let field = field.into();
         let span = self.text.and_then(|t| locate(t, &field));
@@ -434,12 +425,8 @@ impl Scene {
                 normal_smoothing: self.csf.normal_smoothing,
                 ..CsfParams::default()
             };
-            if !finite_positive(params.normal_threshold) {
-                return Err(ctx.invalid(
-                    "csf.normal_threshold",
-                    format!("must be positive, got {}", params.normal_threshold),
-                    None,
-                ));
+            if let Err(TensionError::InvalidParameter { field, rule }) = params.validate() {
+                return Err(ctx.invalid(format!("csf.{field}"), rule, None));
             }
             Some(
                 SurfaceTension::new(tensions.clone(), params, &densities, dx)
@@ -542,7 +529,7 @@ impl Scene {
     }
 
     /// The spacing Δx, checked against the box (a whole number of spacings on each axis), the
-    /// memory the particles will take (refused beyond what the machine has) and h/Δx.
+    /// memory the particles will take (refused beyond what the machine has).
     fn spacing_and_memory(&self, ctx: &Ctx<'_>) -> Result<(f64, f64), SceneError> {
         // Domain and spacing.
         let d = &self.domain;
@@ -609,13 +596,6 @@ impl Scene {
                 Some("lower the resolution".into()),
             ));
         }
-        if !(0.5..=4.0).contains(&self.h_over_dx) {
-            return Err(ctx.invalid(
-                "h_over_dx",
-                format!("{} is outside [0.5, 4]", self.h_over_dx),
-                Some("SPH sums need h/Δx of about 1 to 2; 1.3 is the default".into()),
-            ));
-        }
         Ok((dx, memory_estimate))
     }
 
@@ -652,20 +632,8 @@ impl Scene {
                     None,
                 ));
             }
-            if !finite_positive(p.density) {
-                return Err(ctx.invalid(
-                    field("density"),
-                    format!("density must be positive, got {}", p.density),
-                    None,
-                ));
-            }
-            if !(p.viscosity.is_finite() && p.viscosity >= 0.0) {
-                return Err(ctx.invalid(
-                    field("viscosity"),
-                    format!("viscosity must be zero or positive, got {}", p.viscosity),
-                    None,
-                ));
-            }
+            let properties = PhaseProperties { density: p.density, viscosity: p.viscosity };
+            properties.validate().map_err(|e| ctx.invalid(field(e.field), e.rule, e.help))?;
         }
         Ok(names)
     }
@@ -1167,162 +1135,80 @@ impl Scene {
         Ok(plans)
     }
 
+    /// The library's numerics for this scene, checked by the library's own rules
+    /// ([`Numerics::validate`]) and reported at the scene's path for the field.
     fn numerics(&self, dx: f64, ctx: &Ctx<'_>) -> Result<Numerics, SceneError> {
         let mut n = Numerics::with_spacing(dx);
         n.kernel = self.kernel;
         n.h_over_dx = self.h_over_dx;
         let s = &self.solver;
-        if !(finite_positive(s.tolerance) && s.tolerance < 1.0) {
-            return Err(ctx.invalid(
-                "solver.tolerance",
-                format!("must be in (0, 1), got {}", s.tolerance),
-                None,
-            ));
-        }
-        if s.max_iterations == 0 {
-            return Err(ctx.invalid("solver.max_iterations", "must be at least 1", None));
-        }
         let (method, preconditioner) = self.experimental.pressure_solver.method();
         n.pressure.solver.method = method;
         n.pressure.solver.preconditioner = preconditioner;
         n.pressure.solver.rel_tol = s.tolerance;
         n.pressure.solver.max_iter = s.max_iterations;
-        if s.preconditioner_every == 0 {
-            return Err(ctx.invalid(
-                "solver.preconditioner_every",
-                "must be at least 1 (1 rebuilds the preconditioners every step)",
-                Some(format!("the default is {}", tripsph_projection::PRECONDITIONER_EVERY)),
-            ));
-        }
         n.preconditioner_every = s.preconditioner_every;
-        if s.pressure_corrections > 20 {
-            return Err(ctx.invalid(
-                "solver.pressure_corrections",
-                format!("{} passes; more than 20 buy nothing", s.pressure_corrections),
-                None,
-            ));
-        }
         n.pressure.corrections = s.pressure_corrections;
-        n.pressure.density_invariance = ctx.unit_interval(
-            "solver.density_invariance",
-            "α",
-            s.density_invariance,
-            "0.01 to 0.1 is usual",
-        )?;
+        n.pressure.density_invariance = s.density_invariance;
         n.pressure.pair_density = self.experimental.pair_density;
         n.pressure.incremental = s.incremental_pressure;
-        n.pressure.incremental_weight = ctx.unit_interval(
-            "solver.incremental_weight",
-            "β",
-            s.incremental_weight,
-            &format!(
-                "the default is {}; 1 lets pressure errors accumulate",
-                tripsph_projection::DEFAULT_INCREMENTAL_WEIGHT
-            ),
-        )?;
+        n.pressure.incremental_weight = s.incremental_weight;
         n.viscosity.mode = s.viscosity.mode();
         n.viscosity.solver.preconditioner = s.viscous_preconditioner.preconditioner();
-        if !(finite_positive(s.viscous_tolerance) && s.viscous_tolerance < 1.0) {
-            return Err(ctx.invalid(
-                "solver.viscous_tolerance",
-                format!("must be in (0, 1), got {}", s.viscous_tolerance),
-                Some(format!("the default is {:e}", SolverSpec::default().viscous_tolerance)),
-            ));
-        }
         n.viscosity.solver.rel_tol = s.viscous_tolerance;
-        let fill_holes = |speed: f64| -> Result<Option<HoleFilling>, SceneError> {
-            if !(speed.is_finite() && (0.0..=1.0).contains(&speed)) {
-                return Err(ctx.invalid(
-                    "solver.shifting",
-                    format!("fill_holes = {speed} is outside [0, 1] (a speed in Δx/Δt)"),
-                    Some(format!("0 turns it off; {DEFAULT_HOLE_FILLING_SPEED} is the measured choice")),
-                ));
-            }
-            Ok((speed > 0.0).then(|| HoleFilling { speed, ..HoleFilling::default() }))
-        };
+        // A hole-filling speed of exactly 0 turns it off; anything else, in range or not, goes to
+        // the library's check.
+        let fill_holes = |speed: f64| (speed != 0.0).then(|| HoleFilling { speed, ..HoleFilling::default() });
         n.shifting = match s.shifting {
             Shifting::Off => None,
-            Shifting::Xu { beta, across_interfaces, fill_holes: speed } => {
-                if !(beta.is_finite() && (0.0..=1.0).contains(&beta)) {
-                    return Err(ctx.invalid(
-                        "solver.shifting",
-                        format!("β = {beta} is outside [0, 1]"),
-                        None,
-                    ));
-                }
-                Some(ShiftingSettings {
-                    kind: ShiftingKind::Xu { beta },
-                    tangential_at_interfaces: !across_interfaces,
-                    fill_holes: fill_holes(speed)?,
-                    ..ShiftingSettings::default()
-                })
-            }
+            Shifting::Xu { beta, across_interfaces, fill_holes: speed } => Some(ShiftingSettings {
+                kind: ShiftingKind::Xu { beta },
+                tangential_at_interfaces: !across_interfaces,
+                fill_holes: fill_holes(speed),
+                ..ShiftingSettings::default()
+            }),
             Shifting::Fickian { coefficient, across_interfaces, fill_holes: speed } => {
-                if !(coefficient.is_finite() && (0.0..=20.0).contains(&coefficient)) {
-                    return Err(ctx.invalid(
-                        "solver.shifting",
-                        format!("A = {coefficient} is outside [0, 20]"),
-                        None,
-                    ));
-                }
                 Some(ShiftingSettings {
                     kind: ShiftingKind::Fickian { coefficient },
                     tangential_at_interfaces: !across_interfaces,
-                    fill_holes: fill_holes(speed)?,
+                    fill_holes: fill_holes(speed),
                     ..ShiftingSettings::default()
                 })
             }
         };
         n.time_step = match s.time_step {
-            TimeStep::Adaptive { advection, viscous, capillary, body_force, max } => {
-                for (name, v) in [
-                    ("advection", advection),
-                    ("viscous", viscous),
-                    ("capillary", capillary),
-                    ("body_force", body_force),
-                ] {
-                    // The capillary factor can go well beyond 2 with the incremental projection
-                    // (see `STABLE_CAPILLARY_FACTOR` and the check below).
-                    let most =
-                        if name == "capillary" { tripsph_projection::MAX_CAPILLARY_FACTOR } else { 2.0 };
-                    if !(finite_positive(v) && v <= most) {
-                        return Err(ctx.invalid(
-                            format!("solver.time_step.{name}"),
-                            format!("factor {v} is outside (0, {most}]"),
-                            Some({
-                                let d = TimeStepFactors::default();
-                                format!(
-                                    "the factors scale the stability limits; the defaults are {}, {}, {}, {}",
-                                    d.advection, d.viscous, d.capillary, d.body_force
-                                )
-                            }),
-                        ));
-                    }
-                }
-                if let Some(m) = max.filter(|m| !finite_positive(*m)) {
-                    return Err(ctx.invalid(
-                        "solver.time_step.max",
-                        format!("must be positive, got {m}"),
-                        None,
-                    ));
-                }
-                TimeStepMode::Adaptive {
-                    factors: TimeStepFactors { advection, viscous, capillary, body_force },
-                    max: max.unwrap_or(f64::INFINITY),
-                }
-            }
-            TimeStep::Fixed { dt } => {
-                if !finite_positive(dt) {
-                    return Err(ctx.invalid(
-                        "solver.time_step",
-                        format!("fixed dt must be positive, got {dt}"),
-                        None,
-                    ));
-                }
-                TimeStepMode::Fixed { dt }
-            }
+            TimeStep::Adaptive { advection, viscous, capillary, body_force, max } => TimeStepMode::Adaptive {
+                factors: TimeStepFactors { advection, viscous, capillary, body_force },
+                max: max.unwrap_or(f64::INFINITY),
+            },
+            TimeStep::Fixed { dt } => TimeStepMode::Fixed { dt },
         };
+        n.validate().map_err(|e| ctx.invalid(scene_path(e.field), e.rule, e.help))?;
         Ok(n)
+    }
+}
+
+/// Where the scene format keeps the library's numerics field `field` (a path in [`Numerics`],
+/// as [`Numerics::validate`] names it).
+fn scene_path(field: &str) -> &str {
+    match field {
+        "dx" => "resolution",
+        "pressure.solver.rel_tol" => "solver.tolerance",
+        "pressure.solver.max_iter" => "solver.max_iterations",
+        "preconditioner_every" => "solver.preconditioner_every",
+        "pressure.corrections" => "solver.pressure_corrections",
+        "pressure.density_invariance" => "solver.density_invariance",
+        "pressure.incremental_weight" => "solver.incremental_weight",
+        "viscosity.solver.rel_tol" => "solver.viscous_tolerance",
+        "shifting" => "solver.shifting",
+        "time_step.advection" => "solver.time_step.advection",
+        "time_step.viscous" => "solver.time_step.viscous",
+        "time_step.capillary" => "solver.time_step.capillary",
+        "time_step.body_force" => "solver.time_step.body_force",
+        "time_step.max" => "solver.time_step.max",
+        "time_step.dt" => "solver.time_step",
+        // `h_over_dx` and `lattice` have the same name in both.
+        other => other,
     }
 }
 
