@@ -34,13 +34,14 @@ commands:
              and, only when named, extremes (the stability map into docs/stability.md); --fast
              for the coarse versions, --resume to reuse finished runs and continue interrupted
              ones; the projection parts: taylor-green, poiseuille, rest, trade-offs)
-  validate --tier quick|default|full [CASE...] [--fresh] [--jobs N]
+  validate --tier quick|default|full [CASE...] [--fresh | --missing] [--report] [--jobs N]
              the speed–accuracy matrix: every case of the matrix (taylor-green, static-drop,
              lens-crude) over its resolution ladder and with each knob changed alone; rows are
              kept in docs/matrix.json and reused while the code and settings are the same
-             (--fresh recomputes them; --report only rewrites the report from them); writes
-             docs/matrix.md; exits non-zero when a case misses
-             its goal. quick takes about five minutes on two cores, default about an hour
+             (--fresh recomputes them; --missing runs only rows never stored and keeps those
+             of earlier code, each naming its commit; --report only rewrites the report);
+             writes docs/matrix.md; exits non-zero when a case misses its goal. quick takes
+             about five minutes on two cores, default about an hour
   bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]
              run all criterion benchmarks and write target/bench-summary.md and
              docs/benchmarks.md: medians and the projection step's split by stage; with
@@ -95,35 +96,17 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
     Ok(())
 }
 
-/// What runs a study: a crate's example, or a binary of the validation crate.
-#[derive(Clone, Copy, Debug)]
-enum Target {
-    Example(&'static str),
-    Bin(&'static str),
-}
-
-/// The validation studies: (key, title, package, what runs it), finest resolutions included.
-const STUDIES: [(&str, &str, &str, Target); 4] = [
-    ("kernels", "kernel normalisation by quadrature", "tripsph-sph-kernels", Target::Example("quadrature")),
-    (
-        "operators",
-        "operator convergence on regular and perturbed lattices",
-        "tripsph-validation",
-        Target::Bin("operators"),
-    ),
-    (
-        "projection",
-        "projection step: Taylor–Green, Poiseuille, fluids at rest",
-        "tripsph-validation",
-        Target::Bin("projection"),
-    ),
-    (
-        "capillary",
-        "surface tension: static drop, diamond, liquid lens",
-        "tripsph-validation",
-        Target::Bin("capillary"),
-    ),
+/// The validation studies: (key, title, binary of the validation crate), finest resolutions
+/// included. No library crate carries a harness.
+const STUDIES: [(&str, &str, &str); 4] = [
+    ("kernels", "kernel normalisation by quadrature", "kernels"),
+    ("operators", "operator convergence on regular and perturbed lattices", "operators"),
+    ("projection", "projection step: Taylor–Green, Poiseuille, fluids at rest", "projection"),
+    ("capillary", "surface tension: static drop, diamond, liquid lens", "capillary"),
 ];
+
+/// The package the studies' binaries belong to.
+const STUDY_PACKAGE: &str = "tripsph-validation";
 
 /// The validation studies. Each example prints its own table of measured against expected
 /// values and exits non-zero when a goal is missed. `args` are study keys, then optionally `--`
@@ -143,16 +126,12 @@ fn validate(root: &Path, args: &[String]) -> Result<()> {
         );
     }
     let mut failed = Vec::new();
-    for (key, title, package, target) in STUDIES {
+    for (key, title, name) in STUDIES {
         if !only.is_empty() && !only.iter().any(|o| o == key) {
             continue;
         }
-        let (kind, name) = match target {
-            Target::Example(name) => ("--example", name),
-            Target::Bin(name) => ("--bin", name),
-        };
-        println!("\n=== {title} ({package}, {} `{name}`) ===", &kind[2..]);
-        let mut command = vec!["run", "--release", "--quiet", "-p", package, kind, name];
+        println!("\n=== {title} ({STUDY_PACKAGE}, bin `{name}`) ===");
+        let mut command = vec!["run", "--release", "--quiet", "-p", STUDY_PACKAGE, "--bin", name];
         if !forwarded.is_empty() {
             command.push("--");
             command.extend(forwarded.iter().map(String::as_str));
@@ -178,25 +157,16 @@ fn validate(root: &Path, args: &[String]) -> Result<()> {
 mod tests {
     use super::*;
 
-    /// Every study names a package of the workspace that has the example or binary it runs: the
-    /// capillary harness moved to another crate once while `validate` still asked the old one
-    /// for it, and nothing but a long validation run would have noticed.
+    /// Every study names a binary of the validation crate: a harness moved between crates once
+    /// while `validate` still asked the old one for it, and nothing but a long validation run
+    /// would have noticed.
     #[test]
-    fn every_study_names_an_example_or_binary_of_its_package() {
-        let root = workspace_root();
-        for (key, _, package, target) in STUDIES {
-            let folder = package.strip_prefix("tripsph-").expect("internal packages are tripsph-<folder>");
-            let crate_dir = root.join("crates").join(folder);
-            let manifest = std::fs::read_to_string(crate_dir.join("Cargo.toml"))
-                .unwrap_or_else(|e| panic!("study {key}: no crates/{folder}/Cargo.toml: {e}"));
-            assert!(
-                manifest.contains(&format!("name = \"{package}\"")),
-                "study {key}: crates/{folder} is not {package}"
-            );
-            let source = match target {
-                Target::Example(name) => crate_dir.join("examples").join(format!("{name}.rs")),
-                Target::Bin(name) => crate_dir.join("src").join("bin").join(format!("{name}.rs")),
-            };
+    fn every_study_names_a_binary_of_the_validation_crate() {
+        let crate_dir = workspace_root().join("crates").join("validation");
+        let manifest = std::fs::read_to_string(crate_dir.join("Cargo.toml")).expect("crates/validation");
+        assert!(manifest.contains(&format!("name = \"{STUDY_PACKAGE}\"")));
+        for (key, _, name) in STUDIES {
+            let source = crate_dir.join("src").join("bin").join(format!("{name}.rs"));
             assert!(source.is_file(), "study {key}: {} does not exist", source.display());
         }
     }

@@ -324,6 +324,8 @@ struct Options {
     fresh: bool,
     /// Only write the report from the stored rows.
     report_only: bool,
+    /// Run only the rows that have no stored row at all, keeping those of earlier code.
+    missing_only: bool,
     jobs: usize,
     only: Vec<String>,
 }
@@ -332,6 +334,7 @@ fn parse(args: &[String]) -> Result<Options> {
     let mut tier = None;
     let mut fresh = false;
     let mut report_only = false;
+    let mut missing_only = false;
     let mut jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut only = Vec::new();
     let mut it = args.iter();
@@ -340,6 +343,7 @@ fn parse(args: &[String]) -> Result<Options> {
             "--tier" => tier = Some(Tier::parse(it.next().context("--tier needs quick, default or full")?)?),
             "--fresh" => fresh = true,
             "--report" => report_only = true,
+            "--missing" => missing_only = true,
             "--jobs" => {
                 jobs = it
                     .next()
@@ -357,7 +361,10 @@ fn parse(args: &[String]) -> Result<Options> {
             }
         }
     }
-    Ok(Options { tier: tier.context("--tier is required")?, fresh, report_only, jobs, only })
+    if fresh && missing_only {
+        bail!("--fresh recomputes every row and --missing only the absent ones: give one of them");
+    }
+    Ok(Options { tier: tier.context("--tier is required")?, fresh, report_only, missing_only, jobs, only })
 }
 
 /// A diagnostics CSV read by column name.
@@ -547,20 +554,44 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let stored_key = |r: &Value| {
         format!("{}|{}|{}", r["case"].as_str().unwrap_or(""), r["resolution"], set_of(r).join(";"))
     };
-    // A row asked for is reused when it was measured on this code (and `--fresh` is not given);
-    // otherwise it is run again and replaces the stored one. Rows this run does not ask for
+    // A row asked for is reused when it was measured on this code (and `--fresh` is not given),
+    // or with `--missing` whenever there is one; otherwise it is run again and replaces the
+    // stored one. Rows this run does not ask for
     // (another tier's, another case's) stay as they are, each naming the commit it was
     // measured at.
     let current = |r: &Value| {
         let case = r["case"].as_str().unwrap_or("");
-        !options.fresh
-            && fingerprints.get(case).is_some_and(|f| r["fingerprint"].as_str() == Some(f.as_str()))
+        options.missing_only
+            || (!options.fresh
+                && fingerprints.get(case).is_some_and(|f| r["fingerprint"].as_str() == Some(f.as_str())))
     };
-    let todo: Vec<Job> = wanted
+    let mut todo: Vec<Job> = wanted
         .iter()
         .filter(|j| !earlier.iter().any(|r| stored_key(r) == j.key() && current(r)))
         .cloned()
         .collect();
+    // A knob's wall time is compared with the scene's settings at its resolution, and this
+    // host's speed drifts between invocations: wherever a knob row runs, the scene's settings
+    // run again in the same batch.
+    let bases: Vec<Job> = todo
+        .iter()
+        .filter(|j| j.label != DEFAULTS)
+        .filter_map(|j| {
+            wanted
+                .iter()
+                .find(|b| b.case.scene == j.case.scene && b.resolution == j.resolution && b.label == DEFAULTS)
+        })
+        .filter(|b| !todo.iter().any(|t| t.key() == b.key()))
+        .cloned()
+        .collect();
+    for b in bases {
+        if !todo.iter().any(|t| t.key() == b.key()) {
+            todo.push(b);
+        }
+    }
+    todo.sort_by_key(|j| j.resolution);
+    // Rows measured by one invocation share its batch number.
+    let batch = earlier.iter().filter_map(|r| r["batch"].as_u64()).max().unwrap_or(0) + 1;
     // Rows of knobs or resolutions the matrix no longer has are dropped.
     let known: Vec<String> = jobs(Tier::Full, &[]).iter().map(Job::key).collect();
     let mut rows: Vec<Value> = earlier
@@ -589,6 +620,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
                     let mut row = measure(&binary, root, &out_dir, &job);
                     row["fingerprint"] = json!(fingerprints[job.case.scene]);
                     row["commit"] = json!(commit);
+                    row["batch"] = json!(batch);
                     println!("{}", summary_line(&row));
                     let mut rows = shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
                     rows.push(row);
@@ -751,6 +783,15 @@ fn orders(points: &[(u32, f64)]) -> (Vec<f64>, Option<f64>) {
     (pairwise, Some(-num / den))
 }
 
+/// The commit a row was measured at, and its batch (one invocation of the matrix).
+fn provenance(row: &Value) -> String {
+    let commit = row["commit"].as_str().unwrap_or("");
+    match row["batch"].as_u64() {
+        Some(b) => format!("{commit}, {b}"),
+        None => commit.to_string(),
+    }
+}
+
 /// A signed number with a typographic minus.
 fn signed(x: f64, decimals: usize) -> String {
     format!("{x:+.decimals$}").replace('-', "−")
@@ -813,7 +854,7 @@ fn render(rows: &[Value]) -> String {
             "![{0}: error against resolution and against wall time](matrix-{0}.png)\n\n",
             case.scene
         );
-        out.push_str("| resolution | setting | error | wall s | steps | particle-steps/s | peak MiB | largest hole | front | commit |\n|---|---|---|---|---|---|---|---|---|---|\n");
+        out.push_str("| resolution | setting | error | wall s | steps | particle-steps/s | peak MiB | largest hole | front | commit, batch |\n|---|---|---|---|---|---|---|---|---|---|\n");
         for r in &mine {
             let label = r["label"].as_str().unwrap_or("?");
             let settings = if set_of(r).is_empty() {
@@ -840,7 +881,7 @@ fn render(rows: &[Value]) -> String {
                         } else {
                             ""
                         },
-                        r["commit"].as_str().unwrap_or("")
+                        provenance(r)
                     );
                 }
                 other => {
@@ -851,7 +892,7 @@ fn render(rows: &[Value]) -> String {
                         other.unwrap_or("?"),
                         r["diagnosis"].as_str().unwrap_or("").replace('|', "\\|"),
                         r["steps"].as_u64().map_or(String::new(), |s| s.to_string()),
-                        r["commit"].as_str().unwrap_or("")
+                        provenance(r)
                     );
                 }
             }
@@ -913,22 +954,29 @@ fn render(rows: &[Value]) -> String {
                 .iter()
                 .find(|b| b["label"].as_str() == Some(DEFAULTS) && b["resolution"] == r["resolution"]);
             let raw = |r: &Value| Some((r["error_percent"].as_f64()?.abs(), r["wall_seconds"].as_f64()?));
-            if let (Some((e, w)), Some((e0, w0))) = (raw(r), base.and_then(|b| raw(b))) {
+            if let (Some((e, w)), Some(b)) = (raw(r), base)
+                && let Some((e0, w0)) = raw(b)
+            {
                 let hole = if sound(r) { "" } else { " (hole)" };
+                let same_batch = r["batch"].is_u64() && r["batch"] == b["batch"];
                 let _ = writeln!(
                     knob_lines,
-                    "| {}{hole} | {}² | {} | {:.2}× |",
+                    "| {}{hole} | {}² | {} | {:.2}×{} | {:.2}× |",
                     r["label"].as_str().unwrap_or("?"),
                     r["resolution"],
                     signed(e - e0, 3),
-                    w / w0
+                    w / w0,
+                    if same_batch { "" } else { " †" },
+                    r["steps"].as_f64().unwrap_or(f64::NAN) / b["steps"].as_f64().unwrap_or(f64::NAN)
                 );
             }
         }
         if !knob_lines.is_empty() {
             out.push_str(
                 "\nEach knob beside the scene's settings at the same resolution (change of |error| in \
-                 percentage points; negative is more accurate):\n\n| knob | resolution | Δ\\|error\\| | wall ratio |\n|---|---|---|---|\n",
+                 percentage points, negative is more accurate; † marks a wall ratio whose two rows were \
+                 measured in different batches, so it holds the host's drift between them as well):\n\n\
+                 | knob | resolution | Δ\\|error\\| | wall ratio | step ratio |\n|---|---|---|---|---|\n",
             );
             out.push_str(&knob_lines);
         }

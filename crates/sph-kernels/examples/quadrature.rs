@@ -1,34 +1,23 @@
-//! Normalisation and gradient moments of every kernel by quadrature, in 1, 2 and 3 dimensions:
-//! the table `cargo xtask validate` prints. Exits non-zero if any error exceeds 1e-8.
+//! A kernel evaluated and integrated: W, dW/dr and ∇W of the 2-D quintic spline at a few
+//! distances, and its normalisation ∫W dA = 1 by the exact quadrature over the support.
+//!
+//! `cargo run -p tripsph-sph-kernels --example quadrature`
 
 use std::f64::consts::PI;
-use tripsph_sph_kernels::quadrature::{area_integral, radial_integral};
-use tripsph_sph_kernels::{ALL_KERNELS, Dimension, Kernel};
+use tripsph_sph_kernels::quadrature::radial_integral;
+use tripsph_sph_kernels::{Kernel, KernelKind};
 
 fn main() {
-    let goal = 1e-8;
-    let mut worst: f64 = 0.0;
-    println!(
-        "{:<15} {:>11} {:>11} {:>11} {:>11} {:>11}",
-        "kernel", "|∫W−1| 1-D", "2-D", "3-D", "|∫∇W|·h", "|∫x∂xW+1|"
-    );
-    for kind in ALL_KERNELS {
-        let h = 0.01;
-        let k = |d| Kernel::with_dimension(kind, h, d).expect("h > 0");
-        let (k1, k2, k3) = (k(Dimension::One), k(Dimension::Two), k(Dimension::Three));
-        let e1 = (2.0 * radial_integral(&k1, |r| k1.w(r)) - 1.0).abs();
-        let e2 = (2.0 * PI * radial_integral(&k2, |r| k2.w(r) * r) - 1.0).abs();
-        let e3 = (4.0 * PI * radial_integral(&k3, |r| k3.w(r) * r * r) - 1.0).abs();
-        let [gx, gy] = area_integral(&k2, |x| k2.grad_w(x));
-        let [m] = area_integral(&k2, |x| [x[0] * k2.grad_w(x)[0]]);
-        let eg = gx.hypot(gy) * h;
-        let em = (m + 1.0).abs();
-        worst = worst.max(e1).max(e2).max(e3).max(eg).max(em);
-        println!("{:<15} {e1:>11.2e} {e2:>11.2e} {e3:>11.2e} {eg:>11.2e} {em:>11.2e}", kind.name());
+    let h = 0.013;
+    let kernel = Kernel::new(KernelKind::QuinticSpline, h).expect("h > 0");
+    println!("{} with h = {h}: support radius {}", KernelKind::QuinticSpline.name(), kernel.support_radius());
+    println!("{:>8} {:>12} {:>12} {:>12}", "r/h", "W", "dW/dr", "|grad W|");
+    for q in [0.0, 0.5, 1.0, 2.0, 2.9] {
+        let r = q * h;
+        let g = kernel.grad_w([r, 0.0]);
+        println!("{q:>8.2} {:>12.4e} {:>12.4e} {:>12.4e}", kernel.w(r), kernel.dw_dr(r), g[0].hypot(g[1]));
     }
-    let verdict = if worst <= goal { "pass" } else { "FAIL" };
-    println!("worst error {worst:.2e} against the goal {goal:.0e}: {verdict}");
-    if worst > goal {
-        std::process::exit(1);
-    }
+    // In 2-D, ∫W dA = 2π ∫ W(r) r dr.
+    let integral = 2.0 * PI * radial_integral(&kernel, |r| kernel.w(r) * r);
+    println!("∫W dA = {integral:.15} (exact quadrature of each polynomial piece)");
 }
