@@ -984,15 +984,23 @@ fn render(rows: &[Value]) -> String {
     out
 }
 
-/// Colours of the knobs in the plots, after the scene's settings (black).
-const KNOB_COLOURS: [[u8; 3]; 7] = [
-    [230, 159, 0],
-    [86, 180, 233],
-    [0, 158, 115],
-    [204, 121, 167],
-    [213, 94, 0],
-    [0, 114, 178],
-    [240, 228, 66],
+/// Colours of the knobs in the plots, after the scene's settings (black): as many as the case
+/// with the most knobs has, so that no two share one.
+const KNOB_COLOURS: [[u8; 3]; 14] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [188, 189, 34],
+    [23, 190, 207],
+    [174, 199, 232],
+    [255, 187, 120],
+    [152, 223, 138],
+    [255, 152, 150],
+    [197, 176, 213],
 ];
 
 /// A line through points, in one colour.
@@ -1064,8 +1072,35 @@ fn log_panel(
 /// The case's picture: |error| against resolution (the scene's settings as a line, each knob in
 /// its colour) and against wall time with the front as a line; rows with holes in grey.
 fn plot(case: &Case, rows: &[&Value]) -> Canvas {
-    let (width, height) = (1000_u32, 420_u32);
+    let width = 1000_u32;
+    // Legend: the scene's settings, then each knob that has a row, laid out in lines first so
+    // that the picture is tall enough for them.
+    let mut entries = vec![(DEFAULTS, [0, 0, 0])];
+    for (k, knob) in case.knobs.iter().enumerate() {
+        if rows.iter().any(|r| r["label"].as_str() == Some(knob.label)) {
+            entries.push((knob.label, KNOB_COLOURS[k % KNOB_COLOURS.len()]));
+        }
+    }
+    entries.push(("hole (no answer)", [170, 170, 170]));
+    let mut placed = Vec::new();
+    let (mut x, mut line) = (20_i64, 0_i64);
+    for (label, colour) in entries {
+        let text: String = label.chars().map(|ch| if ch.is_ascii() { ch } else { '?' }).collect();
+        let span = 24 + 8 * text.len() as i64;
+        if x + span > width as i64 - 10 {
+            x = 20;
+            line += 1;
+        }
+        placed.push((x, line, text, colour));
+        x += span;
+    }
+    let height = 400 + 16 * (line as u32 + 1);
     let mut c = Canvas::new(width, height);
+    for (x, line, text, colour) in &placed {
+        let y = 392 + 16 * line;
+        c.disc(*x as f64 + 5.0, y as f64 + 4.0, 4.0, *colour);
+        c.text(x + 14, y, text, 1, [0, 0, 0]);
+    }
     let colour = |r: &Value| -> [u8; 3] {
         if !sound(r) {
             return [170, 170, 170];
@@ -1106,27 +1141,6 @@ fn plot(case: &Case, rows: &[&Value]) -> Canvas {
         "wall seconds (one thread)",
         "|error| %",
     );
-    // Legend: the scene's settings, then each knob that has a row.
-    let mut y = height as i64 - 36;
-    let mut x = 20_i64;
-    let mut entries = vec![(DEFAULTS, [0, 0, 0])];
-    for (k, knob) in case.knobs.iter().enumerate() {
-        if rows.iter().any(|r| r["label"].as_str() == Some(knob.label)) {
-            entries.push((knob.label, KNOB_COLOURS[k % KNOB_COLOURS.len()]));
-        }
-    }
-    entries.push(("hole (no answer)", [170, 170, 170]));
-    for (label, colour) in entries {
-        let text: String = label.chars().map(|ch| if ch.is_ascii() { ch } else { '?' }).collect();
-        let span = 24 + 8 * text.len() as i64;
-        if x + span > width as i64 - 10 {
-            x = 20;
-            y += 16;
-        }
-        c.disc(x as f64 + 5.0, y as f64 + 4.0, 4.0, colour);
-        c.text(x + 14, y, &text, 1, [0, 0, 0]);
-        x += span;
-    }
     c
 }
 
