@@ -159,7 +159,8 @@ fn number_after(text: &str, key: &str) -> Option<f64> {
     })
 }
 
-fn git_commit(root: &Path) -> Option<String> {
+/// The commit the work tree is at (twelve hex digits), if git can tell.
+pub(crate) fn git_commit(root: &Path) -> Option<String> {
     let out =
         Command::new("git").args(["rev-parse", "--short=12", "HEAD"]).current_dir(root).output().ok()?;
     out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())

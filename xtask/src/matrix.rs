@@ -396,53 +396,51 @@ impl Table {
     }
 }
 
-/// The code's fingerprint: a hash of every source file of the crates, the lock file and the
-/// scene's settings (its text without comment lines), as they are in the work tree, committed
-/// or not.
-fn fingerprint(root: &Path, scene: &str) -> Result<String> {
+/// FNV-1a, 64 bits, continued from `hash`: stable across builds and platforms, which
+/// `DefaultHasher` is not.
+fn fnv(mut hash: u64, bytes: impl IntoIterator<Item = u8>) -> u64 {
+    for b in bytes {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash
+}
+
+/// The hash of the code: every source file of the crates and their manifests, and the lock
+/// file, as they are in the work tree (committed or not).
+fn code_hash(root: &Path) -> Result<u64> {
     let mut files = Vec::new();
     collect_sources(&root.join("crates"), &mut files)?;
     files.sort();
     files.push(root.join("Cargo.lock"));
-    // FNV-1a, 64 bits: stable across builds and platforms, which `DefaultHasher` is not.
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     for file in files {
         let relative = file.strip_prefix(root).unwrap_or(&file).to_string_lossy().replace('\\', "/");
         let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
-        for b in relative.bytes().chain([0]).chain(bytes) {
-            hash ^= u64::from(b);
-            hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        hash = fnv(hash, relative.bytes().chain([0]).chain(bytes));
     }
-    // The scene without its comments, so that rewording them keeps the rows.
+    Ok(hash)
+}
+
+/// A row's fingerprint: the code's hash continued over the scene's settings (its text without
+/// comment lines, so that rewording them keeps the rows).
+fn fingerprint(root: &Path, code: u64, scene: &str) -> Result<String> {
     let path = root.join("cases").join(format!("{scene}.ron"));
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let settings: String = text
-        .lines()
-        .filter(|l| !l.trim_start().starts_with("//"))
-        .flat_map(|l| l.chars().chain(['\n']))
-        .collect();
-    for b in settings.bytes() {
-        hash ^= u64::from(b);
-        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    Ok(format!("{hash:016x}"))
+    let settings =
+        text.lines().filter(|l| !l.trim_start().starts_with("//")).flat_map(|l| l.bytes().chain([b'\n']));
+    Ok(format!("{:016x}", fnv(code, settings)))
 }
 
 /// The commit the work tree is at, with `+changes` when its crates or scenes differ from it.
 fn commit_of(root: &Path) -> String {
-    let git = |args: &[&str]| {
-        Command::new("git")
-            .args(args)
-            .current_dir(root)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    let head = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
-    let dirty =
-        git(&["status", "--porcelain", "--", "crates", "cases", "Cargo.lock"]).is_some_and(|s| !s.is_empty());
+    let head = crate::answer::git_commit(root).unwrap_or_else(|| "unknown".into());
+    let dirty = Command::new("git")
+        .args(["status", "--porcelain", "--", "crates", "cases", "Cargo.lock"])
+        .current_dir(root)
+        .output()
+        .ok()
+        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
     if dirty { format!("{head}+changes") } else { head }
 }
 
@@ -545,9 +543,10 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let binary = root.join("target").join("release").join("tripsph");
     let out_dir = root.join("target").join("matrix");
     std::fs::create_dir_all(&out_dir)?;
+    let code = code_hash(root)?;
     let mut fingerprints = BTreeMap::new();
     for case in &CASES {
-        fingerprints.insert(case.scene, fingerprint(root, case.scene)?);
+        fingerprints.insert(case.scene, fingerprint(root, code, case.scene)?);
     }
     let commit = commit_of(root);
     let wanted = jobs(options.tier, &options.only);
@@ -581,7 +580,6 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
                 .iter()
                 .find(|b| b.case.scene == j.case.scene && b.resolution == j.resolution && b.label == DEFAULTS)
         })
-        .filter(|b| !todo.iter().any(|t| t.key() == b.key()))
         .cloned()
         .collect();
     for b in bases {
