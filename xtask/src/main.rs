@@ -19,6 +19,7 @@ use std::process::Command;
 mod answer;
 mod bench;
 mod matrix;
+mod planner;
 mod scenes;
 
 const USAGE: &str = "\
@@ -114,6 +115,9 @@ const STUDY_PACKAGE: &str = "tripsph-validation";
 fn validate(root: &Path, args: &[String]) -> Result<()> {
     if args.iter().any(|a| a == "--tier") {
         return matrix::run(root, args);
+    }
+    if args.first().map(String::as_str) == Some("planner") {
+        return planner::run(root, &args[1..]);
     }
     let (only, forwarded) = match args.iter().position(|a| a == "--") {
         Some(k) => (&args[..k], &args[k + 1..]),

@@ -51,7 +51,7 @@ impl Tier {
 
 /// How a case's error is measured from a run's `diagnostics.csv`, in percent.
 #[derive(Clone, Copy, Debug)]
-enum Metric {
+pub(crate) enum Metric {
     /// The lens's transverse diameter against the corrected eq. 13 (`lens_theory`), mean over
     /// the last `over` time units.
     LensDiameter { over: f64 },
@@ -81,7 +81,7 @@ impl Metric {
     }
 
     /// The signed error in percent of the rows `rows` (columns by name).
-    fn error(self, table: &Table) -> Result<f64> {
+    pub(crate) fn error(self, table: &Table) -> Result<f64> {
         let time = table.column("time")?;
         let end = time.last().copied().context("the run wrote no diagnostics rows")?;
         let window_mean = |num: &str, den: &str, over: f64| -> Result<f64> {
@@ -368,13 +368,13 @@ fn parse(args: &[String]) -> Result<Options> {
 }
 
 /// A diagnostics CSV read by column name.
-struct Table {
+pub(crate) struct Table {
     columns: Vec<String>,
     rows: Vec<Vec<f64>>,
 }
 
 impl Table {
-    fn read(path: &Path) -> Result<Self> {
+    pub(crate) fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let mut lines = text.lines();
         let columns: Vec<String> =
@@ -386,7 +386,7 @@ impl Table {
         Ok(Self { columns, rows })
     }
 
-    fn column(&self, name: &str) -> Result<Vec<f64>> {
+    pub(crate) fn column(&self, name: &str) -> Result<Vec<f64>> {
         let k = self
             .columns
             .iter()

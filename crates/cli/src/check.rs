@@ -88,6 +88,26 @@ struct Facts {
     lenses: Vec<(String, LensTheory, f64)>,
 }
 
+/// The steps a run of `setup` is planned to take (at the binding limit at the start, or the
+/// fixed Δt), as the report states them.
+pub(crate) fn planned_steps(setup: &SceneSetup) -> f64 {
+    facts(setup).steps
+}
+
+/// The scene's dimensionless numbers and, for each lens, its Neumann angles in degrees (`θ_top`
+/// and so on, by phase): what the planner compares between a scene and its matrix case.
+pub(crate) fn similarity(setup: &SceneSetup) -> Vec<(String, f64)> {
+    let f = facts(setup);
+    let mut out: Vec<(String, f64)> = f.numbers.iter().map(|n| (n.symbol.to_string(), n.value)).collect();
+    for (_, lens, _) in &f.lenses {
+        let angles = lens.angles.phase_angles().map(f64::to_degrees);
+        for (name, angle) in ["θ_top", "θ_bottom", "θ_lens"].into_iter().zip(angles) {
+            out.push((name.to_string(), angle));
+        }
+    }
+    out
+}
+
 fn facts(setup: &SceneSetup) -> Facts {
     let sim = &setup.simulation;
     let force = setup.tension.as_ref().map(|t| t as &dyn InterfaceForce);
@@ -420,7 +440,7 @@ pub fn json(setup: &SceneSetup, trial: &Result<Trial, String>) -> serde_json::Va
 }
 
 /// A wall time as seconds, minutes or hours.
-fn duration(seconds: f64) -> String {
+pub(crate) fn duration(seconds: f64) -> String {
     if seconds < 10.0 {
         format!("{seconds:.1} s")
     } else if seconds < 120.0 {

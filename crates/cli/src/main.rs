@@ -8,6 +8,7 @@
 //! stdout and `--quiet` silences progress.
 
 mod check;
+mod plan;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -108,6 +109,13 @@ enum Command {
         /// Override a scene value.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+        /// Propose the cheapest setting the speed–accuracy matrix expects to reach this error,
+        /// e.g. `1%` (docs/planner.md).
+        #[arg(long, value_name = "PERCENT")]
+        target_error: Option<String>,
+        /// The matrix the planner reads [default: the one built in, docs/matrix.json].
+        #[arg(long, value_name = "FILE", requires = "target_error")]
+        matrix: Option<PathBuf>,
         /// The worker threads of the trial steps that time the cost: give the count the run
         /// will use.
         #[command(flatten)]
@@ -181,8 +189,11 @@ fn main() -> ExitCode {
             .count(flags)
             .and_then(|n| with_threads(n, || run(&scene, out, &set, force, flags)))
             .and_then(|r| r),
-        Some(Command::Check { scene, set, threads }) => {
-            threads.count(flags).and_then(|n| check(&scene, &set, n, flags))
+        Some(Command::Check { scene, set, target_error, matrix, threads }) => {
+            threads.count(flags).and_then(|n| {
+                let target = Target { error: target_error, matrix };
+                check(&scene, &set, &target, n, flags)
+            })
         }
         Some(Command::Resume { dir, end_time, threads }) => threads
             .count(flags)
@@ -454,16 +465,54 @@ fn resume(dir: &Path, end_time: Option<f64>, flags: OutputFlags) -> Result<(), F
     execute(runner, dir, flags)
 }
 
-fn check(scene: &Path, set: &[String], threads: Option<usize>, flags: OutputFlags) -> Result<(), Failure> {
+/// What `check --target-error` asks of the planner.
+struct Target {
+    /// The target, as written (`1%`).
+    error: Option<String>,
+    /// Another matrix file than the built-in one.
+    matrix: Option<PathBuf>,
+}
+
+fn check(
+    scene: &Path,
+    set: &[String],
+    target: &Target,
+    threads: Option<usize>,
+    flags: OutputFlags,
+) -> Result<(), Failure> {
     let (scene_v, source) = load(scene, set)?;
+    // A bad target or matrix is reported before any work.
+    let goal = target.error.as_deref().map(plan::parse_target).transpose().map_err(|e| fail(2, e))?;
+    let matrix = match &target.matrix {
+        Some(path) => Some(std::fs::read_to_string(path).map_err(|e| {
+            fail(2, format!("{}: {e}; give a matrix written by `cargo xtask validate`", path.display()))
+        })?),
+        None => None,
+    };
     let setup = scene_v.build(Some(&source))?;
     // The trial steps a copy: the report describes the scene as it starts.
     let mut stepped = scene_v.build(Some(&source))?;
     let trial = check::trial(&mut stepped, threads);
+    let planned = match goal {
+        Some(goal) => {
+            let origin = target.matrix.as_ref().map(|p| p.display().to_string());
+            let matrix = matrix.as_deref().zip(origin.as_deref());
+            let timed = trial.as_ref().ok().map(|t| (t.seconds_per_step, t.threads));
+            Some(plan::plan(&scene_v, &setup, goal, matrix, timed).map_err(|e| fail(2, e))?)
+        }
+        None => None,
+    };
     if flags.json {
-        println!("{}", check::json(&setup, &trial));
+        let mut value = check::json(&setup, &trial);
+        if let (Some(p), Some(map)) = (&planned, value.as_object_mut()) {
+            map.insert("plan".into(), p.json().clone());
+        }
+        println!("{value}");
     } else {
         print!("{}", check::report(&setup, &source.file, &trial));
+        if let Some(p) = &planned {
+            print!("{}", p.text());
+        }
     }
     Ok(())
 }

@@ -236,3 +236,43 @@ fn check_warns_outside_the_stability_map() {
     let viscous = warnings(&["phases.1.viscosity=100"]);
     assert!(viscous.iter().any(|w| w.starts_with("viscosity ratio")), "{viscous:?}");
 }
+
+/// The planner proposes a setting from the built-in matrix with the overrides that apply it,
+/// and the overrides are valid; a target not written as a percentage is refused, and a matrix
+/// that is not one is refused with its file named.
+#[test]
+fn check_plans_for_a_target_error_and_refuses_a_bad_target() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = case("static-drop.ron");
+    let scene = scene.to_str().unwrap();
+    let out =
+        tripsph(&["check", scene, "--set", "resolution=30", "--target-error", "10%", "--json"], tmp.path());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    let pick = &v["plan"]["pick"];
+    let band = pick["error_percent_band"].as_array().expect("an error band");
+    assert!(band.iter().all(|e| e.as_f64().is_some_and(|e| e.abs() <= 10.0)), "{pick}");
+    let set: Vec<&str> =
+        pick["set"].as_array().expect("overrides").iter().filter_map(|s| s.as_str()).collect();
+    assert!(set[0].starts_with("resolution="), "{set:?}");
+    // The overrides are valid --set arguments of this scene.
+    let mut args = vec!["check", scene];
+    for s in &set {
+        args.extend(["--set", s]);
+    }
+    args.extend(["--threads", "1"]);
+    let applied = tripsph(&args, tmp.path());
+    assert!(applied.status.success(), "{:?}: {}", set, text(&applied.stderr));
+
+    let bad = tripsph(&["check", scene, "--target-error", "1"], tmp.path());
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad.stderr).contains("percentage"), "{}", text(&bad.stderr));
+    let not_a_matrix = tmp.path().join("rows.json");
+    std::fs::write(&not_a_matrix, "[1, 2]").unwrap();
+    let bad = tripsph(
+        &["check", scene, "--target-error", "1%", "--matrix", not_a_matrix.to_str().unwrap()],
+        tmp.path(),
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad.stderr).contains("rows.json"), "{}", text(&bad.stderr));
+}

@@ -636,3 +636,35 @@ fn the_librarys_rules_are_reported_at_the_scenes_path() {
     assert_eq!(field, "phases[drop].density");
     assert!(shown.contains("density must be positive"), "{shown}");
 }
+
+/// The overrides that carry one scene's numerical settings to another reproduce them exactly
+/// (the planner proposes a measured setting with them), and a scene needs none to become itself.
+#[test]
+fn numerics_overrides_carry_the_settings_from_one_scene_to_another() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases");
+    let (asymmetric, _) = Scene::read(&root.join("lens-asymmetric.ron")).expect("lens-asymmetric.ron");
+    let (crude, _) = Scene::read(&root.join("lens-crude.ron")).expect("lens-crude.ron");
+    let mut tuned = crude.clone();
+    for s in
+        ["kernel=wendland_c2", "solver.shifting=fickian(coefficient: 2.0)", "experimental.curvature=morris"]
+    {
+        tuned = tuned.set(s).expect("a knob");
+    }
+    assert!(crude.numerics_overrides_to(&crude).is_empty());
+    for target in [&crude, &tuned] {
+        let overrides = asymmetric.numerics_overrides_to(target);
+        assert!(!overrides.is_empty());
+        let mut moved = asymmetric.clone();
+        for s in &overrides {
+            moved = moved.set(s).unwrap_or_else(|e| panic!("`{s}`: {e}"));
+        }
+        assert_eq!(moved.solver, target.solver, "{overrides:?}");
+        assert_eq!(moved.csf, target.csf);
+        assert_eq!(moved.experimental, target.experimental);
+        assert_eq!(moved.kernel, target.kernel);
+        assert_eq!(moved.h_over_dx, target.h_over_dx);
+        // The physics stays the scene's own.
+        assert_eq!(moved.tension, asymmetric.tension);
+        assert_eq!(moved.end_time, asymmetric.end_time);
+    }
+}

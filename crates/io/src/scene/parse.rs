@@ -81,6 +81,47 @@ pub enum SceneError {
 }
 
 /// RON options of scenes: `Some(..)` may be left out around optional values.
+/// RON text of a scene value, for [`Scene::numerics_overrides_to`].
+mod erased {
+    /// A value that prints as RON with the scene's options.
+    pub(super) trait Ron {
+        fn ron(&self) -> String;
+    }
+
+    impl<T: serde::Serialize> Ron for T {
+        fn ron(&self) -> String {
+            super::options().to_string(self).unwrap_or_default()
+        }
+    }
+}
+
+/// The top-level `field: value` pairs of a RON struct as `ron::to_string` prints it
+/// (`(a:1,b:adaptive(capillary:8.0))`), split at the commas outside brackets and strings.
+fn struct_fields(text: &str) -> Vec<(String, String)> {
+    let inner = text.trim().strip_prefix('(').and_then(|t| t.strip_suffix(')')).unwrap_or("");
+    let (mut parts, mut depth, mut quoted, mut start) = (Vec::new(), 0i32, false, 0);
+    let bytes = inner.as_bytes();
+    for (k, &b) in bytes.iter().enumerate() {
+        match b {
+            b'"' if k == 0 || bytes[k - 1] != b'\\' => quoted = !quoted,
+            b'(' | b'[' | b'{' if !quoted => depth += 1,
+            b')' | b']' | b'}' if !quoted => depth -= 1,
+            b',' if !quoted && depth == 0 => {
+                parts.push(&inner[start..k]);
+                start = k + 1;
+            }
+            _ => {}
+        }
+    }
+    if start < inner.len() {
+        parts.push(&inner[start..]);
+    }
+    parts
+        .into_iter()
+        .filter_map(|p| p.split_once(':').map(|(f, v)| (f.trim().to_string(), v.trim().to_string())))
+        .collect()
+}
+
 fn options() -> ron::Options {
     ron::Options::default().with_default_extension(Extensions::IMPLICIT_SOME)
 }
@@ -276,6 +317,37 @@ impl Scene {
     pub fn to_ron(&self) -> String {
         let config = ron::ser::PrettyConfig::new().depth_limit(4).struct_names(false);
         options().to_string_pretty(self, config).unwrap_or_else(|e| format!("(unprintable scene: {e})"))
+    }
+
+    /// The `--set` arguments that give this scene the numerical settings of `target`: its
+    /// kernel, h/Δx, lattice and every field of `solver`, `csf` and `experimental` that differs
+    /// (the physics, the regions and the outputs stay this scene's). The planner proposes a
+    /// measured setting with them; applying them in order reproduces `target`'s settings.
+    pub fn numerics_overrides_to(&self, target: &Scene) -> Vec<String> {
+        let text = |v: &dyn erased::Ron| v.ron();
+        let mut out = Vec::new();
+        for (name, mine, theirs) in [
+            ("kernel", text(&self.kernel), text(&target.kernel)),
+            ("h_over_dx", text(&self.h_over_dx), text(&target.h_over_dx)),
+            ("lattice", text(&self.lattice), text(&target.lattice)),
+        ] {
+            if mine != theirs {
+                out.push(format!("{name}={theirs}"));
+            }
+        }
+        for (section, mine, theirs) in [
+            ("solver", text(&self.solver), text(&target.solver)),
+            ("csf", text(&self.csf), text(&target.csf)),
+            ("experimental", text(&self.experimental), text(&target.experimental)),
+        ] {
+            let (mine, theirs) = (struct_fields(&mine), struct_fields(&theirs));
+            for (field, value) in &theirs {
+                if mine.iter().find(|(f, _)| f == field).is_none_or(|(_, v)| v != value) {
+                    out.push(format!("{section}.{field}={value}"));
+                }
+            }
+        }
+        out
     }
 
     /// Applies `path.to.field=value` (the CLI's `--set`). The value is RON (`200`, `0.8`,
