@@ -61,7 +61,19 @@ pub(crate) enum Metric {
     /// The kinetic energy's decay rate, fitted by least squares to ln E(t) over every row,
     /// against the Taylor–Green rate 16π²ν.
     DecayRate { nu: f64 },
+    /// The mode-2 drop's first full period (from the crossings of `drop_mode2`) against the
+    /// viscous normal mode of a drop of radius `radius` and kinematic viscosity `nu` (both
+    /// fluids, ρ = γ = 1) in a no-slip circle of the box's area.
+    OscillationPeriod { nu: f64, radius: f64 },
+    /// The rising bubble's three benchmark quantities against Hysing et al.'s reference (the
+    /// centroid at the end, the fastest rise, the least circularity): the largest in magnitude.
+    RisingBubble,
 }
+
+/// Hysing et al. (2009), test case 1, reference values: centroid height at t = 3, fastest mean
+/// rise velocity, least circularity (docs/theory.md).
+const HYSING: [(&str, f64); 3] =
+    [("bubble_y", 1.0813), ("bubble_rise_velocity", 0.2417), ("bubble_circularity", 0.9013)];
 
 impl Metric {
     fn describe(self) -> String {
@@ -76,6 +88,14 @@ impl Metric {
             }
             Self::DecayRate { .. } => {
                 "kinetic-energy decay rate (least squares on ln E) against 16π²ν".into()
+            }
+            Self::OscillationPeriod { .. } => {
+                "the mode-2 drop's first full period against its viscous normal mode".into()
+            }
+            Self::RisingBubble => {
+                "the largest error of the centroid at the end, the fastest rise and the least \
+                circularity against Hysing et al.'s reference"
+                    .into()
             }
         }
     }
@@ -117,6 +137,44 @@ impl Metric {
                     .fold((0.0, 0.0), |(a, b), &(t, l)| (a + (t - mt) * (l - ml), b + (t - mt).powi(2)));
                 let exact = 16.0 * std::f64::consts::PI.powi(2) * nu;
                 Ok((-num / den - exact) / exact * 100.0)
+            }
+            Self::OscillationPeriod { nu, radius } => {
+                use tripsph_multiphase_tension::theory::{DropModeProblem, Fluid};
+                let fit = tripsph_multiphase_tension::diagnostics::first_period(
+                    &time,
+                    &table.column("drop_mode2")?,
+                )
+                .context("fewer than three crossings of the mode-2 amplitude")?;
+                let fluid = Fluid { density: 1.0, viscosity: nu };
+                let mode = DropModeProblem {
+                    mode: 2,
+                    radius,
+                    tension: 1.0,
+                    inner: fluid,
+                    outer: fluid,
+                    wall_radius: Some(1.0 / std::f64::consts::PI.sqrt()),
+                }
+                .solve()
+                .map_err(|e| anyhow::anyhow!("the drop's normal mode: {e:?}"))?;
+                Ok((fit.period / mode.period() - 1.0) * 100.0)
+            }
+            Self::RisingBubble => {
+                let mut worst = 0.0f64;
+                for (k, (column, reference)) in HYSING.into_iter().enumerate() {
+                    let values: Vec<f64> =
+                        table.column(column)?.into_iter().filter(|v| v.is_finite()).collect();
+                    let value = match k {
+                        0 => values.last().copied(),
+                        1 => values.iter().copied().reduce(f64::max),
+                        _ => values.iter().copied().reduce(f64::min),
+                    }
+                    .with_context(|| format!("no finite `{column}` rows"))?;
+                    let error = (value / reference - 1.0) * 100.0;
+                    if error.abs() > worst.abs() {
+                        worst = error;
+                    }
+                }
+                Ok(worst)
             }
         }
     }
@@ -162,12 +220,19 @@ struct Case {
     knobs: &'static [Knob],
     /// The goal: the row labelled `.0` at resolution `.1` within `.2` percent.
     goal: (&'static str, u32, f64),
+    /// The first tier that runs the goal's row and holds the case to it (a goal whose row
+    /// costs more than the quick tier's budget waits for the default tier).
+    goal_tier: Tier,
 }
 
 /// The matrix. The goals are the validated figures of docs/validation.md and docs/performance.md:
 /// the lens within 0.5 % at 100², the Laplace jump within 2 % at R/Δx = 20 and the Taylor–Green
-/// decay rate within 1 % at 100² (the projection study's goal).
-const CASES: [Case; 3] = [
+/// decay rate within 1 % at 100² (the projection study's goal); the lens of tensions (1, 0.8,
+/// 0.8) within 1 % at 100² (−0.77 % measured, its scene's comment), the oscillating drop's
+/// period within 3 % at 100² (the capillary study's goal) and the rising bubble's worst
+/// quantity within 4 % at 80 across (3.7 %, the circularity; Hysing et al.'s 1 % is not met,
+/// docs/stability.md).
+const CASES: [Case; 6] = [
     Case {
         scene: "taylor-green",
         metric: Metric::DecayRate { nu: 0.01 },
@@ -188,6 +253,7 @@ const CASES: [Case; 3] = [
             coarse("density invariance 0.05", &["solver.density_invariance=0.05"]),
         ],
         goal: (DEFAULTS, 100, 1.0),
+        goal_tier: Tier::Quick,
     },
     Case {
         scene: "static-drop",
@@ -213,6 +279,7 @@ const CASES: [Case; 3] = [
             coarse("no density invariance", &["solver.density_invariance=0.0"]),
         ],
         goal: (DEFAULTS, 100, 2.0),
+        goal_tier: Tier::Quick,
     },
     Case {
         scene: "lens-crude",
@@ -238,6 +305,38 @@ const CASES: [Case; 3] = [
             coarse("BiCGSTAB + ILU(0) (experimental)", &["experimental.pressure_solver=bicgstab_ilu0"]),
         ],
         goal: (DEFAULTS, 100, 0.5),
+        goal_tier: Tier::Quick,
+    },
+    Case {
+        scene: "lens-asymmetric",
+        metric: Metric::LensDiameter { over: 0.5 },
+        ladder: [&[50], &[50, 100], &[50, 100, 200]],
+        knob_resolutions: [&[], &[50], &[50, 100]],
+        knobs: &[knob(
+            "incremental projection, capillary factor 8",
+            &["solver.incremental_pressure=true", "solver.time_step=adaptive(capillary: 8.0)"],
+            Tier::Default,
+        )],
+        goal: (DEFAULTS, 100, 1.0),
+        goal_tier: Tier::Default,
+    },
+    Case {
+        scene: "oscillating-drop",
+        metric: Metric::OscillationPeriod { nu: 0.05, radius: 0.2 },
+        ladder: [&[50], &[50, 100], &[50, 100, 200]],
+        knob_resolutions: [&[], &[50], &[50, 100]],
+        knobs: &[knob("no pressure corrections", &["solver.pressure_corrections=0"], Tier::Default)],
+        goal: (DEFAULTS, 100, 3.0),
+        goal_tier: Tier::Default,
+    },
+    Case {
+        scene: "rising-bubble",
+        metric: Metric::RisingBubble,
+        ladder: [&[40], &[40, 80], &[40, 80, 160]],
+        knob_resolutions: [&[], &[40], &[40, 80]],
+        knobs: &[knob("tangential shifting at the interface", &["solver.shifting=xu()"], Tier::Default)],
+        goal: (DEFAULTS, 80, 4.0),
+        goal_tier: Tier::Default,
     },
 ];
 
@@ -301,8 +400,10 @@ fn jobs(tier: Tier, only: &[String]) -> Vec<Job> {
             }
         }
     }
-    // The goal's row runs whatever the tier, so every tier can pass or fail.
-    for case in CASES.iter().filter(|c| only.is_empty() || only.iter().any(|o| o == c.scene)) {
+    // The goal's row runs in every tier from the goal's, so those tiers can pass or fail.
+    for case in
+        CASES.iter().filter(|c| (only.is_empty() || only.iter().any(|o| o == c.scene)) && c.goal_tier <= tier)
+    {
         let (label, n, _) = case.goal;
         if !out.iter().any(|j| j.case.scene == case.scene && j.label == label && j.resolution == n) {
             let set = case
@@ -537,7 +638,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
         .and_then(|v| v["rows"].as_array().cloned())
         .unwrap_or_default();
     if options.report_only {
-        return report(&docs, &earlier, &options.only);
+        return report(&docs, &earlier, &options.only, options.tier);
     }
     crate::cargo(root, &["build", "--release", "--quiet", "-p", "tripsph-cli"])?;
     let binary = root.join("target").join("release").join("tripsph");
@@ -637,22 +738,23 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
         (r["case"].as_str().unwrap_or("").to_string(), r["resolution"].as_u64(), label_order(r))
     });
     store(&stored_path, &rows)?;
-    report(&docs, &rows, &options.only)
+    report(&docs, &rows, &options.only, options.tier)
 }
 
 /// Writes docs/matrix.md and the plots from `rows`; fails when a goal of the cases in `only`
 /// (all when empty) is missed.
-fn report(docs: &Path, rows: &[Value], only: &[String]) -> Result<()> {
+fn report(docs: &Path, rows: &[Value], only: &[String], tier: Tier) -> Result<()> {
     let report = render(rows);
     std::fs::write(docs.join("matrix.md"), &report)?;
+    std::fs::write(docs.join("validation.md"), render_validation(rows))?;
     for case in &CASES {
         let mine: Vec<&Value> = rows.iter().filter(|r| r["case"].as_str() == Some(case.scene)).collect();
         if !mine.is_empty() {
             plot(case, &mine).write(docs.join(format!("matrix-{}.png", case.scene)))?;
         }
     }
-    println!("wrote docs/matrix.md and its plots");
-    let failures = goal_failures(rows, only);
+    println!("wrote docs/matrix.md, its plots and docs/validation.md");
+    let failures = goal_failures(rows, only, tier);
     if failures.is_empty() {
         println!("matrix: every case met its goal");
         Ok(())
@@ -705,9 +807,11 @@ fn summary_line(row: &Value) -> String {
 
 /// The goals the stored rows miss (a goal whose row is absent counts as missed when its case
 /// was asked for).
-fn goal_failures(rows: &[Value], only: &[String]) -> Vec<String> {
+fn goal_failures(rows: &[Value], only: &[String], tier: Tier) -> Vec<String> {
     let mut out = Vec::new();
-    for case in CASES.iter().filter(|c| only.is_empty() || only.iter().any(|o| o == c.scene)) {
+    for case in
+        CASES.iter().filter(|c| (only.is_empty() || only.iter().any(|o| o == c.scene)) && c.goal_tier <= tier)
+    {
         let (label, n, limit) = case.goal;
         let row = rows.iter().find(|r| {
             r["case"].as_str() == Some(case.scene)
@@ -843,9 +947,10 @@ fn render(rows: &[Value]) -> String {
         let (goal_label, goal_n, goal_limit) = case.goal;
         let _ = write!(
             out,
-            "\n## `{}`\n\nError: {}. Goal: {goal_label} at {goal_n}² within ±{goal_limit} %.\n\n",
+            "\n## `{}`\n\nError: {}. Goal: {goal_label} at {goal_n}² within ±{goal_limit} %{}.\n\n",
             case.scene,
-            case.metric.describe()
+            case.metric.describe(),
+            if case.goal_tier > Tier::Quick { " (checked from the default tier on)" } else { "" }
         );
         let _ = write!(
             out,
@@ -978,6 +1083,134 @@ fn render(rows: &[Value]) -> String {
             );
             out.push_str(&knob_lines);
         }
+    }
+    out
+}
+
+/// docs/validation.md: every case at the scene's settings against its goal, and across cases
+/// what each knob buys, from the same rows as docs/matrix.md.
+fn render_validation(rows: &[Value]) -> String {
+    let mut out = String::from(
+        "# Validation\n\n\
+         Written by `cargo xtask validate --tier quick|default|full` from `docs/matrix.json`; do not\n\
+         edit. Each case is a scene of `cases/` measured against its analytic or reference value\n\
+         ([theory.md](theory.md)); the rows, plots, Pareto fronts and the cheapest row per target\n\
+         are in [matrix.md](matrix.md), and how the planner uses them in [planner.md](planner.md).\n\
+         The accuracy studies `cargo xtask validate kernels|operators|projection|capillary` print\n\
+         their own tables; the figures measured by hand are in [measurements.md](measurements.md).\n\n\
+         ## Every case at its scene's settings\n\n\
+         | case | error of | scene's settings, by resolution | observed order | goal | met |\n\
+         |---|---|---|---|---|---|\n",
+    );
+    let failures = goal_failures(rows, &[], Tier::Full);
+    for case in &CASES {
+        let ladder: Vec<&Value> = rows
+            .iter()
+            .filter(|r| r["case"].as_str() == Some(case.scene) && r["label"].as_str() == Some(DEFAULTS))
+            .collect();
+        if ladder.is_empty() {
+            continue;
+        }
+        let cells: Vec<String> = ladder
+            .iter()
+            .map(|r| {
+                let e = r["error_percent"].as_f64();
+                let hole = if r["status"].as_str() == Some("finished") && !sound(r) { " (hole)" } else { "" };
+                match e {
+                    Some(e) => format!("{}²: {}{hole}", r["resolution"], percent(e)),
+                    None => format!("{}²: {}", r["resolution"], r["status"].as_str().unwrap_or("?")),
+                }
+            })
+            .collect();
+        let points: Vec<(u32, f64)> = ladder
+            .iter()
+            .filter_map(|r| {
+                Some((u32::try_from(r["resolution"].as_u64()?).ok()?, r["error_percent"].as_f64()?))
+            })
+            .collect();
+        let order = if points.windows(2).any(|w| w[0].1.signum() != w[1].1.signum()) {
+            "none (sign changes)".to_string()
+        } else {
+            orders(&points).1.map_or_else(|| "—".to_string(), |f| format!("{f:.2}").replace('-', "−"))
+        };
+        let (label, n, limit) = case.goal;
+        let mine: Vec<&String> =
+            failures.iter().filter(|f| f.starts_with(&format!("{} ", case.scene))).collect();
+        let met = match mine.first() {
+            None => "yes".to_string(),
+            Some(f) if f.ends_with("no row") => "not run yet".to_string(),
+            Some(f) => format!("**no**: {}", f.trim_start_matches(case.scene).trim()),
+        };
+        let _ = writeln!(
+            out,
+            "| `{}` | {} | {} | {order} | {label} at {n}² within ±{limit} % | {met} |",
+            case.scene,
+            case.metric.describe(),
+            cells.join(", ")
+        );
+    }
+    // Across cases: each knob beside its case's scene settings, same resolution and batch.
+    let mut verdicts: Vec<(f64, String)> = Vec::new();
+    for r in rows.iter().filter(|r| r["label"].as_str() != Some(DEFAULTS) && sound(r)) {
+        let Some(base) = rows.iter().find(|b| {
+            b["case"] == r["case"]
+                && b["label"].as_str() == Some(DEFAULTS)
+                && b["resolution"] == r["resolution"]
+                && sound(b)
+        }) else {
+            continue;
+        };
+        let raw = |r: &Value| Some((r["error_percent"].as_f64()?.abs(), r["wall_seconds"].as_f64()?));
+        let (Some((e, w)), Some((e0, w0))) = (raw(r), raw(base)) else { continue };
+        let ratio = w / w0;
+        // Gain: the factor by which |error| shrinks, per factor of wall time (in logs); a knob
+        // that does not change the answer (within 1 % of it, relative) gains nothing.
+        let gain = if (e - e0).abs() <= 0.01 * e0.max(1e-12) { 0.0 } else { (e0 / e).ln() };
+        let accuracy = if gain > 0.0 {
+            "more accurate"
+        } else if gain < 0.0 {
+            "less accurate"
+        } else {
+            "same answer"
+        };
+        let cost = if ratio > 1.1 {
+            "dearer"
+        } else if ratio < 0.9 {
+            "cheaper"
+        } else {
+            "same cost"
+        };
+        let verdict = match (accuracy, cost) {
+            ("same answer", "dearer") => "costs time for nothing".to_string(),
+            ("same answer", "same cost") => "no effect".to_string(),
+            (a, c) => format!("{a}, {c}"),
+        };
+        let same_batch = r["batch"].is_u64() && r["batch"] == base["batch"];
+        let line = format!(
+            "| {} | `{}` | {}² | {} → {} | {:.2}×{} | {verdict} |",
+            r["label"].as_str().unwrap_or("?"),
+            r["case"].as_str().unwrap_or("?"),
+            r["resolution"],
+            percent(base["error_percent"].as_f64().unwrap_or(f64::NAN)),
+            percent(r["error_percent"].as_f64().unwrap_or(f64::NAN)),
+            ratio,
+            if same_batch { "" } else { " †" },
+        );
+        // Sorted by accuracy gained per unit of log wall time; those that gain nothing last.
+        let key = if gain > 0.0 { gain / ratio.ln().max(0.05) } else { gain - ratio };
+        verdicts.push((key, line));
+    }
+    verdicts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    out.push_str(
+        "\n## What each knob buys, across cases\n\n\
+         Each knob row beside its case's scene settings at the same resolution, the ones that buy the\n\
+         most accuracy per second first and those that cost time for nothing at the end (rows with a\n\
+         hole are left out; † marks a wall ratio across batches, which holds the host's drift too).\n\n\
+         | knob | case | resolution | error, scene → knob | wall ratio | verdict |\n|---|---|---|---|---|---|\n",
+    );
+    for (_, line) in verdicts {
+        out.push_str(&line);
+        out.push('\n');
     }
     out
 }
@@ -1197,7 +1430,7 @@ mod tests {
     fn every_tier_asks_for_every_goal_and_every_knob_names_a_setting() {
         for tier in [Tier::Quick, Tier::Default, Tier::Full] {
             let wanted = jobs(tier, &[]);
-            for case in &CASES {
+            for case in CASES.iter().filter(|c| c.goal_tier <= tier) {
                 let (label, n, _) = case.goal;
                 assert!(
                     wanted
@@ -1206,8 +1439,8 @@ mod tests {
                     "{tier:?}: {} has no goal row",
                     case.scene
                 );
-                assert!(case.knobs.iter().all(|k| !k.set.is_empty()));
             }
+            assert!(CASES.iter().all(|c| c.knobs.iter().all(|k| !k.set.is_empty())));
             let mut keys: Vec<String> = wanted.iter().map(Job::key).collect();
             keys.sort();
             keys.dedup();

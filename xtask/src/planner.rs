@@ -31,7 +31,7 @@ struct Check {
 const LENS: Metric = Metric::LensDiameter { over: 0.5 };
 const DROP: Metric = Metric::LaplaceJump { over: 0.25 };
 
-const CHECKS: [Check; 8] = [
+const CHECKS: [Check; 10] = [
     Check {
         name: "lens, tensions (1, 0.8, 0.8)",
         scene: "lens-asymmetric",
@@ -73,6 +73,25 @@ const CHECKS: [Check; 8] = [
         set: &["tension.outer.drop=10.0"],
         metric: DROP,
         target: 1.0,
+    },
+    Check {
+        name: "oscillating drop, μ = 0.025",
+        scene: "oscillating-drop",
+        set: &["phases.0.viscosity=0.025", "phases.1.viscosity=0.025"],
+        metric: Metric::OscillationPeriod { nu: 0.025, radius: 0.2 },
+        target: 3.0,
+    },
+    Check {
+        name: "oscillating drop, radius 0.25",
+        scene: "oscillating-drop",
+        set: &[
+            "regions.0.shape=circle(centre: (0.5, 0.5), radius: 0.25)",
+            "velocity=oscillating_drop(centre: (0.5, 0.5), radius: 0.25, amplitude: 0.3)",
+            // The period grows as R^{3/2}: the first full one ends near t = 0.85.
+            "end_time=1.0",
+        ],
+        metric: Metric::OscillationPeriod { nu: 0.05, radius: 0.25 },
+        target: 3.0,
     },
     Check {
         name: "Taylor–Green, ν = 0.02",

@@ -4,8 +4,10 @@
 //! the predicted error band, the predicted wall time and the `--set` overrides that apply it.
 //!
 //! How a pick is made (docs/planner.md):
-//! - The scene's kind is the matrix case it resembles: a lens from a painted circle (case
-//!   `lens-crude`), a drop at rest (`static-drop`) or the Taylor–Green vortex (`taylor-green`).
+//! - The scene's kind picks the matrix cases it may stand on: a lens from a painted circle
+//!   (`lens-crude`, `lens-asymmetric`), a drop at rest (`static-drop`), the mode-2 oscillating
+//!   drop (`oscillating-drop`), the rising bubble (`rising-bubble`) or the Taylor–Green vortex
+//!   (`taylor-green`); of those, the one nearest in dimensionless numbers and Neumann angles.
 //!   Anything else lies outside the matrix, and the planner says so.
 //! - Errors transfer between sizes through the feature's resolution f = L/Δx, where L is the
 //!   lens's or drop's area-equivalent radius (the Taylor–Green wavelength, 1): a row of the case
@@ -28,10 +30,13 @@ use tripsph_io::scene::{DiagnosticPlan, Initial, Scene, SceneSetup, VelocityProf
 const BUILT_IN: &str = include_str!("../../../docs/matrix.json");
 
 /// The case scenes, to measure their feature lengths the same way as the user's scene.
-const CASE_SCENES: [(&str, &str); 3] = [
+const CASE_SCENES: [(&str, &str); 6] = [
     ("lens-crude", include_str!("../../../cases/lens-crude.ron")),
     ("static-drop", include_str!("../../../cases/static-drop.ron")),
     ("taylor-green", include_str!("../../../cases/taylor-green.ron")),
+    ("lens-asymmetric", include_str!("../../../cases/lens-asymmetric.ron")),
+    ("oscillating-drop", include_str!("../../../cases/oscillating-drop.ron")),
+    ("rising-bubble", include_str!("../../../cases/rising-bubble.ron")),
 ];
 
 /// A pick's wall time is quoted within this fraction either way, the accuracy `tripsph check`
@@ -111,8 +116,8 @@ fn rows(text: &str, origin: &str) -> Result<Vec<Row>, String> {
     Ok(out)
 }
 
-/// Which matrix case a scene resembles, and its feature length, or why it resembles none.
-fn kind(setup: &SceneSetup) -> Result<(&'static str, f64, &'static str), String> {
+/// The matrix cases of the scene's kind of flow and its feature length, or why it has none.
+fn kind(setup: &SceneSetup) -> Result<(&'static [&'static str], f64, &'static str), String> {
     let scene = &setup.scene;
     let state = setup.simulation.state();
     let radius = |phase: usize| {
@@ -127,30 +132,62 @@ fn kind(setup: &SceneSetup) -> Result<(&'static str, f64, &'static str), String>
         match *d {
             DiagnosticPlan::Lens { lens, .. } => {
                 if !painted {
-                    return Err("a lens started from an earlier run: the matrix holds the lens from a painted circle only (lens-crude)".into());
+                    return Err("a lens started from an earlier run: the matrix holds lenses from a painted circle only".into());
                 }
-                return Ok(("lens-crude", radius(lens), "lens radius"));
+                return Ok((&["lens-crude", "lens-asymmetric"], radius(lens), "lens radius"));
             }
             DiagnosticPlan::Drop { phase } => {
-                if scene.velocity.is_some() {
+                if scene.gravity.is_some() {
                     return Err(
-                        "a drop that starts moving: the matrix holds the drop at rest only (static-drop)"
-                            .into(),
+                        "a drop under gravity: the matrix holds drops without body forces only".into()
                     );
                 }
-                if scene.gravity.is_some() {
-                    return Err("a drop under gravity: the matrix holds the drop without body forces only (static-drop)".into());
-                }
-                return Ok(("static-drop", radius(phase), "drop radius"));
+                return match scene.velocity {
+                    None => Ok((&["static-drop"], radius(phase), "drop radius")),
+                    Some(VelocityProfile::OscillatingDrop { .. }) => {
+                        Ok((&["oscillating-drop"], radius(phase), "drop radius"))
+                    }
+                    Some(_) => Err("a drop that starts moving other than in its mode 2: the matrix holds the drop at rest and the oscillating drop only".into()),
+                };
             }
-            _ => {}
+            DiagnosticPlan::Bubble { phase } => {
+                if scene.gravity.is_none() {
+                    return Err("a bubble without gravity: the matrix holds the rising bubble only".into());
+                }
+                return Ok((&["rising-bubble"], radius(phase), "bubble radius"));
+            }
+            DiagnosticPlan::PhaseAreas => {}
         }
     }
     if matches!(scene.velocity, Some(VelocityProfile::TaylorGreen { .. })) && setup.phase_names.len() == 1 {
-        return Ok(("taylor-green", 1.0, "wavelength"));
+        return Ok((&["taylor-green"], 1.0, "wavelength"));
     }
-    Err("neither a lens, a drop at rest nor the Taylor–Green vortex: the matrix has no case of this kind"
-        .into())
+    Err("neither a lens, a drop, a rising bubble nor the Taylor–Green vortex: the matrix has no case of this kind".into())
+}
+
+/// How far a scene's numbers (`similarity`) lie from a case's: the sum of |ln ratio| over the
+/// dimensionless numbers and of the angle gaps in radians, a number the other lacks counting 1.
+fn distance(scene: &[(String, f64)], case: &[(String, f64)]) -> f64 {
+    scene
+        .iter()
+        .map(|(name, value)| match case.iter().find(|(n, _)| n == name) {
+            Some((_, there)) if name.starts_with('θ') => (value - there).abs().to_radians(),
+            Some((_, there)) => (value / there).ln().abs(),
+            None => 1.0,
+        })
+        .sum()
+}
+
+/// A case scene painted on the lattice of spacing `dx`, so that its feature compares with a
+/// scene's without the painting's rounding (a coarse circle holds a little less area).
+fn case_on(case: &str, dx: Option<f64>) -> Result<(Scene, SceneSetup), String> {
+    let (_, text) =
+        CASE_SCENES.iter().find(|(c, _)| *c == case).ok_or_else(|| format!("no case scene `{case}`"))?;
+    let scene = Scene::parse(&format!("cases/{case}.ron"), text).map_err(|e| e.to_string())?;
+    let mut here = scene.clone();
+    (here.resolution, here.spacing) = (None, dx);
+    let setup = here.build(None).map_err(|e| e.to_string())?;
+    Ok((scene, setup))
 }
 
 /// The case scene with a row's knob applied.
@@ -240,7 +277,7 @@ pub fn plan(
     let all = rows(text, origin)?;
     let mut out = String::new();
     let _ = writeln!(out, "\nplan for a target error of {target} %:");
-    let (case, feature, feature_name) = match kind(setup) {
+    let (cases, feature, feature_name) = match kind(setup) {
         Ok(k) => k,
         Err(why) => {
             let _ = writeln!(out, "  outside the matrix: {why}.");
@@ -250,13 +287,21 @@ pub fn plan(
             });
         }
     };
-    let (_, case_text) = CASE_SCENES.iter().find(|(c, _)| *c == case).ok_or("no case scene")?;
-    let case_scene = Scene::parse(&format!("cases/{case}.ron"), case_text).map_err(|e| e.to_string())?;
-    // The case painted on the scene's own lattice, so that the two features compare without
-    // the painting's rounding (a coarse circle holds a little less area than a fine one).
-    let mut case_here = case_scene.clone();
-    (case_here.resolution, case_here.spacing) = (None, scene.spacing());
-    let case_setup = case_here.build(None).map_err(|e| e.to_string())?;
+    // Of the kind's cases the matrix holds, the one whose numbers lie nearest the scene's.
+    let mine = crate::check::similarity(setup);
+    let mut nearest: Option<(f64, &str, Scene, SceneSetup)> = None;
+    for &case in cases.iter().filter(|c| all.iter().any(|r| r.case == **c)) {
+        let (scene_of_case, setup_of_case) = case_on(case, scene.spacing())?;
+        let d = distance(&mine, &crate::check::similarity(&setup_of_case));
+        if nearest.as_ref().is_none_or(|n| d < n.0) {
+            nearest = Some((d, case, scene_of_case, setup_of_case));
+        }
+    }
+    let Some((_, case, case_scene, case_setup)) = nearest else {
+        let why = format!("{origin} holds no row of {}", cases.join(" or "));
+        let _ = writeln!(out, "  outside the matrix: {why}.");
+        return Ok(Plan { text: out, json: serde_json::json!({ "target_percent": target, "outside": why }) });
+    };
     let (_, case_feature, _) = kind(&case_setup)?;
     // The latest row of each setting and resolution.
     let mut latest: BTreeMap<(String, u64), Row> = BTreeMap::new();
@@ -395,7 +440,7 @@ pub fn plan(
     for p in picks.iter().skip(1).take(3) {
         let _ = writeln!(out, "  or:   {}", lines(p));
     }
-    let differences = differences(&crate::check::similarity(setup), &crate::check::similarity(&case_setup));
+    let differences = differences(&mine, &crate::check::similarity(&case_setup));
     if !differences.is_empty() {
         let _ = writeln!(
             out,
@@ -577,24 +622,30 @@ mod tests {
     fn a_scene_of_no_kind_the_matrix_holds_is_outside_it() {
         let (_, text) = CASE_SCENES[1];
         let mut scene = Scene::parse("drop.ron", text).expect("the case scene");
-        for a in
-            ["resolution=25", "velocity=oscillating_drop(centre: (0.5, 0.5), radius: 0.2, amplitude: 0.1)"]
-        {
+        for a in ["resolution=25", "velocity=uniform(velocity: (0.1, 0.0))"] {
             scene = scene.set(a).expect("an override");
         }
         let setup = scene.build(None).expect("it builds");
         let plan = plan(&scene, &setup, 1.0, None, None).expect("a plan");
-        assert!(plan.text().contains("outside the matrix: a drop that starts moving"), "{}", plan.text());
+        assert!(
+            plan.text().contains("outside the matrix: a drop that starts moving other than in its mode 2"),
+            "{}",
+            plan.text()
+        );
     }
 
     #[test]
-    fn the_built_in_matrix_holds_sound_rows_of_every_case() {
-        let rows = rows(BUILT_IN, "built-in").expect("the built-in matrix parses");
+    fn the_built_in_matrix_holds_rows_of_every_case_scene_it_embeds() {
+        // Every embedded case scene has a scene-settings row, sound or not (a row with a hole
+        // is stored, and the planner leaves it out), and at least one case has a sound one.
+        let value: Value = serde_json::from_str(BUILT_IN).expect("the built-in matrix parses");
+        let all = value["rows"].as_array().expect("rows");
         for (case, _) in CASE_SCENES {
             assert!(
-                rows.iter().any(|r| r.case == case && r.set.is_empty()),
+                all.iter().any(|r| r["case"] == case && r["set"].as_array().is_some_and(Vec::is_empty)),
                 "no scene-settings row of {case}"
             );
         }
+        assert!(!rows(BUILT_IN, "built-in").expect("sound rows").is_empty());
     }
 }
