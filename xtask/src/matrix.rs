@@ -297,7 +297,10 @@ const CASES: [Case; 6] = [
                 &["solver.incremental_pressure=false", "solver.time_step=adaptive(capillary: 1.0)"],
                 Tier::Full,
             ),
-            coarse("shifting across interfaces", &["solver.shifting=xu(across_interfaces: true)"]),
+            coarse(
+                "shifting across interfaces",
+                &["solver.shifting=xu(across_interfaces: true, fill_holes: 0.5)"],
+            ),
             coarse("density invariance 0.01", &["solver.density_invariance=0.01"]),
             coarse("viscous tolerance 1e-6", &["solver.viscous_tolerance=1e-6"]),
             coarse("preconditioners rebuilt every step", &["solver.preconditioner_every=1"]),
