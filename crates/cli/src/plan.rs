@@ -186,13 +186,13 @@ fn case_on(case: &str, dx: Option<f64>) -> Result<(Scene, SceneSetup), String> {
     let scene = Scene::parse(&format!("cases/{case}.ron"), text).map_err(|e| e.to_string())?;
     let mut here = scene.clone();
     (here.resolution, here.spacing) = (None, dx);
-    let setup = here.build(None).map_err(|e| e.to_string())?;
+    let setup = build(&here)?;
     Ok((scene, setup))
 }
 
-/// The case scene with a row's knob applied.
-fn with_knob(case: &Scene, set: &[String]) -> Result<Scene, String> {
-    set.iter().try_fold(case.clone(), |s, a| s.set(a).map_err(|e| format!("`--set {a}`: {e}")))
+/// `scene` with the `--set` arguments `set` applied in order (a row's knob, or a pick's overrides).
+fn with_sets(scene: &Scene, set: &[String]) -> Result<Scene, String> {
+    set.iter().try_fold(scene.clone(), |s, a| s.set(a).map_err(|e| format!("`--set {a}`: {e}")))
 }
 
 /// `scene` with the numerical settings of `setting` (the case scene with a knob applied) at
@@ -204,8 +204,7 @@ fn variant(scene: &Scene, setting: &Scene, resolution: f64) -> Result<(Vec<Strin
         format!("spacing={:e}", 1.0 / resolution)
     }];
     overrides.extend(scene.numerics_overrides_to(setting));
-    let moved =
-        overrides.iter().try_fold(scene.clone(), |s, a| s.set(a).map_err(|e| format!("`--set {a}`: {e}")))?;
+    let moved = with_sets(scene, &overrides)?;
     Ok((overrides, moved))
 }
 
@@ -375,7 +374,7 @@ pub fn plan(
         // The scene's resolution for the same f, rounded up to a multiple of five.
         // (A hair above a multiple, from the painted areas' rounding, does not round up.)
         let resolution = ((f / feature) / 5.0 - 1e-6).ceil() * 5.0;
-        let Ok(setting) = with_knob(&case_scene, &row.set) else { continue };
+        let Ok(setting) = with_sets(&case_scene, &row.set) else { continue };
         let Ok((_, there)) = variant(&setting, &setting, row.resolution) else { continue };
         let Ok((overrides, here)) = variant(scene, &setting, resolution) else { continue };
         let (Ok(there), Ok(here)) = (build(&there), build(&here)) else { continue };
