@@ -23,7 +23,12 @@ struct Suite {
     medians: BTreeMap<String, (f64, Option<u64>)>,
     /// Step configuration → its split.
     splits: BTreeMap<String, Split>,
+    /// The step benchmark's alternating one- and two-thread rounds, as it printed them.
+    interleaved: Option<String>,
 }
+
+/// The line the step benchmark prints for its alternating thread rounds starts with this.
+const INTERLEAVED: &str = "step_threads/interleaved: ";
 
 /// One `step/...` line of the step benchmark: the mean step and its stages in ms, and the
 /// solver iterations per step.
@@ -108,6 +113,9 @@ fn run_suite(src: &Path, target: &Path, extra: &[String]) -> Result<Suite> {
             eprintln!("{line}");
             if let Some((id, split)) = parse_split(&line) {
                 suite.splits.insert(id, split);
+            }
+            if let Some(rest) = line.strip_prefix(INTERLEAVED) {
+                suite.interleaved = Some(rest.to_string());
             }
         }
     }
@@ -203,6 +211,12 @@ fn render(after: &Suite, before: Option<&Suite>, rev: Option<&str>, extra: &[Str
                 let _ = writeln!(out, "| {id} | {} | {} |", format_ns(median), per_element(median, elements));
             }
         }
+    }
+    if let Some(line) = &after.interleaved {
+        let _ = write!(
+            out,
+            "\n## Two threads against one, in alternating rounds\n\nThe default step at 10⁴ particles: {line}.\n"
+        );
     }
     if !after.splits.is_empty() {
         out.push_str(

@@ -36,13 +36,16 @@ commands:
              for the coarse versions, --resume to reuse finished runs and continue interrupted
              ones; the projection parts: taylor-green, poiseuille, rest, trade-offs)
   validate --tier quick|default|full [CASE...] [--fresh | --missing] [--report] [--jobs N]
+           [--out DIR]
              the speed–accuracy matrix: every case of the matrix (taylor-green, static-drop,
-             lens-crude) over its resolution ladder and with each knob changed alone; rows are
-             kept in docs/matrix.json and reused while the code and settings are the same
-             (--fresh recomputes them; --missing runs only rows never stored and keeps those
-             of earlier code, each naming its commit; --report only rewrites the report);
-             writes docs/matrix.md; exits non-zero when a case misses its goal. quick takes
-             about five minutes on two cores, default about an hour
+             lens-crude, lens-asymmetric, oscillating-drop, rising-bubble) over its resolution
+             ladder and with each knob changed alone; rows are kept in docs/matrix.json and
+             reused while the code and settings are the same (--fresh recomputes them;
+             --missing runs only rows never stored and keeps those of earlier code, each naming
+             its commit; --report only rewrites the report); writes docs/matrix.md and
+             docs/validation.md, or with --out the same files in DIR, leaving docs/ as it is;
+             exits non-zero when a case misses its goal. quick takes about ten minutes on two
+             cores, default about two hours
   bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]
              run all criterion benchmarks and write target/bench-summary.md and
              docs/benchmarks.md: medians and the projection step's split by stage; with

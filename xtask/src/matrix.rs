@@ -68,6 +68,12 @@ pub(crate) enum Metric {
     /// The rising bubble's three benchmark quantities against Hysing et al.'s reference (the
     /// centroid at the end, the fastest rise, the least circularity): the largest in magnitude.
     RisingBubble,
+    /// Poiseuille flow (u_max = 1, ν = 1, plates 1 apart): the L2 norm over the fluid particles
+    /// of the x-velocity at the end (`state.json`) less the Morris, Fox & Zhu series at that
+    /// time, relative to the series' norm.
+    PoiseuilleProfile,
+    /// Fluids at rest: the largest speed of the run, relative to √(gH) (g = H = 1).
+    RestSpeed,
 }
 
 /// Hysing et al. (2009), test case 1, reference values: centroid height at t = 3, fastest mean
@@ -97,11 +103,16 @@ impl Metric {
                 circularity against Hysing et al.'s reference"
                     .into()
             }
+            Self::PoiseuilleProfile => {
+                "the velocity profile at the end against the Morris, Fox & Zhu series (L2, relative)".into()
+            }
+            Self::RestSpeed => "the largest spurious speed of the run, relative to √(gH)".into(),
         }
     }
 
-    /// The signed error in percent of the rows `rows` (columns by name).
-    pub(crate) fn error(self, table: &Table) -> Result<f64> {
+    /// The signed error in percent of the run in `folder`, whose diagnostics rows are `table`
+    /// (columns by name).
+    pub(crate) fn error(self, table: &Table, folder: &Path) -> Result<f64> {
         let time = table.column("time")?;
         let end = time.last().copied().context("the run wrote no diagnostics rows")?;
         let window_mean = |num: &str, den: &str, over: f64| -> Result<f64> {
@@ -176,6 +187,27 @@ impl Metric {
                 }
                 Ok(worst)
             }
+            Self::PoiseuilleProfile => {
+                let path = folder.join("state.json");
+                let file = tripsph_io::StateFile::read(&path)
+                    .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+                let s = &file.state;
+                let (mut num, mut den) = (0.0, 0.0);
+                for i in 0..s.n_fluid {
+                    let exact = tripsph_projection::cases::poiseuille_velocity(s.position[i].y, s.time);
+                    num += (s.velocity[i].x - exact).powi(2);
+                    den += exact * exact;
+                }
+                if den <= 0.0 {
+                    bail!("{} holds no moving fluid to compare", path.display());
+                }
+                Ok((num / den).sqrt() * 100.0)
+            }
+            Self::RestSpeed => {
+                let speeds = table.column("max_speed")?;
+                let worst = speeds.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
+                Ok(worst * 100.0)
+            }
         }
     }
 }
@@ -231,8 +263,10 @@ struct Case {
 /// 0.8) within 1 % at 100² (−0.77 % measured, its scene's comment), the oscillating drop's
 /// period within 3 % at 100² (the capillary study's goal) and the rising bubble's worst
 /// quantity within 4 % at 80 across (3.7 %, the circularity; Hysing et al.'s 1 % is not met,
-/// docs/stability.md).
-const CASES: [Case; 6] = [
+/// docs/stability.md); the Poiseuille profile within 1 % at 40 across (the projection study's
+/// goal) and the fluids at rest below 1e-8 √(gH), the speed the PPE's relative tolerance of
+/// 1e-8 allows.
+const CASES: [Case; 8] = [
     Case {
         scene: "taylor-green",
         metric: Metric::DecayRate { nu: 0.01 },
@@ -337,22 +371,57 @@ const CASES: [Case; 6] = [
         metric: Metric::RisingBubble,
         ladder: [&[40], &[40, 80], &[40, 80, 160]],
         knob_resolutions: [&[], &[40], &[40, 80]],
-        knobs: &[knob("tangential shifting at the interface", &["solver.shifting=xu()"], Tier::Default)],
+        knobs: &[knob(
+            "tangential shifting at the interface",
+            &["solver.shifting=xu(fill_holes: 0.5)"],
+            Tier::Default,
+        )],
         goal: (DEFAULTS, 80, 4.0),
         goal_tier: Tier::Default,
+    },
+    Case {
+        scene: "poiseuille",
+        metric: Metric::PoiseuilleProfile,
+        // The periodic length 0.3 must hold three kernel supports, so 40 across is the coarsest.
+        ladder: [&[40, 80], &[40, 80, 160], &[40, 80, 160, 320]],
+        knob_resolutions: [&[40], &[40, 80], &[40, 80, 160]],
+        knobs: &[
+            knob("adaptive time step", &["solver.time_step=adaptive()"], Tier::Quick),
+            knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Quick),
+            knob("h/Δx 1.6", &["h_over_dx=1.6"], Tier::Default),
+            coarse("viscous tolerance 1e-6", &["solver.viscous_tolerance=1e-6"]),
+        ],
+        goal: (DEFAULTS, 40, 1.0),
+        goal_tier: Tier::Quick,
+    },
+    Case {
+        scene: "stratified",
+        metric: Metric::RestSpeed,
+        ladder: [&[20, 40], &[20, 40, 80], &[20, 40, 80, 160]],
+        knob_resolutions: [&[20], &[20, 40], &[20, 40, 80]],
+        knobs: &[
+            knob(
+                "pair density: colour crossing (experimental)",
+                &["experimental.pair_density=colour_crossing"],
+                Tier::Quick,
+            ),
+            knob(
+                "pair density: the form's mean (experimental)",
+                &["experimental.pair_density=form"],
+                Tier::Quick,
+            ),
+            coarse("density invariance 0.05", &["solver.density_invariance=0.05"]),
+        ],
+        goal: (DEFAULTS, 40, 1e-6),
+        goal_tier: Tier::Quick,
     },
 ];
 
 /// The settings of the scene format that trade nothing the matrix could show, each with why;
 /// every other field of `solver`, `csf` and `experimental`, and the kernel, h/Δx and lattice,
 /// has a knob in some case (a test checks it).
-const NOT_KNOBS: [(&str, &str); 2] = [
-    ("solver.max_iterations", "a safety cap: a solve that reaches it stops the run with a diagnosis"),
-    (
-        "experimental.pair_density",
-        "matters only across a density jump, which no case of the matrix has (decisions.md)",
-    ),
-];
+const NOT_KNOBS: [(&str, &str); 1] =
+    [("solver.max_iterations", "a safety cap: a solve that reaches it stops the run with a diagnosis")];
 
 /// The error targets of the "what to pick" tables, in percent.
 const TARGETS: [f64; 4] = [10.0, 1.0, 0.3, 0.1];
@@ -432,6 +501,9 @@ struct Options {
     missing_only: bool,
     jobs: usize,
     only: Vec<String>,
+    /// Where the rows and the report go instead of `docs/` (`--out DIR`): a check that should
+    /// leave the stored matrix as it is, such as CI's quick tier.
+    out: Option<PathBuf>,
 }
 
 fn parse(args: &[String]) -> Result<Options> {
@@ -441,6 +513,7 @@ fn parse(args: &[String]) -> Result<Options> {
     let mut missing_only = false;
     let mut jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut only = Vec::new();
+    let mut out = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -448,6 +521,7 @@ fn parse(args: &[String]) -> Result<Options> {
             "--fresh" => fresh = true,
             "--report" => report_only = true,
             "--missing" => missing_only = true,
+            "--out" => out = Some(PathBuf::from(it.next().context("--out needs a folder")?)),
             "--jobs" => {
                 jobs = it
                     .next()
@@ -468,7 +542,15 @@ fn parse(args: &[String]) -> Result<Options> {
     if fresh && missing_only {
         bail!("--fresh recomputes every row and --missing only the absent ones: give one of them");
     }
-    Ok(Options { tier: tier.context("--tier is required")?, fresh, report_only, missing_only, jobs, only })
+    Ok(Options {
+        tier: tier.context("--tier is required")?,
+        fresh,
+        report_only,
+        missing_only,
+        jobs,
+        only,
+        out,
+    })
 }
 
 /// A diagnostics CSV read by column name.
@@ -597,7 +679,7 @@ fn measure(binary: &Path, root: &Path, out_dir: &Path, job: &Job) -> Value {
         }
         let manifest = manifest.context("the run wrote no manifest")?;
         let table = Table::read(&out.join("diagnostics.csv"))?;
-        let error = job.case.metric.error(&table)?;
+        let error = job.case.metric.error(&table, &out)?;
         let voids = table.column("max_void")?;
         let max_void = voids.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
         let steps = manifest["steps"].as_u64().context("manifest without steps")?;
@@ -630,12 +712,23 @@ fn measure(binary: &Path, root: &Path, out_dir: &Path, job: &Job) -> Value {
     row
 }
 
-/// Runs the matrix for `validate --tier …` and writes docs/matrix.json and docs/matrix.md.
+/// Runs the matrix for `validate --tier …` and writes docs/matrix.json and docs/matrix.md (or
+/// the same files in the `--out` folder, which starts from its own rows if it has any and from
+/// docs/matrix.json otherwise).
 pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let options = parse(args)?;
-    let docs = root.join("docs");
+    let docs = match &options.out {
+        Some(out) => {
+            let out = if out.is_absolute() { out.clone() } else { root.join(out) };
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            out
+        }
+        None => root.join("docs"),
+    };
     let stored_path = docs.join("matrix.json");
-    let earlier: Vec<Value> = std::fs::read_to_string(&stored_path)
+    let read_from =
+        if stored_path.exists() { stored_path.clone() } else { root.join("docs").join("matrix.json") };
+    let earlier: Vec<Value> = std::fs::read_to_string(&read_from)
         .ok()
         .and_then(|t| serde_json::from_str::<Value>(&t).ok())
         .and_then(|v| v["rows"].as_array().cloned())
@@ -756,7 +849,7 @@ fn report(docs: &Path, rows: &[Value], only: &[String], tier: Tier) -> Result<()
             plot(case, &mine).write(docs.join(format!("matrix-{}.png", case.scene)))?;
         }
     }
-    println!("wrote docs/matrix.md, its plots and docs/validation.md");
+    println!("wrote matrix.md, its plots and validation.md in {}", docs.display());
     let failures = goal_failures(rows, only, tier);
     if failures.is_empty() {
         println!("matrix: every case met its goal");
@@ -902,8 +995,15 @@ fn signed(x: f64, decimals: usize) -> String {
     format!("{x:+.decimals$}").replace('-', "−")
 }
 
+/// An error in percent: three decimals, or three significant digits below 0.001 % (the fluids
+/// at rest hold their spurious speed near 1e-8 %).
 fn percent(e: f64) -> String {
-    signed(e, 3) + " %"
+    if e != 0.0 && e.abs() < 1e-3 {
+        let t = format!("{e:+.2e}");
+        t.strip_prefix('-').map_or(t.clone(), |rest| format!("−{rest}")) + " %"
+    } else {
+        signed(e, 3) + " %"
+    }
 }
 
 fn memory(row: &Value) -> String {
@@ -1395,7 +1495,7 @@ mod tests {
             &["time", "lens_diameter", "lens_theory"],
             &[&[0.0, 0.0, 1.0], &[6.4, 0.9, 1.0], &[6.6, 0.99, 1.0], &[7.0, 1.01, 1.0]],
         );
-        let e = Metric::LensDiameter { over: 0.5 }.error(&t).unwrap();
+        let e = Metric::LensDiameter { over: 0.5 }.error(&t, Path::new(".")).unwrap();
         assert!((e - 0.0).abs() < 1e-9, "{e}");
     }
 
@@ -1406,10 +1506,42 @@ mod tests {
         let rows: Vec<Vec<f64>> =
             (0..11).map(|k| f64::from(k) * 0.02).map(|t| vec![t, (-rate * t).exp()]).collect();
         let t = Table { columns: vec!["time".into(), "kinetic_energy".into()], rows };
-        let e = Metric::DecayRate { nu }.error(&t).unwrap();
+        let e = Metric::DecayRate { nu }.error(&t, Path::new(".")).unwrap();
         assert!(e.abs() < 1e-9, "{e}");
-        let slower = Metric::DecayRate { nu: nu * 1.02 }.error(&t).unwrap();
+        let slower = Metric::DecayRate { nu: nu * 1.02 }.error(&t, Path::new(".")).unwrap();
         assert!((slower + 100.0 * 0.02 / 1.02).abs() < 1e-9, "{slower}");
+    }
+
+    #[test]
+    fn the_poiseuille_error_is_the_relative_l2_norm_of_the_profile() {
+        use tripsph_projection::ParticleState;
+        use tripsph_projection::cases::poiseuille_velocity;
+        let dir = std::env::temp_dir().join(format!("tripsph-xtask-poiseuille-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let t = 0.3;
+        let heights: Vec<f64> = (0..20).map(|k| (f64::from(k) + 0.5) / 20.0).collect();
+        let write = |scale: f64| {
+            let pos = heights.iter().map(|&y| [0.1, y].into()).collect();
+            let vel = heights.iter().map(|&y| [scale * poiseuille_velocity(y, t), 0.0].into()).collect();
+            let mut state = ParticleState::fluid(pos, vel, vec![0; heights.len()], 0.05);
+            state.time = t;
+            tripsph_io::StateFile::new(vec!["fluid".into()], state).write(dir.join("state.json")).unwrap();
+        };
+        let none = table(&["time"], &[&[t]]);
+        write(1.0);
+        let exact = Metric::PoiseuilleProfile.error(&none, &dir).unwrap();
+        write(1.01);
+        let off = Metric::PoiseuilleProfile.error(&none, &dir).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(exact.abs() < 1e-12, "{exact}");
+        assert!((off - 1.0).abs() < 1e-9, "{off}");
+    }
+
+    #[test]
+    fn tiny_errors_keep_three_significant_digits() {
+        assert_eq!(percent(-1.234e-8), "−1.23e-8 %");
+        assert_eq!(percent(0.5), "+0.500 %");
+        assert_eq!(percent(0.0), "+0.000 %");
     }
 
     #[test]

@@ -193,7 +193,7 @@ fn measure(binary: &Path, root: &Path, out: &Path, check: &Check) -> Result<Valu
     }
     let manifest: Value = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json"))?)?;
     let table = Table::read(&out.join("diagnostics.csv"))?;
-    let error = check.metric.error(&table)?;
+    let error = check.metric.error(&table, out)?;
     let max_void = table.column("max_void")?.into_iter().filter(|v| v.is_finite()).fold(0.0, f64::max);
     let wall = manifest["wall_seconds"].as_f64().context("manifest without wall_seconds")?;
     let within = |x: f64, band: &Value| {

@@ -4,7 +4,8 @@
 //! split of the step time into its parts and the solver iteration counts are printed once per
 //! configuration (stderr), from the same run, so the table in a note comes from one place.
 //!
-//! `step_threads` times the default configuration at 10⁴ particles on one and on two threads.
+//! `step_threads` times the default configuration at 10⁴ particles on one and on two threads,
+//! and then in alternating rounds, whose median ratio is the speed-up (see [`interleaved`]).
 //!
 //! Every sample times the same steps: a simulation is started from a state that has run
 //! [`DEVELOPED`] steps (the lattice has given way to the disorder shifting keeps, and the solver
@@ -158,12 +159,63 @@ fn bench_threads(c: &mut Criterion) {
     group.sample_size(10);
     group.throughput(Throughput::Elements(100 * 100));
     let case = developed(100, Method::ConjugateGradient, Preconditioner::Amg);
-    for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
-        split(&format!("step_threads/cg_amg_10000/{threads}"), &pool, &case);
-        group.bench_function(BenchmarkId::new("cg_amg_10000", threads), |b| time_steps(b, &pool, &case));
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .into_iter()
+        .map(|threads| rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool"))
+        .collect();
+    for (pool, threads) in pools.iter().zip([1, 2]) {
+        split(&format!("step_threads/cg_amg_10000/{threads}"), pool, &case);
+        group.bench_function(BenchmarkId::new("cg_amg_10000", threads), |b| time_steps(b, pool, &case));
     }
     group.finish();
+    if filter().is_none_or(|f| f.split('|').any(|alt| "step_threads/interleaved".contains(alt))) {
+        interleaved(&pools, &case);
+    }
+}
+
+/// Rounds of [`TIMED`] steps measured on one and on two threads in turn (the order swapped
+/// every round), printed as the medians of each and the median of the rounds' ratios. Criterion
+/// times the two thread counts one after the other, seconds apart, and a shared host's speed
+/// drifts by tens of percent over that time; rounds a fraction of a second apart see the same
+/// host, so their ratio is the speed-up.
+fn interleaved(pools: &[rayon::ThreadPool], case: &(Physics, Numerics, ParticleState)) {
+    const ROUNDS: usize = 21;
+    let round = |pool: &rayon::ThreadPool| {
+        let mut sim = pool.install(|| started(case));
+        let t = std::time::Instant::now();
+        for _ in 0..TIMED {
+            pool.install(|| sim.step().expect("stable"));
+        }
+        ms(t.elapsed(), TIMED)
+    };
+    let (mut one, mut two, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..ROUNDS {
+        let (a, b) = if k % 2 == 0 {
+            let a = round(&pools[0]);
+            (a, round(&pools[1]))
+        } else {
+            let b = round(&pools[1]);
+            (round(&pools[0]), b)
+        };
+        one.push(a);
+        two.push(b);
+        ratio.push(a / b);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (lo, hi) = {
+        let mut r = ratio.clone();
+        r.sort_by(f64::total_cmp);
+        (r[ROUNDS / 4], r[3 * ROUNDS / 4])
+    };
+    eprintln!(
+        "step_threads/interleaved: one thread {:.2} ms, two threads {:.2} ms a step (medians of {ROUNDS} alternating rounds of {TIMED} steps); speed-up {:.2} (median of the rounds' ratios; quartiles {lo:.2} … {hi:.2})",
+        median(&mut one),
+        median(&mut two),
+        median(&mut ratio),
+    );
 }
 
 /// What a scene that uses less physics costs: the Taylor–Green step at 10⁴ particles as one

@@ -285,7 +285,7 @@ pub const STABLE_CAPILLARY_FACTOR: f64 = 1.5;
 /// The largest capillary factor measured accurate with the incremental projection
 /// (`PressureSettings::incremental`), which solves for the pressure's change only, so the defect
 /// acts on that: the static drop's jump at t = 1 errs by +2.0 % at factor 1 and at 8, and the
-/// crude lens at 100² ends at −0.37 % over t ∈ [6.5, 7] in 2 240 steps (docs/performance.md).
+/// crude lens, which runs at this factor, meets its 0.5 % goal at 100² (docs/validation.md).
 pub const STABLE_INCREMENTAL_CAPILLARY_FACTOR: f64 = 8.0;
 
 /// Default of [`Numerics::preconditioner_every`].
