@@ -255,6 +255,19 @@ struct Case {
     /// The first tier that runs the goal's row and holds the case to it (a goal whose row
     /// costs more than the quick tier's budget waits for the default tier).
     goal_tier: Tier,
+    /// A scene run first, at the same resolution and with the same overrides, whose end state
+    /// this case starts from (`initial: run(...)` keeping the named phase): the relaxed lens
+    /// starts from the relaxed diamond. Its steps and wall time count towards the row's.
+    starts_from: Option<StartsFrom>,
+}
+
+/// The first stage of a two-run case.
+#[derive(Clone, Copy, Debug)]
+struct StartsFrom {
+    /// The scene in `cases/`, without `.ron`.
+    scene: &'static str,
+    /// The phase whose particles the case keeps from that run's end state.
+    keep: &'static str,
 }
 
 /// The matrix. The goals are the validated figures of docs/validation.md and docs/performance.md:
@@ -265,8 +278,9 @@ struct Case {
 /// quantity within 4 % at 80 across (3.7 %, the circularity; Hysing et al.'s 1 % is not met,
 /// docs/stability.md); the Poiseuille profile within 1 % at 40 across (the projection study's
 /// goal) and the fluids at rest below 1e-8 √(gH), the speed the PPE's relative tolerance of
-/// 1e-8 allows.
-const CASES: [Case; 8] = [
+/// 1e-8 allows; the diamond's Laplace jump within 2 % at 100², as the drop's, and the lens from
+/// the relaxed diamond within 0.5 % at 100², as the crude lens.
+const CASES: [Case; 10] = [
     Case {
         scene: "taylor-green",
         metric: Metric::DecayRate { nu: 0.01 },
@@ -280,6 +294,11 @@ const CASES: [Case; 8] = [
             knob("no shifting", &["solver.shifting=off"], Tier::Quick),
             knob("explicit viscosity", &["solver.viscosity=explicit"], Tier::Default),
             knob("kernel cubic spline", &["kernel=cubic_spline"], Tier::Default),
+            knob(
+                "advection factor 0.25, PPE tolerance 1e-6",
+                &["solver.time_step=adaptive(advection: 0.25)", "solver.tolerance=1e-6"],
+                Tier::Default,
+            ),
             coarse("Xu β 0.02", &["solver.shifting=xu(beta: 0.02, fill_holes: 0.5)"]),
             coarse("Fickian shifting", &["solver.shifting=fickian(coefficient: 2.0, fill_holes: 0.5)"]),
             coarse("hexagonal lattice", &["lattice=hexagonal"]),
@@ -288,6 +307,7 @@ const CASES: [Case; 8] = [
         ],
         goal: (DEFAULTS, 100, 1.0),
         goal_tier: Tier::Quick,
+        starts_from: None,
     },
     Case {
         scene: "static-drop",
@@ -301,6 +321,11 @@ const CASES: [Case; 8] = [
             knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Quick),
             knob("Morris curvature (experimental)", &["experimental.curvature=morris"], Tier::Default),
             knob("h/Δx 1.6", &["h_over_dx=1.6"], Tier::Default),
+            knob(
+                "smoothed curvature, kernel Wendland C2",
+                &["csf.smooth_curvature=true", "kernel=wendland_c2"],
+                Tier::Default,
+            ),
             coarse("pressure corrections 3", &["solver.pressure_corrections=3"]),
             coarse(
                 "incremental projection, β = 1",
@@ -314,6 +339,7 @@ const CASES: [Case; 8] = [
         ],
         goal: (DEFAULTS, 100, 2.0),
         goal_tier: Tier::Quick,
+        starts_from: None,
     },
     Case {
         scene: "lens-crude",
@@ -326,6 +352,11 @@ const CASES: [Case; 8] = [
             knob("no curvature smoothing", &["csf.smooth_curvature=false"], Tier::Quick),
             knob("PPE tolerance 1e-6", &["solver.tolerance=1e-6"], Tier::Quick),
             knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Quick),
+            knob(
+                "kernel Wendland C2, PPE tolerance 1e-6",
+                &["kernel=wendland_c2", "solver.tolerance=1e-6"],
+                Tier::Default,
+            ),
             knob(
                 "plain projection, capillary factor 1",
                 &["solver.incremental_pressure=false", "solver.time_step=adaptive(capillary: 1.0)"],
@@ -343,6 +374,7 @@ const CASES: [Case; 8] = [
         ],
         goal: (DEFAULTS, 100, 0.5),
         goal_tier: Tier::Quick,
+        starts_from: None,
     },
     Case {
         scene: "lens-asymmetric",
@@ -356,6 +388,7 @@ const CASES: [Case; 8] = [
         )],
         goal: (DEFAULTS, 100, 1.0),
         goal_tier: Tier::Default,
+        starts_from: None,
     },
     Case {
         scene: "oscillating-drop",
@@ -365,6 +398,7 @@ const CASES: [Case; 8] = [
         knobs: &[knob("no pressure corrections", &["solver.pressure_corrections=0"], Tier::Default)],
         goal: (DEFAULTS, 100, 3.0),
         goal_tier: Tier::Default,
+        starts_from: None,
     },
     Case {
         scene: "rising-bubble",
@@ -378,6 +412,7 @@ const CASES: [Case; 8] = [
         )],
         goal: (DEFAULTS, 80, 4.0),
         goal_tier: Tier::Default,
+        starts_from: None,
     },
     Case {
         scene: "poiseuille",
@@ -387,12 +422,14 @@ const CASES: [Case; 8] = [
         knob_resolutions: [&[40], &[40, 80], &[40, 80, 160]],
         knobs: &[
             knob("adaptive time step", &["solver.time_step=adaptive()"], Tier::Quick),
+            // No wider kernel: at 40 across h/Δx = 1.6 makes the support longer than a third of
+            // the periodic length, which the scene refuses.
             knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Quick),
-            knob("h/Δx 1.6", &["h_over_dx=1.6"], Tier::Default),
             coarse("viscous tolerance 1e-6", &["solver.viscous_tolerance=1e-6"]),
         ],
         goal: (DEFAULTS, 40, 1.0),
         goal_tier: Tier::Quick,
+        starts_from: None,
     },
     Case {
         scene: "stratified",
@@ -414,6 +451,38 @@ const CASES: [Case; 8] = [
         ],
         goal: (DEFAULTS, 40, 1e-6),
         goal_tier: Tier::Quick,
+        starts_from: None,
+    },
+    Case {
+        scene: "diamond",
+        metric: Metric::LaplaceJump { over: 0.25 },
+        ladder: [&[50], &[50, 100], &[50, 100, 200]],
+        knob_resolutions: [&[], &[50], &[50, 100]],
+        knobs: &[
+            knob(
+                "incremental projection, capillary factor 8",
+                &["solver.incremental_pressure=true", "solver.time_step=adaptive(capillary: 8.0)"],
+                Tier::Default,
+            ),
+            knob("smoothed curvature", &["csf.smooth_curvature=true"], Tier::Default),
+        ],
+        goal: (DEFAULTS, 100, 2.0),
+        goal_tier: Tier::Default,
+        starts_from: None,
+    },
+    Case {
+        scene: "lens-relaxed",
+        metric: Metric::LensDiameter { over: 0.5 },
+        ladder: [&[], &[50, 100], &[50, 100, 200]],
+        knob_resolutions: [&[], &[50, 100], &[50, 100, 200]],
+        knobs: &[knob(
+            "incremental projection, capillary factor 8",
+            &["solver.incremental_pressure=true", "solver.time_step=adaptive(capillary: 8.0)"],
+            Tier::Default,
+        )],
+        goal: (DEFAULTS, 100, 0.5),
+        goal_tier: Tier::Default,
+        starts_from: Some(StartsFrom { scene: "diamond", keep: "lens" }),
     },
 ];
 
@@ -646,38 +715,77 @@ fn collect_sources(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
     Ok(())
 }
 
-/// Runs one job; the row to store.
-fn measure(binary: &Path, root: &Path, out_dir: &Path, job: &Job) -> Value {
-    let out = out_dir.join(job.folder_name());
-    let scene = root.join("cases").join(format!("{}.ron", job.case.scene));
+/// One `tripsph run` of `scene` (in `cases/`, without `.ron`) for `job` into `out`: its manifest,
+/// or why it stopped.
+fn run_scene(
+    binary: &Path,
+    root: &Path,
+    scene: &str,
+    job: &Job,
+    extra: &[String],
+    out: &Path,
+) -> Result<std::result::Result<Value, Value>> {
+    let path = root.join("cases").join(format!("{scene}.ron"));
     let mut command = Command::new(binary);
-    command.arg("run").arg(&scene).args(["--set", &format!("resolution={}", job.resolution)]).args([
+    command.arg("run").arg(&path).args(["--set", &format!("resolution={}", job.resolution)]).args([
         "--set",
         "output.vtu=false",
         "--set",
         "output.png=false",
     ]);
-    for s in &job.set {
+    for s in job.set.iter().chain(extra) {
         command.args(["--set", s]);
     }
-    command.args(["--threads", "1", "--quiet", "--force", "--out"]).arg(&out);
+    command.args(["--threads", "1", "--quiet", "--force", "--out"]).arg(out);
+    let output = command.output().with_context(|| format!("could not start {}", binary.display()))?;
+    let manifest: Option<Value> =
+        std::fs::read_to_string(out.join("manifest.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    if !output.status.success() {
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        let why = stderr.lines().find(|l| !l.trim().is_empty()).unwrap_or("no message").trim().to_string();
+        return Ok(Err(json!({ "status": "stopped", "diagnosis": why,
+            "steps": manifest.as_ref().and_then(|m| m["steps"].as_u64()) })));
+    }
+    Ok(Ok(manifest.context("the run wrote no manifest")?))
+}
+
+/// Runs one job; the row to store.
+fn measure(binary: &Path, root: &Path, out_dir: &Path, job: &Job) -> Value {
+    let out = out_dir.join(job.folder_name());
     let base = json!({
         "case": job.case.scene, "resolution": job.resolution, "label": job.label, "set": job.set,
         "threads": 1,
     });
     let result = (|| -> Result<Value> {
-        let output = command.output().with_context(|| format!("could not start {}", binary.display()))?;
-        let manifest: Option<Value> = std::fs::read_to_string(out.join("manifest.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
-        if !output.status.success() {
-            let stderr = String::from_utf8_lossy(&output.stderr);
-            let why =
-                stderr.lines().find(|l| !l.trim().is_empty()).unwrap_or("no message").trim().to_string();
-            return Ok(json!({ "status": "stopped", "diagnosis": why,
-                "steps": manifest.as_ref().and_then(|m| m["steps"].as_u64()) }));
+        // A two-run case: the first stage's steps, wall time and memory, and where it ended.
+        let mut extra = Vec::new();
+        let (mut first_steps, mut first_wall, mut first_memory) = (0, 0.0, 0.0f64);
+        if let Some(first) = job.case.starts_from {
+            let first_out = out_dir.join(format!("{}-first", job.folder_name()));
+            let manifest = match run_scene(binary, root, first.scene, job, &[], &first_out)? {
+                Ok(m) => m,
+                Err(mut stopped) => {
+                    stopped["diagnosis"] = json!(format!(
+                        "the first run ({}): {}",
+                        first.scene,
+                        stopped["diagnosis"].as_str().unwrap_or("")
+                    ));
+                    return Ok(stopped);
+                }
+            };
+            first_steps = manifest["steps"].as_u64().context("manifest without steps")?;
+            first_wall = manifest["wall_seconds"].as_f64().context("manifest without wall_seconds")?;
+            first_memory = manifest["peak_memory_bytes"].as_f64().unwrap_or(0.0);
+            extra.push(format!(
+                "initial=run(path: \"{}\", keep: [\"{}\"])",
+                first_out.join("state.json").display(),
+                first.keep
+            ));
         }
-        let manifest = manifest.context("the run wrote no manifest")?;
+        let manifest = match run_scene(binary, root, job.case.scene, job, &extra, &out)? {
+            Ok(m) => m,
+            Err(stopped) => return Ok(stopped),
+        };
         let table = Table::read(&out.join("diagnostics.csv"))?;
         let error = job.case.metric.error(&table, &out)?;
         let voids = table.column("max_void")?;
@@ -685,6 +793,11 @@ fn measure(binary: &Path, root: &Path, out_dir: &Path, job: &Job) -> Value {
         let steps = manifest["steps"].as_u64().context("manifest without steps")?;
         let wall = manifest["wall_seconds"].as_f64().context("manifest without wall_seconds")?;
         let particles = manifest["particles"].as_u64().unwrap_or(0);
+        let (steps, wall) = (steps + first_steps, wall + first_wall);
+        let memory = match manifest["peak_memory_bytes"].as_f64() {
+            Some(m) if first_memory > 0.0 => json!(m.max(first_memory)),
+            _ => manifest["peak_memory_bytes"].clone(),
+        };
         Ok(json!({
             "status": "finished",
             "error_percent": error,
@@ -693,7 +806,7 @@ fn measure(binary: &Path, root: &Path, out_dir: &Path, job: &Job) -> Value {
             "wall_seconds": wall,
             "particles": particles,
             "particle_steps_per_second": if wall > 0.0 { (particles * steps) as f64 / wall } else { 0.0 },
-            "peak_memory_bytes": manifest["peak_memory_bytes"],
+            "peak_memory_bytes": memory,
         }))
     })();
     let mut row = base;
@@ -743,7 +856,11 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let code = code_hash(root)?;
     let mut fingerprints = BTreeMap::new();
     for case in &CASES {
-        fingerprints.insert(case.scene, fingerprint(root, code, case.scene)?);
+        let mut print = fingerprint(root, code, case.scene)?;
+        if let Some(first) = case.starts_from {
+            print = format!("{print}+{}", fingerprint(root, code, first.scene)?);
+        }
+        fingerprints.insert(case.scene, print);
     }
     let commit = commit_of(root);
     let wanted = jobs(options.tier, &options.only);
@@ -923,9 +1040,12 @@ fn goal_failures(rows: &[Value], only: &[String], tier: Tier) -> Vec<String> {
             )),
             Some(r) => match r["error_percent"].as_f64() {
                 Some(e) if e.abs() <= limit => {}
-                Some(e) => {
-                    out.push(format!("{} {n}² {label}: error {e:+.3} % against ±{limit} %", case.scene))
-                }
+                Some(e) => out.push(format!(
+                    "{} {n}² {label}: error {} against ±{} %",
+                    case.scene,
+                    percent(e),
+                    bound(limit)
+                )),
                 None => out.push(format!(
                     "{} {n}² {label}: {} ({})",
                     case.scene,
@@ -995,6 +1115,11 @@ fn signed(x: f64, decimals: usize) -> String {
     format!("{x:+.decimals$}").replace('-', "−")
 }
 
+/// A goal's bound in percent as written in the case (`1e-6` rather than `0.000001`).
+fn bound(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 { format!("{x:e}") } else { format!("{x}") }
+}
+
 /// An error in percent: three decimals, or three significant digits below 0.001 % (the fluids
 /// at rest hold their spurious speed near 1e-8 %).
 fn percent(e: f64) -> String {
@@ -1050,9 +1175,10 @@ fn render(rows: &[Value]) -> String {
         let (goal_label, goal_n, goal_limit) = case.goal;
         let _ = write!(
             out,
-            "\n## `{}`\n\nError: {}. Goal: {goal_label} at {goal_n}² within ±{goal_limit} %{}.\n\n",
+            "\n## `{}`\n\nError: {}. Goal: {goal_label} at {goal_n}² within ±{} %{}.\n\n",
             case.scene,
             case.metric.describe(),
+            bound(goal_limit),
             if case.goal_tier > Tier::Quick { " (checked from the default tier on)" } else { "" }
         );
         let _ = write!(
@@ -1246,10 +1372,11 @@ fn render_validation(rows: &[Value]) -> String {
         };
         let _ = writeln!(
             out,
-            "| `{}` | {} | {} | {order} | {label} at {n}² within ±{limit} % | {met} |",
+            "| `{}` | {} | {} | {order} | {label} at {n}² within ±{} % | {met} |",
             case.scene,
             case.metric.describe(),
-            cells.join(", ")
+            cells.join(", "),
+            bound(limit)
         );
     }
     // Across cases: each knob beside its case's scene settings, same resolution and batch.
