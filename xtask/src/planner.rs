@@ -251,11 +251,15 @@ fn render(rows: &[Value]) -> String {
          `tripsph check SCENE --target-error 1%` reads the speed–accuracy matrix\n\
          ([matrix.md](matrix.md), built into the binary; `--matrix FILE` reads another) and proposes\n\
          the cheapest measured setting expected to reach the target:\n\n\
-         - The scene's kind is the matrix case it resembles: a lens from a painted circle\n\
-           (`lens-crude`), a drop at rest without body forces (`static-drop`), or the Taylor–Green\n\
-           vortex (`taylor-green`). Anything else lies outside the matrix, and the planner says so.\n\
+         - The scene's kind picks the matrix cases it may stand on: a lens from a painted circle\n\
+           (`lens-crude`, `lens-asymmetric`), a drop at rest without body forces (`static-drop`),\n\
+           the mode-2 oscillating drop (`oscillating-drop`), the rising bubble (`rising-bubble`),\n\
+           the Taylor–Green vortex (`taylor-green`) or a channel driven by a body force\n\
+           (`poiseuille`); of those, the one nearest in dimensionless numbers and Neumann angles.\n\
+           Anything else lies outside the matrix, and the planner says so.\n\
          - Errors transfer between sizes through the feature's resolution L/Δx, where L is the\n\
-           lens's or the drop's area-equivalent radius (the Taylor–Green wavelength, 1).\n\
+           lens's or the drop's area-equivalent radius (the Taylor–Green wavelength, 1; a\n\
+           channel's width).\n\
          - A setting's predicted error band at L/Δx spans its measured errors there and at every\n\
            finer L/Δx the matrix measured; for a lone finest row it reaches half the change from the\n\
            row below on either side. Rows that opened a hole (over 1 Δx) or stopped do not count.\n\

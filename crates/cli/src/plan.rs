@@ -6,11 +6,13 @@
 //! How a pick is made (docs/planner.md):
 //! - The scene's kind picks the matrix cases it may stand on: a lens from a painted circle
 //!   (`lens-crude`, `lens-asymmetric`), a drop at rest (`static-drop`), the mode-2 oscillating
-//!   drop (`oscillating-drop`), the rising bubble (`rising-bubble`) or the Taylor–Green vortex
-//!   (`taylor-green`); of those, the one nearest in dimensionless numbers and Neumann angles.
+//!   drop (`oscillating-drop`), the rising bubble (`rising-bubble`), the Taylor–Green vortex
+//!   (`taylor-green`) or a channel driven by a body force (`poiseuille`); of those, the one
+//!   nearest in dimensionless numbers and Neumann angles.
 //!   Anything else lies outside the matrix, and the planner says so.
 //! - Errors transfer between sizes through the feature's resolution f = L/Δx, where L is the
-//!   lens's or drop's area-equivalent radius (the Taylor–Green wavelength, 1): a row of the case
+//!   lens's or drop's area-equivalent radius (the Taylor–Green wavelength, 1; a channel's
+//!   width): a row of the case
 //!   at resolution N stands for the scene at the resolution that gives the same f.
 //! - A setting's predicted error band at f spans its measured errors at f and at every finer f
 //!   (errors that change sign are not trusted to stay low); for a lone finest row, it reaches
@@ -30,13 +32,14 @@ use tripsph_io::scene::{DiagnosticPlan, Initial, Scene, SceneSetup, VelocityProf
 const BUILT_IN: &str = include_str!("../../../docs/matrix.json");
 
 /// The case scenes, to measure their feature lengths the same way as the user's scene.
-const CASE_SCENES: [(&str, &str); 6] = [
+const CASE_SCENES: [(&str, &str); 7] = [
     ("lens-crude", include_str!("../../../cases/lens-crude.ron")),
     ("static-drop", include_str!("../../../cases/static-drop.ron")),
     ("taylor-green", include_str!("../../../cases/taylor-green.ron")),
     ("lens-asymmetric", include_str!("../../../cases/lens-asymmetric.ron")),
     ("oscillating-drop", include_str!("../../../cases/oscillating-drop.ron")),
     ("rising-bubble", include_str!("../../../cases/rising-bubble.ron")),
+    ("poiseuille", include_str!("../../../cases/poiseuille.ron")),
 ];
 
 /// A pick's wall time is quoted within this fraction either way, the accuracy `tripsph check`
@@ -162,7 +165,20 @@ fn kind(setup: &SceneSetup) -> Result<(&'static [&'static str], f64, &'static st
     if matches!(scene.velocity, Some(VelocityProfile::TaylorGreen { .. })) && setup.phase_names.len() == 1 {
         return Ok((&["taylor-green"], 1.0, "wavelength"));
     }
-    Err("neither a lens, a drop, a rising bubble nor the Taylor–Green vortex: the matrix has no case of this kind".into())
+    // A channel: one fluid at rest driven by a body force, periodic along one axis only (walls
+    // bound the other), the feature its width.
+    let (periodic_x, periodic_y) = scene.domain.periodic;
+    if setup.phase_names.len() == 1
+        && scene.gravity.is_some()
+        && scene.velocity.is_none()
+        && setup.tension.is_none()
+        && periodic_x != periodic_y
+    {
+        let (min, max) = (scene.domain.min, scene.domain.max);
+        let width = if periodic_x { max.1 - min.1 } else { max.0 - min.0 };
+        return Ok((&["poiseuille"], width, "channel width"));
+    }
+    Err("neither a lens, a drop, a rising bubble, a body-force channel nor the Taylor–Green vortex: the matrix has no case of this kind".into())
 }
 
 /// How far a scene's numbers (`similarity`) lie from a case's: the sum of |ln ratio| over the
@@ -186,7 +202,9 @@ fn case_on(case: &str, dx: Option<f64>) -> Result<(Scene, SceneSetup), String> {
     let scene = Scene::parse(&format!("cases/{case}.ron"), text).map_err(|e| e.to_string())?;
     let mut here = scene.clone();
     (here.resolution, here.spacing) = (None, dx);
-    let setup = build(&here)?;
+    // A spacing the case cannot take (a periodic length shorter than three kernel supports) is
+    // measured at the case's own resolution instead.
+    let setup = build(&here).or_else(|_| build(&scene))?;
     Ok((scene, setup))
 }
 
@@ -546,6 +564,35 @@ mod tests {
         }
         let setup = scene.build(None).expect("the scene builds");
         plan(&scene, &setup, target, Some((matrix, "test")), None).expect("a plan").json().clone()
+    }
+
+    #[test]
+    fn a_channel_is_planned_from_the_poiseuille_rows_by_its_width() {
+        let rows: Vec<Value> = [(40, 0.2), (80, 0.1), (160, 0.05)]
+            .iter()
+            .map(|&(n, error)| {
+                serde_json::json!({
+                    "case": "poiseuille", "label": "scene settings", "set": [], "resolution": n,
+                    "error_percent": error, "wall_seconds": f64::from(n) / 10.0, "steps": 400,
+                    "particles": n * n * 3 / 10, "status": "finished", "max_void": 0.7,
+                    "batch": 1, "commit": "test",
+                })
+            })
+            .collect();
+        let m = serde_json::json!({ "format": 1, "rows": rows }).to_string();
+        let (_, text) = CASE_SCENES[6];
+        // A channel twice as wide, at the case's spacing: it needs twice the resolution.
+        let mut scene = Scene::parse("poiseuille.ron", text).expect("the case scene");
+        for s in ["domain.max=(0.6, 2.0)", "resolution=20"] {
+            scene = scene.set(s).expect("an override");
+        }
+        let setup = scene.build(None).expect("the scene builds");
+        let plan = plan(&scene, &setup, 0.15, Some((&m, "test")), None).expect("a plan").json().clone();
+        assert_eq!(plan["pick"]["setting"], "scene settings", "{plan}");
+        assert_eq!(
+            plan["pick"]["resolution"], 40.0,
+            "80 across the case's width is 40 per unit here: {plan}"
+        );
     }
 
     const SCENE: &[&str] = &[];
