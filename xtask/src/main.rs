@@ -36,14 +36,16 @@ commands:
              for the coarse versions, --resume to reuse finished runs and continue interrupted
              ones; the projection parts: taylor-green, poiseuille, rest, trade-offs)
   validate --tier quick|default|full [CASE...] [--fresh | --missing] [--report] [--jobs N]
-           [--out DIR]
+           [--out DIR [--dev]]
              the speed–accuracy matrix: every case of the matrix (taylor-green, static-drop,
-             lens-crude, lens-asymmetric, oscillating-drop, rising-bubble) over its resolution
-             ladder and with each knob changed alone; rows are kept in docs/matrix.json and
+             lens-crude, lens-asymmetric, oscillating-drop, rising-bubble, poiseuille,
+             stratified, diamond, lens-relaxed) over its resolution ladder and with each knob
+             changed alone or in the combinations listed; rows are kept in docs/matrix.json and
              reused while the code and settings are the same (--fresh recomputes them;
              --missing runs only rows never stored and keeps those of earlier code, each naming
              its commit; --report only rewrites the report); writes docs/matrix.md and
-             docs/validation.md, or with --out the same files in DIR, leaving docs/ as it is;
+             docs/validation.md, or with --out the same files in DIR, leaving docs/ as it is
+             (--dev then runs the dev build the tests compiled, for a check of the goals);
              exits non-zero when a case misses its goal. quick takes about ten minutes on two
              cores, default about two hours
   bench [--before REV] [CARGO-ARG...] [-- CRITERION-ARG...]

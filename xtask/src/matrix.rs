@@ -573,6 +573,9 @@ struct Options {
     /// Where the rows and the report go instead of `docs/` (`--out DIR`): a check that should
     /// leave the stored matrix as it is, such as CI's quick tier.
     out: Option<PathBuf>,
+    /// Run the dev-profile `tripsph` (`--dev`; optimised, with debug assertions), which the
+    /// test build has already compiled: a check of the goals whose wall times are not kept.
+    dev: bool,
 }
 
 fn parse(args: &[String]) -> Result<Options> {
@@ -583,6 +586,7 @@ fn parse(args: &[String]) -> Result<Options> {
     let mut jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut only = Vec::new();
     let mut out = None;
+    let mut dev = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -591,6 +595,7 @@ fn parse(args: &[String]) -> Result<Options> {
             "--report" => report_only = true,
             "--missing" => missing_only = true,
             "--out" => out = Some(PathBuf::from(it.next().context("--out needs a folder")?)),
+            "--dev" => dev = true,
             "--jobs" => {
                 jobs = it
                     .next()
@@ -611,6 +616,11 @@ fn parse(args: &[String]) -> Result<Options> {
     if fresh && missing_only {
         bail!("--fresh recomputes every row and --missing only the absent ones: give one of them");
     }
+    if dev && out.is_none() {
+        bail!(
+            "--dev runs the dev build, whose wall times do not belong in docs/matrix.json: give --out DIR too"
+        );
+    }
     Ok(Options {
         tier: tier.context("--tier is required")?,
         fresh,
@@ -619,6 +629,7 @@ fn parse(args: &[String]) -> Result<Options> {
         jobs,
         only,
         out,
+        dev,
     })
 }
 
@@ -849,8 +860,13 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     if options.report_only {
         return report(&docs, &earlier, &options.only, options.tier);
     }
-    crate::cargo(root, &["build", "--release", "--quiet", "-p", "tripsph-cli"])?;
-    let binary = root.join("target").join("release").join("tripsph");
+    let (profile, build): (&str, &[&str]) = if options.dev {
+        ("debug", &["build", "--quiet", "-p", "tripsph-cli"])
+    } else {
+        ("release", &["build", "--release", "--quiet", "-p", "tripsph-cli"])
+    };
+    crate::cargo(root, build)?;
+    let binary = root.join("target").join(profile).join("tripsph");
     let out_dir = root.join("target").join("matrix");
     std::fs::create_dir_all(&out_dir)?;
     let code = code_hash(root)?;
