@@ -379,7 +379,8 @@ const CASES: [Case; 10] = [
     Case {
         scene: "lens-asymmetric",
         metric: Metric::LensDiameter { over: 0.5 },
-        ladder: [&[50], &[50, 100], &[50, 100, 200]],
+        // Its coarse row takes 4 450 steps, too long for the quick tier's budget.
+        ladder: [&[], &[50, 100], &[50, 100, 200]],
         knob_resolutions: [&[], &[50], &[50, 100]],
         knobs: &[knob(
             "incremental projection, capillary factor 8",
@@ -520,8 +521,7 @@ impl Job {
     }
 }
 
-/// The rows a tier asks for, in the order they run (coarse first, so a short run gives a
-/// complete coarse picture).
+/// The rows a tier asks for, coarse first (the run itself starts the finest first).
 fn jobs(tier: Tier, only: &[String]) -> Vec<Job> {
     let mut out = Vec::new();
     for case in CASES.iter().filter(|c| only.is_empty() || only.iter().any(|o| o == c.scene)) {
@@ -917,7 +917,10 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
             todo.push(b);
         }
     }
-    todo.sort_by_key(|j| j.resolution);
+    // The finest rows first: they take the longest, and started last they would run alone
+    // at the end while the other jobs' slots stand idle (each row is stored as it finishes, so
+    // an interrupted run keeps what it measured in any order).
+    todo.sort_by_key(|j| std::cmp::Reverse(j.resolution));
     // Rows measured by one invocation share its batch number.
     let batch = earlier.iter().filter_map(|r| r["batch"].as_u64()).max().unwrap_or(0) + 1;
     // Rows of knobs or resolutions the matrix no longer has are dropped.
