@@ -74,6 +74,9 @@ pub(crate) enum Metric {
     PoiseuilleProfile,
     /// Fluids at rest: the largest speed of the run, relative to √(gH) (g = H = 1).
     RestSpeed,
+    /// A drop on the floor: its contact angle (`sessile_angle`, from the fitted cap) against the
+    /// walls' (`sessile_theory_angle`), mean over the last `over` time units.
+    ContactAngle { over: f64 },
 }
 
 /// Hysing et al. (2009), test case 1, reference values: centroid height at t = 3, fastest mean
@@ -107,6 +110,9 @@ impl Metric {
                 "the velocity profile at the end against the Morris, Fox & Zhu series (L2, relative)".into()
             }
             Self::RestSpeed => "the largest spurious speed of the run, relative to √(gH)".into(),
+            Self::ContactAngle { over } => {
+                format!("contact angle of the fitted cap against the walls', mean over the last {over} time units")
+            }
         }
     }
 
@@ -130,6 +136,7 @@ impl Metric {
         match self {
             Self::LensDiameter { over } => window_mean("lens_diameter", "lens_theory", over),
             Self::LaplaceJump { over } => window_mean("drop_pressure_jump", "drop_laplace", over),
+            Self::ContactAngle { over } => window_mean("sessile_angle", "sessile_theory_angle", over),
             Self::DecayRate { nu } => {
                 let energy = table.column("kinetic_energy")?;
                 let points: Vec<(f64, f64)> = time
@@ -280,7 +287,7 @@ struct StartsFrom {
 /// goal) and the fluids at rest below 1e-8 √(gH), the speed the PPE's relative tolerance of
 /// 1e-8 allows; the diamond's Laplace jump within 2 % at 100², as the drop's, and the lens from
 /// the relaxed diamond within 0.5 % at 100², as the crude lens.
-const CASES: [Case; 10] = [
+const CASES: [Case; 11] = [
     Case {
         scene: "taylor-green",
         metric: Metric::DecayRate { nu: 0.01 },
@@ -412,6 +419,20 @@ const CASES: [Case; 10] = [
             Tier::Default,
         )],
         goal: (DEFAULTS, 80, 4.0),
+        goal_tier: Tier::Default,
+        starts_from: None,
+    },
+    Case {
+        scene: "sessile-drop",
+        metric: Metric::ContactAngle { over: 0.5 },
+        ladder: [&[], &[50, 100], &[50, 100, 200]],
+        knob_resolutions: [&[], &[50], &[50, 100]],
+        knobs: &[
+            knob("incremental projection", &["solver.incremental_pressure=true"], Tier::Default),
+            knob("kernel Wendland C2", &["kernel=wendland_c2"], Tier::Default),
+        ],
+        // 3° at 60°.
+        goal: (DEFAULTS, 100, 5.0),
         goal_tier: Tier::Default,
         starts_from: None,
     },

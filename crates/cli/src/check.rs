@@ -226,6 +226,25 @@ pub fn report(setup: &SceneSetup, file: &str, trial: &Result<Trial, String>) -> 
                 let _ = writeln!(out, "  regime: {regime}");
             }
         }
+        let n = setup.phase_names.len();
+        match &setup.wetting {
+            None => {
+                let _ = writeln!(out, "  walls: neutral (no contact angle, no wall force)");
+            }
+            Some(w) => {
+                for (a, b) in (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))) {
+                    if let Some(c) = w.cos(a, b) {
+                        let (na, nb) = (&setup.phase_names[a], &setup.phase_names[b]);
+                        let deg = c.clamp(-1.0, 1.0).acos().to_degrees();
+                        let _ = writeln!(
+                            out,
+                            "  contact angle at the walls: {deg:.2}° inside {na}, {:.2}° inside {nb}",
+                            180.0 - deg
+                        );
+                    }
+                }
+            }
+        }
     }
     for (name, lens, area) in &f.lenses {
         let [pt, pb, pl] = lens.angles.phase_angles().map(f64::to_degrees);

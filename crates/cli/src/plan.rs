@@ -159,6 +159,9 @@ fn kind(setup: &SceneSetup) -> Result<(&'static [&'static str], f64, &'static st
                 }
                 return Ok((&["rising-bubble"], radius(phase), "bubble radius"));
             }
+            DiagnosticPlan::Sessile { .. } => {
+                return Err("a drop on a wall: the matrix holds no wetting case".into());
+            }
             DiagnosticPlan::PhaseAreas => {}
         }
     }

@@ -82,6 +82,7 @@ pub(crate) fn column_names(diagnostics: &[DiagnosticPlan], phase_names: &[String
             DiagnosticPlan::Lens { .. } => c.extend(LENS_COLUMNS.iter().map(|s| s.to_string())),
             DiagnosticPlan::Bubble { .. } => c.extend(BUBBLE_COLUMNS.iter().map(|s| s.to_string())),
             DiagnosticPlan::Drop { .. } => c.extend(DROP_COLUMNS.iter().map(|s| s.to_string())),
+            DiagnosticPlan::Sessile { .. } => c.extend(SESSILE_COLUMNS.iter().map(|s| s.to_string())),
         }
     }
     c
@@ -111,6 +112,7 @@ pub(crate) fn diagnostics_row(setup: &SceneSetup, last_dt: f64, pressure: (f64, 
                     row.extend(bubble_measures(ctx.s, phase, ctx.perimeter(phase)));
                 }
                 DiagnosticPlan::Drop { phase } => row.extend(drop_row(&ctx, phase)),
+                DiagnosticPlan::Sessile { phase } => row.extend(sessile_row(&ctx, phase)),
             }
         }
     });
@@ -279,6 +281,61 @@ fn drop_row(ctx: &RowContext<'_>, phase: usize) -> [f64; DROP_COLUMNS.len()] {
         dp,
         if gamma > 0.0 { laplace_jump(gamma, radius) } else { f64::NAN },
         if gamma > 0.0 { mu * max_speed / gamma } else { f64::NAN },
+    ]
+}
+
+/// The columns of a sessile-drop diagnostic, in the order [`sessile_row`] gives them.
+const SESSILE_COLUMNS: [&str; 9] = [
+    "sessile_angle",
+    "sessile_angle_left",
+    "sessile_angle_right",
+    "sessile_theory_angle",
+    "sessile_height",
+    "sessile_theory_height",
+    "sessile_base",
+    "sessile_theory_base",
+    "sessile_wetted_length",
+];
+
+/// A drop on the floor: its contact angles, height and base from the fitted cap, the wetted
+/// length from its particles in the first layer, and the circular segment of its area at the
+/// scene's angle against the phase it meets with the largest tension ([`SESSILE_COLUMNS`]).
+fn sessile_row(ctx: &RowContext<'_>, phase: usize) -> [f64; SESSILE_COLUMNS.len()] {
+    let (s, disc, h, dx) = (ctx.s, ctx.disc, ctx.h, ctx.dx);
+    let nf = s.n_fluid;
+    let n_phases = ctx.setup.phase_names.len();
+    let floor = ctx.setup.simulation.physics().domain.min[1];
+    let c = idiag::smoothed_colour(disc, &s.phase, phase);
+    let mut pts = Vec::new();
+    for other in (0..n_phases).filter(|&b| b != phase) {
+        pts.extend(idiag::interface_points(disc, &s.position, &s.phase, &c, phase, other, dx));
+    }
+    let m = idiag::measure_sessile(&pts, floor, 3.0 * h, ctx.contour_shift);
+    let t = &ctx.setup.tensions;
+    let partner =
+        (0..n_phases).filter(|&b| b != phase).max_by(|&x, &y| t.get(phase, x).total_cmp(&t.get(phase, y)));
+    let theta = partner
+        .and_then(|b| ctx.setup.wetting.as_ref().map_or(Some(0.0), |w| w.cos(phase, b)))
+        .map_or(std::f64::consts::FRAC_PI_2, f64::acos);
+    let theory = tripsph_multiphase_tension::theory::sessile_drop(ctx.areas[phase], theta);
+    // The first layer: drop particles within a spacing of the floor.
+    let (lo, hi) = (0..nf)
+        .filter(|&i| s.phase[i] as usize == phase && s.position[i].y - floor < dx)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), i| {
+            (lo.min(s.position[i].x), hi.max(s.position[i].x))
+        });
+    let wetted = if hi >= lo { hi - lo + dx } else { 0.0 };
+    let nan = f64::NAN;
+    [
+        m.map_or(nan, |m| m.angle.to_degrees()),
+        m.map_or(nan, |m| m.side_angles[0].to_degrees()),
+        m.map_or(nan, |m| m.side_angles[1].to_degrees()),
+        theta.to_degrees(),
+        m.map_or(nan, |m| m.height),
+        theory.map_or(nan, |t| t.height),
+        m.map_or(nan, |m| m.base),
+        theory.map_or(nan, |t| t.base),
+        wetted,
     ]
 }
 

@@ -665,6 +665,9 @@ impl Runner {
         for (measured, theory, what) in [
             ("lens_diameter", "lens_theory", "lens diameter (corrected eq. 13)"),
             ("drop_pressure_jump", "drop_laplace", "drop pressure jump (Laplace γ/R)"),
+            ("sessile_angle", "sessile_theory_angle", "contact angle, degrees (Young)"),
+            ("sessile_height", "sessile_theory_height", "drop height (circular segment)"),
+            ("sessile_base", "sessile_theory_base", "drop base (circular segment)"),
         ] {
             if let (Some(m), Some(t)) = (get(measured), get(theory)) {
                 let k = self.columns.iter().position(|c| c == measured).expect("found above");

@@ -4,7 +4,7 @@
 //! crate knows the other; this adapter, above both, joins them.
 
 use tripsph_multiphase_tension::{
-    Csf, CsfParams, CsfWorkspace, DensityWeights, InterfaceFields, TensionError, TensionTable,
+    Csf, CsfParams, CsfWorkspace, DensityWeights, InterfaceFields, TensionError, TensionTable, Wetting,
 };
 use tripsph_neighbor_search::SearchError;
 use tripsph_operators::Vec2;
@@ -47,6 +47,12 @@ impl SurfaceTension {
         Self { csf, capillary, fields: InterfaceFields::default(), workspace: CsfWorkspace::default() }
     }
 
+    /// The model with contact angles at the walls ([`Csf::with_wetting`]).
+    pub fn with_wetting(mut self, wetting: Wetting) -> Result<Self, TensionError> {
+        self.csf = self.csf.with_wetting(wetting)?;
+        Ok(self)
+    }
+
     /// The force model.
     pub fn csf(&self) -> &Csf {
         &self.csf
@@ -84,5 +90,15 @@ fn compute(csf: &Csf, ctx: &ForceContext<'_>, fields: &mut InterfaceFields, work
     let weights = ctx
         .inv_pair_density
         .map(|inv_pair_density| DensityWeights { density: ctx.density, inv_pair_density });
-    csf.compute_weighted(ctx.disc, ctx.corr, &ctx.state.phase, ctx.kernel.h(), weights, fields, workspace);
+    let walls = Some(&ctx.state.wall_normal[..]);
+    csf.compute_weighted(
+        ctx.disc,
+        ctx.corr,
+        &ctx.state.phase,
+        ctx.kernel.h(),
+        weights,
+        walls,
+        fields,
+        workspace,
+    );
 }

@@ -668,3 +668,87 @@ fn numerics_overrides_carry_the_settings_from_one_scene_to_another() {
         assert_eq!(moved.end_time, asymmetric.end_time);
     }
 }
+
+/// A drop on the floor of a box with free-slip walls: the contact-angle scenes below.
+const SESSILE: &str = r#"(
+    domain: (max: (1.0, 0.5)),
+    resolution: 20,
+    phases: [(name: "outer"), (name: "drop")],
+    tension: {"outer": {"drop": 1.0}},
+    ANGLES
+    regions: [(phase: "drop", shape: circle(centre: (0.5, 0.0), radius: 0.2))],
+    walls: (slip: free_slip, pressure: neumann),
+    end_time: 0.1,
+    diagnostics: [sessile(phase: "drop")],
+)"#;
+
+fn sessile(angles: &str) -> String {
+    SESSILE.replace("ANGLES", angles)
+}
+
+#[test]
+fn contact_angles_come_from_the_angle_or_from_the_walls_tensions_alike() {
+    let by_angle = build(&sessile(r#"contact_angle: {"drop|outer": 60.0},"#)).unwrap();
+    let w = by_angle.wetting.as_ref().expect("the walls wet");
+    assert!((w.cos(1, 0).unwrap() - 0.5).abs() < 1e-12, "60° inside the drop");
+    assert!((w.cos(0, 1).unwrap() + 0.5).abs() < 1e-12, "120° inside the outer phase");
+    // Young: cos θ = (γ_wall,outer − γ_wall,drop)/γ = 0.5.
+    let by_tension = build(&SESSILE.replace("ANGLES", "").replace(
+        r#"{"outer": {"drop": 1.0}}"#,
+        r#"{"outer": {"drop": 1.0}, "wall": {"drop": 0.25, "outer": 0.75}}"#,
+    ))
+    .unwrap();
+    let young = by_tension.wetting.as_ref().expect("the walls wet");
+    assert!((young.cos(1, 0).unwrap() - w.cos(1, 0).unwrap()).abs() < 1e-12);
+    // Without either, the walls are neutral.
+    assert!(build(&sessile("")).unwrap().wetting.is_none());
+}
+
+#[test]
+fn bad_contact_angles_are_refused_where_they_are_written() {
+    let cases: [(&str, &str, &str); 5] = [
+        (r#"contact_angle: {"drop|outer": 190.0},"#, "contact_angle.drop|outer", "outside 0° … 180°"),
+        (r#"contact_angle: {"drop|air": 60.0},"#, "contact_angle.drop|air", "unknown phase `air`"),
+        (r#"contact_angle: {"drop": 60.0},"#, "contact_angle.drop", "is not a pair"),
+        (r#"contact_angle: {"drop|drop": 60.0},"#, "contact_angle.drop|drop", "with itself"),
+        (
+            r#"contact_angle: {"drop|outer": 60.0, "outer|drop": 120.0},"#,
+            "contact_angle.outer|drop",
+            "given twice",
+        ),
+    ];
+    for (angles, field, rule) in cases {
+        let (f, r, located) = invalid(&sessile(angles));
+        assert_eq!(f, field, "{angles}");
+        assert!(r.contains(rule), "{angles}: {r}");
+        assert!(located, "{angles}: the error points into the file");
+    }
+    // A pair without tension has no force to carry an angle.
+    let untensed = sessile(r#"contact_angle: {"drop|outer": 60.0},"#)
+        .replace(r#"tension: {"outer": {"drop": 1.0}},"#, "");
+    let (f, r, _) = invalid(&untensed);
+    assert_eq!(f, "contact_angle.drop|outer");
+    assert!(r.contains("no tension"), "{r}");
+    // The solid's name is not a fluid's.
+    let (f, r, _) = invalid(&sessile("").replace(r#"(name: "outer")"#, r#"(name: "wall")"#));
+    assert_eq!(f, "phases[0].name");
+    assert!(r.contains("names the solid"), "{r}");
+    // A wall row missing one fluid of a tensioned pair leaves its angle undefined.
+    let (f, r, _) = invalid(
+        &sessile("")
+            .replace(r#"{"outer": {"drop": 1.0}}"#, r#"{"outer": {"drop": 1.0}, "wall": {"drop": 0.25}}"#),
+    );
+    assert_eq!(f, "tension.wall");
+    assert!(r.contains("missing"), "{r}");
+}
+
+#[test]
+fn a_wall_tension_gap_beyond_the_pair_tension_spreads_with_a_warning() {
+    let setup = build(&sessile("").replace(
+        r#"{"outer": {"drop": 1.0}}"#,
+        r#"{"outer": {"drop": 1.0}, "wall": {"drop": 0.0, "outer": 2.0}}"#,
+    ))
+    .unwrap();
+    assert_eq!(setup.wetting.as_ref().unwrap().cos(1, 0), Some(1.0), "complete wetting, 0°");
+    assert!(setup.warnings.iter().any(|w| w.contains("spreads over the wall")), "{:?}", setup.warnings);
+}

@@ -4,7 +4,10 @@
 //! Per phase a that carries tension (γ^a ≠ 0), each step:
 //! 1. the colour C^a (eq. 7) on fluid particles; a wall particle takes the Shepard average of its
 //!    fluid neighbours' colours, so a wall neither attracts nor repels an interface (a neutral,
-//!    90° wall) and the sums next to it stay complete;
+//!    90° wall) and the sums next to it stay complete; where the walls wet
+//!    ([`Csf::with_wetting`]), a wall particle near a contact line takes instead the colour of
+//!    the interface continued into the wall at the contact angle, and carries that interface's
+//!    normal into the curvature of step 5 (module [`crate::wetting`]);
 //! 2. the smoothed colour C̃^a = Σ_j C^a_j W_ij V_j / Σ_j W_ij V_j;
 //! 3. its corrected gradient ∇C̃^a (eqs. 9–10), which is both the normal direction and the
 //!    delta function δ = |∇C̃^a| of eq. 6;
@@ -18,7 +21,7 @@
 //! ½γ_12 κ^a ∇C̃^a add up to plain CSF γ_12 κ¹ ∇C̃¹, which is what [`Csf::new`] computes; the
 //! general path agrees to round-off (tested). Phases with γ^a = 0 cost nothing.
 
-use crate::{TensionError, TensionTable};
+use crate::{TensionError, TensionTable, Wetting};
 use rayon::prelude::*;
 use tripsph_operators::{Discretisation, GradientCorrection, Mat2, Vec2};
 
@@ -139,7 +142,13 @@ pub struct Csf {
     phase_specific: Vec<f64>,
     plan: Plan,
     params: CsfParams,
+    /// Contact angles at the walls; `None` keeps every wall neutral (no normal on walls).
+    wetting: Option<Wetting>,
 }
+
+/// At most this many phases in a scene whose walls wet (the wall pass keeps one weight per
+/// phase on the stack).
+pub const MAX_WETTING_PHASES: usize = 16;
 
 impl Csf {
     /// The model for a tension table, with the cheapest exact plan: nothing without tension, one
@@ -157,7 +166,7 @@ impl Csf {
                 phase_specific.iter().enumerate().filter(|&(_, &g)| g != 0.0).map(|(a, &g)| (a, g)).collect(),
             )
         };
-        Ok(Self { table, phase_specific, plan, params })
+        Ok(Self { table, phase_specific, plan, params, wetting: None })
     }
 
     /// The model that evaluates Σ_a γ^a κ^a ∇C̃^a over every phase with γ^a ≠ 0, even for two
@@ -172,7 +181,31 @@ impl Csf {
                 phase_specific.iter().enumerate().filter(|&(_, &g)| g != 0.0).map(|(a, &g)| (a, g)).collect(),
             )
         };
-        Ok(Self { table, phase_specific, plan, params })
+        Ok(Self { table, phase_specific, plan, params, wetting: None })
+    }
+
+    /// The model with contact angles at the walls (module `wetting`): wall particles near a
+    /// contact line then carry the normal that makes the angle, and the curvature of the fluid
+    /// next to them includes it. Neutral angles leave the model as it was. Refuses a table of
+    /// another phase count or more than [`MAX_WETTING_PHASES`] phases.
+    pub fn with_wetting(mut self, wetting: Wetting) -> Result<Self, TensionError> {
+        let n = self.table.n_phases();
+        if wetting.n_phases() != n || n > MAX_WETTING_PHASES {
+            return Err(TensionError::InvalidParameter {
+                field: "contact_angle",
+                rule: format!(
+                    "contact angles for {} phases on a model of {n} (at most {MAX_WETTING_PHASES} phases may wet)",
+                    wetting.n_phases()
+                ),
+            });
+        }
+        self.wetting = (!wetting.is_neutral()).then_some(wetting);
+        Ok(self)
+    }
+
+    /// The contact angles, if any wall wets.
+    pub fn wetting(&self) -> Option<&Wetting> {
+        self.wetting.as_ref()
     }
 
     /// The pairwise tensions.
@@ -199,7 +232,9 @@ impl Csf {
     }
 
     /// Computes colours, normals, curvature and the force at the fluid particles `0..n_updated`
-    /// of `disc`; `phase` holds the phase of each fluid particle, `h` the smoothing length.
+    /// of `disc`; `phase` holds the phase of each fluid particle, `h` the smoothing length. For
+    /// a model without wetting (walls neutral); [`Csf::compute_weighted`] takes the walls'
+    /// normals that wetting needs.
     pub fn compute(
         &self,
         disc: &Discretisation<'_>,
@@ -222,7 +257,7 @@ impl Csf {
         out: &mut InterfaceFields,
         ws: &mut CsfWorkspace,
     ) {
-        self.compute_weighted(disc, corr, phase, h, None, out, ws);
+        self.compute_weighted(disc, corr, phase, h, None, None, out, ws);
     }
 
     /// [`Csf::compute_with`] with the force's colour gradient summed pair by pair with the
@@ -231,7 +266,8 @@ impl Csf {
     /// pressure gradient Σ_j V_j (p_j − p_i)/ρ̄_ij ∇W_ij does, so the Laplace pressure γκC̃
     /// balances the force pair by pair; with f_i/ρ_i alone the light side's share of the force
     /// is taken at its own density and the jump errs by the ratio's imprint (a static bubble of
-    /// density ratio 10 at 50²: +18 %, a heavy drop −26 %).
+    /// density ratio 10 at 50²: +18 %, a heavy drop −26 %). `wall_normals` are the inward unit
+    /// normals of the boundary particles `n_updated..`, which a model with wetting needs.
     #[allow(clippy::too_many_arguments)]
     pub fn compute_weighted(
         &self,
@@ -240,11 +276,17 @@ impl Csf {
         phase: &[u8],
         h: f64,
         weights: Option<DensityWeights<'_>>,
+        wall_normals: Option<&[Vec2]>,
         out: &mut InterfaceFields,
         ws: &mut CsfWorkspace,
     ) {
         let nf = disc.n_updated;
         assert!(phase.len() >= nf, "one phase per fluid particle");
+        let wetting = self.wetting.as_ref().map(|w| {
+            let normals = wall_normals.expect("a model whose walls wet needs the walls' normals");
+            assert_eq!(normals.len(), disc.volumes.len() - nf, "one normal per boundary particle");
+            (w, normals)
+        });
         out.force.clear();
         out.force.resize(nf, Vec2::zeros());
         out.phases.clear();
@@ -259,9 +301,22 @@ impl Csf {
             v.resize_with(colours.len(), Vec::new);
         }
         out.gradient.resize_with(colours.len(), Vec::new);
-        let CsfWorkspace { colour: c, walls, smooth, wide, wider, direction, normal, kappa } = ws;
+        let CsfWorkspace {
+            colour: c,
+            walls,
+            smooth,
+            wide,
+            wider,
+            direction,
+            normal,
+            wall_normal: wall_scratch,
+            kappa,
+        } = ws;
         for (slot, &(a, weight)) in colours.iter().enumerate() {
             colour_field(disc, phase, a, c, walls);
+            if let Some((w, wall_normals)) = wetting {
+                wall_contact_colours(disc, phase, a, w, wall_normals, c, walls);
+            }
             smoothed(disc, c, smooth);
             let grad = &mut out.gradient[slot];
             disc.map_rows_into(grad, |i| corr.inverse[i] * gradient_sum(disc, i, smooth));
@@ -281,6 +336,9 @@ impl Csf {
                         .zip(direction.iter())
                         .map(|(g, d)| (g.norm() > threshold && d.norm() > 0.0).then(|| d / d.norm())),
                 );
+            }
+            if let Some((w, wall_normals)) = wetting {
+                wall_contact_normals(disc, phase, a, w, wall_normals, normal, wall_scratch);
             }
             let form = self.params.curvature;
             let normal = &normal[..];
@@ -342,6 +400,8 @@ pub struct CsfWorkspace {
     direction: Vec<Vec2>,
     /// n̂ where |∇C̃| passes the threshold.
     normal: Vec<Option<Vec2>>,
+    /// The walls' contact-angle normals while they are computed.
+    wall_normal: Vec<Option<Vec2>>,
     /// The curvature of the previous pass.
     kappa: Vec<f64>,
 }
@@ -369,6 +429,77 @@ fn colour_field(disc: &Discretisation<'_>, phase: &[u8], a: usize, c: &mut Vec<f
         if norm > 0.0 { acc / norm } else { 0.0 }
     }));
     c.extend_from_slice(walls);
+}
+
+/// Overwrites the colour of every boundary particle that sees phase `a` and a phase b with an
+/// angle θ_ab among its fluid neighbours with the colour of the interface continued into the
+/// wall at that angle: the contact point x_c along the wall is read from the first fluid layer
+/// above the particle, and a particle at depth d lies inside a where d cot θ_ab > x_c (x along
+/// the wall towards a, from the particle).
+fn wall_contact_colours(
+    disc: &Discretisation<'_>,
+    phase: &[u8],
+    a: usize,
+    wetting: &Wetting,
+    wall_normals: &[Vec2],
+    c: &mut [f64],
+    walls: &mut Vec<f64>,
+) {
+    let nf = disc.n_updated;
+    let n = disc.volumes.len();
+    let shepard = &c[nf..];
+    walls.clear();
+    walls.par_extend((nf..n).into_par_iter().map(|w| {
+        let continued = || {
+            let nw = wall_normals[w - nf];
+            let t0 = Vec2::new(-nw.y, nw.x);
+            let mut weight = [0.0f64; MAX_WETTING_PHASES];
+            let (mut moment, mut lowest) = (0.0, f64::INFINITY);
+            for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
+                let j = j as usize;
+                if j >= nf {
+                    continue;
+                }
+                let vw = disc.volumes[j] * disc.pairs.w[k];
+                weight[phase[j] as usize] += vw;
+                let r = -disc.pairs.r_ij[k];
+                let inside = if phase[j] as usize == a { 1.0 } else { -1.0 };
+                moment += inside * vw * r.dot(&t0);
+                lowest = lowest.min(r.dot(&nw));
+            }
+            if weight[a] == 0.0 || moment == 0.0 {
+                return None;
+            }
+            let b = (0..wetting.n_phases())
+                .filter(|&b| b != a && weight[b] > 0.0)
+                .max_by(|&x, &y| weight[x].total_cmp(&weight[y]))?;
+            let cos = wetting.cos(a, b)?;
+            let t = t0 * moment.signum();
+            let dx = disc.volumes[w].sqrt();
+            // The first fluid layer: its a-particles' and others' positions along the wall.
+            let (mut min_a, mut max_b) = (f64::INFINITY, f64::NEG_INFINITY);
+            for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
+                let j = j as usize;
+                let r = -disc.pairs.r_ij[k];
+                if j >= nf || r.dot(&nw) > lowest + 0.5 * dx {
+                    continue;
+                }
+                let x = r.dot(&t);
+                if phase[j] as usize == a { min_a = min_a.min(x) } else { max_b = max_b.max(x) }
+            }
+            let xc = match (min_a.is_finite(), max_b.is_finite()) {
+                (true, true) => 0.5 * (min_a + max_b),
+                (true, false) => min_a - 0.5 * dx,
+                (false, true) => max_b + 0.5 * dx,
+                (false, false) => return None,
+            };
+            let depth = (lowest - 0.5 * dx).max(0.0);
+            let sin = (1.0 - cos * cos).max(1e-6).sqrt();
+            Some((0.5 + (depth * cos / sin - xc) / dx).clamp(0.0, 1.0))
+        };
+        continued().unwrap_or(shepard[w - nf])
+    }));
+    c[nf..].copy_from_slice(walls);
 }
 
 /// Shepard smoothing of `c` at the fluid rows into `out`; walls keep their (already averaged)
@@ -445,6 +576,49 @@ fn reliable_mean(
     if norm > 0.0 { acc / norm } else { 0.0 }
 }
 
+/// Appends to `normal` (the fluid particles' n̂^a) the normal of every boundary particle: the
+/// contact-angle normal ([`crate::wetting::wall_normal`]) where the particle sees phase `a` and
+/// another phase b with an angle θ_ab among its fluid neighbours (b the one of largest Shepard
+/// weight), the tangent taken from the mean of those neighbours' reliable normals; `None` elsewhere.
+fn wall_contact_normals(
+    disc: &Discretisation<'_>,
+    phase: &[u8],
+    a: usize,
+    wetting: &Wetting,
+    wall_normals: &[Vec2],
+    normal: &mut Vec<Option<Vec2>>,
+    walls: &mut Vec<Option<Vec2>>,
+) {
+    let nf = disc.n_updated;
+    let n = disc.volumes.len();
+    let fluid = &normal[..nf];
+    walls.clear();
+    walls.par_extend((nf..n).into_par_iter().map(|w| {
+        let mut weight = [0.0f64; MAX_WETTING_PHASES];
+        let mut towards = Vec2::zeros();
+        for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
+            let j = j as usize;
+            if j >= nf {
+                continue;
+            }
+            let vw = disc.volumes[j] * disc.pairs.w[k];
+            weight[phase[j] as usize] += vw;
+            if let Some(nj) = fluid[j] {
+                towards += nj * vw;
+            }
+        }
+        if weight[a] == 0.0 {
+            return None;
+        }
+        let b = (0..wetting.n_phases())
+            .filter(|&b| b != a && weight[b] > 0.0)
+            .max_by(|&x, &y| weight[x].total_cmp(&weight[y]))?;
+        let cos = wetting.cos(a, b)?;
+        crate::wetting::wall_normal(wall_normals[w - nf], towards, cos)
+    }));
+    normal.extend_from_slice(walls);
+}
+
 /// The determinant below which the correction tensor over the reliable neighbours counts as
 /// singular (its full-support value is 1); the Morris normalisation is used instead.
 const RELIABLE_SINGULAR: f64 = 1e-3;
@@ -453,7 +627,6 @@ const RELIABLE_SINGULAR: f64 = 1e-3;
 /// tensor of that same set; Morris's Shepard renormalisation where that tensor is singular.
 fn curvature(disc: &Discretisation<'_>, normal: &[Option<Vec2>], i: usize, form: CurvatureForm) -> f64 {
     let Some(ni) = normal[i] else { return 0.0 };
-    let nf = disc.n_updated;
     let mut a = Mat2::zeros();
     let mut b = Mat2::zeros();
     let (mut w_reliable, mut w_all) =
@@ -462,7 +635,8 @@ fn curvature(disc: &Discretisation<'_>, normal: &[Option<Vec2>], i: usize, form:
         let j = j as usize;
         let vw = disc.volumes[j] * disc.pairs.w[k];
         w_all += vw;
-        let Some(nj) = (if j < nf { normal[j] } else { None }) else { continue };
+        // Walls carry a normal only where they wet (`wall_contact_normals`).
+        let Some(nj) = normal.get(j).copied().flatten() else { continue };
         w_reliable += vw;
         let r = disc.pairs.r_ij[k];
         let vf = disc.volumes[j] * disc.pairs.f[k];

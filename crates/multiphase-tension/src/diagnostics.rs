@@ -256,6 +256,61 @@ pub fn fit_circle(points: &[Vec2]) -> Option<Circle> {
     (r.is_finite() && r > 0.0).then_some(Circle { centre: c, radius: r })
 }
 
+/// A drop resting on the flat wall y = `wall`, measured from its interface points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SessileMeasurement {
+    /// The circle fitted to the cap's points higher than the margin, moved to the sharp
+    /// interface.
+    pub circle: Circle,
+    /// The contact angle inside the drop where that circle meets the wall (radians).
+    pub angle: f64,
+    /// The same from circles fitted to the left and the right half of the cap alone.
+    pub side_angles: [f64; 2],
+    /// Height of the circle's top above the wall.
+    pub height: f64,
+    /// Length of the circle's chord on the wall (NaN if the circle does not reach it).
+    pub base: f64,
+}
+
+/// Measures a drop on the wall y = `wall` from its interface `points`: circles are fitted to the
+/// points farther than `margin` above the wall (the discrete interface bends next to it), to
+/// all of them and to each side of the fitted centre, moved back by `contour_shift` (module doc),
+/// and the contact angle is where each meets the wall, cos θ = (wall − y_c)/R. `None` if fewer
+/// than eight points lie above the margin or a fit fails.
+pub fn measure_sessile(
+    points: &[Vec2],
+    wall: f64,
+    margin: f64,
+    contour_shift: f64,
+) -> Option<SessileMeasurement> {
+    let cap: Vec<Vec2> = points.iter().copied().filter(|p| p.y > wall + margin).collect();
+    if cap.len() < 8 {
+        return None;
+    }
+    let angle = |c: &Circle| ((wall - c.centre.y) / c.radius).clamp(-1.0, 1.0).acos();
+    let circle = fit_circle(&cap)?.sharp(contour_shift);
+    let side = |left: bool| {
+        let half: Vec<Vec2> = cap.iter().copied().filter(|p| (p.x < circle.centre.x) == left).collect();
+        if half.len() < 8 {
+            return f64::NAN;
+        }
+        fit_circle(&half).map_or(f64::NAN, |c| angle(&c.sharp(contour_shift)))
+    };
+    let depth = wall - circle.centre.y;
+    let base = if depth.abs() < circle.radius {
+        2.0 * (circle.radius.powi(2) - depth * depth).sqrt()
+    } else {
+        f64::NAN
+    };
+    Some(SessileMeasurement {
+        circle,
+        angle: angle(&circle),
+        side_angles: [side(true), side(false)],
+        height: circle.centre.y + circle.radius - wall,
+        base,
+    })
+}
+
 /// The two intersections of two circles, or `None` if they do not meet.
 pub fn circle_intersections(a: &Circle, b: &Circle) -> Option<[Vec2; 2]> {
     let d = b.centre - a.centre;
@@ -573,6 +628,28 @@ pub fn first_period(time: &[f64], a: &[f64]) -> Option<OscillationFit> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cap_on_a_wall_reads_its_contact_angle_height_and_base() {
+        for deg in [30.0_f64, 60.0, 90.0, 120.0, 150.0] {
+            let (theta, r, wall) = (deg.to_radians(), 0.3, 0.1);
+            // The circle meets y = wall at θ inside the drop: its centre lies at wall − R cos θ.
+            let c = Vec2::new(0.5, wall - r * theta.cos());
+            let pts: Vec<Vec2> = (0..400)
+                .map(|k| std::f64::consts::TAU * k as f64 / 400.0)
+                .map(|t| c + Vec2::new(t.cos(), t.sin()) * r)
+                .filter(|p| p.y > wall)
+                .collect();
+            let m = measure_sessile(&pts, wall, 0.01, 0.0).unwrap();
+            assert!((m.angle - theta).abs() < 1e-9, "{deg}°: {}", m.angle.to_degrees());
+            for a in m.side_angles {
+                assert!((a - theta).abs() < 1e-9, "{deg}°: a side reads {}", a.to_degrees());
+            }
+            assert!((m.height - r * (1.0 - theta.cos())).abs() < 1e-9);
+            assert!((m.base - 2.0 * r * theta.sin()).abs() < 1e-9);
+        }
+        assert!(measure_sessile(&[Vec2::new(0.0, 1.0); 4], 0.0, 0.1, 0.0).is_none());
+    }
 
     #[test]
     fn mode_two_reads_the_cos_2theta_deformation() {

@@ -21,9 +21,13 @@ mod csf;
 pub mod diagnostics;
 mod tensions;
 pub mod theory;
+pub mod wetting;
 
-pub use csf::{Csf, CsfParams, CsfWorkspace, CurvatureForm, DensityWeights, InterfaceFields};
+pub use csf::{
+    Csf, CsfParams, CsfWorkspace, CurvatureForm, DensityWeights, InterfaceFields, MAX_WETTING_PHASES,
+};
 pub use tensions::{TensionTable, WettingRegime, phase_specific_tensions, wetting_regime};
+pub use wetting::Wetting;
 
 /// Why a set of tensions cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -80,6 +80,28 @@ pub fn laplace_jump(gamma: f64, radius: f64) -> f64 {
     gamma / radius
 }
 
+/// A 2-D drop at rest on a flat wall: the circular segment of the drop's area that meets the wall
+/// at the contact angle (docs/theory.md, "Walls that wet").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SessileDrop {
+    /// Radius of the cap's circle, R = √(A/(θ − sin θ cos θ)).
+    pub radius: f64,
+    /// Height above the wall, R(1 − cos θ).
+    pub height: f64,
+    /// Wetted length (the chord on the wall), 2R sin θ.
+    pub base: f64,
+}
+
+/// The [`SessileDrop`] of area `area` and contact angle `theta` (radians, inside the drop);
+/// `None` unless 0 < θ ≤ π and the area is positive (θ = 0 is a film of no height).
+pub fn sessile_drop(area: f64, theta: f64) -> Option<SessileDrop> {
+    if !(area > 0.0 && theta > 0.0 && theta <= std::f64::consts::PI) {
+        return None;
+    }
+    let radius = (area / (theta - theta.sin() * theta.cos())).sqrt();
+    Some(SessileDrop { radius, height: radius * (1.0 - theta.cos()), base: 2.0 * radius * theta.sin() })
+}
+
 /// Lamb's period of mode n of an inviscid 2-D drop: ω_n² = (n³ − n)γ/((ρ_in + ρ_out)R³).
 pub fn lamb_period(n: u32, gamma: f64, rho_in: f64, rho_out: f64, radius: f64) -> f64 {
     let n = n as f64;
@@ -223,6 +245,24 @@ mod tests {
     fn no_triangle_no_junction() {
         assert!(NeumannAngles::new(2.0, 0.5, 0.5).is_none());
         assert!(NeumannAngles::new(0.0, 1.0, 1.0).is_none());
+    }
+
+    #[test]
+    fn a_sessile_drop_at_ninety_degrees_is_a_half_disc() {
+        let a = 0.04;
+        let d = sessile_drop(a, std::f64::consts::FRAC_PI_2).unwrap();
+        let r = (2.0 * a / std::f64::consts::PI).sqrt();
+        assert!(
+            (d.radius - r).abs() < 1e-14 && (d.height - r).abs() < 1e-14 && (d.base - 2.0 * r).abs() < 1e-14
+        );
+        // A full disc touching the wall at 180°; the segment's area back from its chord at 60°.
+        let full = sessile_drop(a, std::f64::consts::PI).unwrap();
+        assert!((full.radius - (a / std::f64::consts::PI).sqrt()).abs() < 1e-14 && full.base.abs() < 1e-12);
+        let s = sessile_drop(a, 60f64.to_radians()).unwrap();
+        let (half_chord, depth) = (0.5 * s.base, s.radius - s.height);
+        let segment = s.radius * s.radius * (half_chord / s.radius).asin() - half_chord * depth;
+        assert!((segment - a).abs() < 1e-14);
+        assert!(sessile_drop(a, 0.0).is_none() && sessile_drop(-1.0, 1.0).is_none());
     }
 
     #[test]

@@ -309,3 +309,68 @@ fn a_normal_threshold_that_is_not_positive_is_refused() {
     }
     assert!(Csf::new(table, CsfParams::default()).is_ok());
 }
+
+/// A straight a|b interface meeting a floor wall at `actual` degrees inside phase 1, the walls
+/// wetting at `prescribed` degrees (none: neutral): the largest force |f|·h² (γ = 1) among the
+/// fluid particles within 6h of the contact point, and among those farther than 8h from it, the
+/// floor and the periodic seam at x = 0 (where the half-plane meets its image).
+fn contact_curvature(actual: f64, prescribed: Option<f64>) -> (f64, f64) {
+    let n = 40;
+    let dx = 1.0 / n as f64;
+    let h = 1.3 * dx;
+    let kernel = Kernel::new(KernelKind::QuinticSpline, h).unwrap();
+    let layers = 4;
+    let domain = Domain::new([0.0, -(layers as f64) * dx], [1.0, 1.0]).with_periodic([true, false]);
+    let mut positions: Vec<Vec2> =
+        (0..n * n).map(|k| Vec2::new(((k % n) as f64 + 0.5) * dx, ((k / n) as f64 + 0.5) * dx)).collect();
+    let nf = positions.len();
+    positions.extend(
+        (0..n * layers).map(|k| Vec2::new(((k % n) as f64 + 0.5) * dx, -((k / n) as f64 + 0.5) * dx)),
+    );
+    let mut search = NeighborSearch::new(domain, kernel.support_radius()).unwrap();
+    let lists = search.build(&positions).unwrap();
+    let pairs = PairTable::new(&positions, &domain, &lists, &kernel);
+    let vols = volumes(&number_density(&lists, &pairs));
+    let disc = Discretisation::with_boundary(&lists, &pairs, &vols, nf);
+    let corr = GradientCorrection::new(&disc);
+    // Phase 1 fills the wedge of angle θ between the floor on the left and the interface.
+    let contact = Vec2::new(0.5, 0.0);
+    let theta = actual.to_radians();
+    let into_drop = Vec2::new(-theta.sin(), -theta.cos());
+    let phase: Vec<u8> =
+        positions[..nf].iter().map(|&p| u8::from((p - contact).dot(&into_drop) > 0.0)).collect();
+    let mut csf = unit_two_phase();
+    if let Some(deg) = prescribed {
+        let mut w = tripsph_multiphase_tension::Wetting::new(2);
+        w.set_angle(1, 0, f64::to_radians(deg)).unwrap();
+        csf = csf.with_wetting(w).unwrap();
+    }
+    let walls = vec![Vec2::new(0.0, 1.0); positions.len() - nf];
+    let mut out = InterfaceFields::default();
+    let mut ws = tripsph_multiphase_tension::CsfWorkspace::default();
+    csf.compute_weighted(&disc, &corr, &phase, h, None, Some(&walls), &mut out, &mut ws);
+    let (mut near, mut far) = (0.0f64, 0.0f64);
+    for (i, p) in positions[..nf].iter().enumerate() {
+        let f = out.force[i].norm() * h * h;
+        if (p - contact).norm() < 6.0 * h {
+            near = near.max(f);
+        } else if p.y > 8.0 * h && p.y < 0.6 && (p.x - 0.5).abs() < 0.5 - 8.0 * h {
+            far = far.max(f);
+        }
+    }
+    (near, far)
+}
+
+#[test]
+fn a_wall_that_wets_at_the_interfaces_own_angle_leaves_it_straight() {
+    for actual in [60.0, 120.0] {
+        let (consistent, far) = contact_curvature(actual, Some(actual));
+        let (off_by_30, _) = contact_curvature(actual, Some(actual - 30.0));
+        let (neutral, _) = contact_curvature(actual, None);
+        // A straight interface on a lattice carries the staircase's force everywhere; at its own
+        // angle the wall adds nothing to it, where another angle or a neutral wall bends it.
+        assert!(consistent < 1.25 * far, "{actual}°: |f|h² {consistent:.3e} at the wall, {far:.3e} away");
+        assert!(off_by_30 > 2.0 * far, "{actual}°: |f|h² {off_by_30:.3e} 30° off, {far:.3e} away");
+        assert!(neutral > 1.5 * far, "{actual}°: |f|h² {neutral:.3e} at a neutral wall, {far:.3e} away");
+    }
+}

@@ -9,12 +9,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
-use tripsph_multiphase_tension::{CsfParams, TensionError, TensionTable};
+use tripsph_multiphase_tension::{CsfParams, TensionError, TensionTable, Wetting};
 use tripsph_neighbor_search::Domain;
 use tripsph_operators::Vec2;
 use tripsph_projection::{
-    HoleFilling, Numerics, ParticleState, PhaseProperties, Physics, ReferenceLattice, SetupError,
-    ShiftingKind, ShiftingSettings, Simulation, TimeStepFactors, TimeStepMode, WallSides,
+    HoleFilling, Numerics, ParticleState, PhaseProperties, Physics, PressureCondition, ReferenceLattice,
+    SetupError, ShiftingKind, ShiftingSettings, Simulation, TimeStepFactors, TimeStepMode, WallSides,
 };
 
 use crate::SurfaceTension;
@@ -43,6 +43,11 @@ pub enum DiagnosticPlan {
         /// The bubble phase.
         phase: usize,
     },
+    /// A drop of this phase on the floor.
+    Sessile {
+        /// The drop phase.
+        phase: usize,
+    },
 }
 
 /// A scene made ready to run.
@@ -55,6 +60,8 @@ pub struct SceneSetup {
     pub tension: Option<SurfaceTension>,
     /// The pairwise tensions (all zero without tension).
     pub tensions: TensionTable,
+    /// The walls' contact angles, `None` for neutral walls.
+    pub wetting: Option<Wetting>,
     /// Phase names, by index.
     pub phase_names: Vec<String>,
     /// Fluid particles per phase.
@@ -261,6 +268,10 @@ fn locate(text: &str, field: &str) -> Option<(usize, usize)> {
 
 /// Offset of `key` followed by `:` (a field), not part of a longer identifier.
 fn find_key(text: &str, key: &str) -> Option<usize> {
+    if key.is_empty() {
+        // An empty name (`tension: {"": ...}`) is not a key to point at.
+        return None;
+    }
     let mut from = 0;
     while let Some(k) = text[from..].find(key) {
         let at = from + k;
@@ -286,6 +297,9 @@ fn phase_index(names: &[String], ctx: &Ctx<'_>, name: &str, field: String) -> Re
         ctx.invalid(field, format!("unknown phase `{name}`"), Some(hint))
     })
 }
+
+/// The name that `tension` gives the solid walls (a fluid phase may not take it).
+const WALL: &str = "wall";
 
 fn finite_positive(x: f64) -> bool {
     x.is_finite() && x > 0.0
@@ -371,6 +385,7 @@ impl Scene {
         let (dx, memory_estimate) = self.spacing_and_memory(ctx)?;
         let names = self.phase_names(ctx)?;
         let tensions = self.tension_table(ctx, &names, &mut warnings)?;
+        let wetting = self.wetting(ctx, &names, &tensions, &mut warnings)?;
         let d = &self.domain;
         let domain =
             Domain::new([d.min.0, d.min.1], [d.max.0, d.max.1]).with_periodic([d.periodic.0, d.periodic.1]);
@@ -379,6 +394,18 @@ impl Scene {
             self.particles(ctx, &names, dx, &domain, &base_dir, restored.as_ref().map(|r| &r.0))?;
         let velocity = self.initial_velocities(ctx, &positions, restoring)?;
         let walls = self.wall_sides(ctx)?;
+        if wetting.is_some() && !walls.any() {
+            return Err(ctx.invalid(
+                "contact_angle",
+                "contact angles in a box without walls",
+                Some("the angles act at the walls: add walls or drop the angles".into()),
+            ));
+        }
+        if wetting.is_some() && self.walls.pressure == PressureCondition::Dirichlet {
+            warnings.push(
+                "the walls wet but hold p = 0: a drop touching them drains its Laplace pressure into the wall and loses area (docs/theory.md, \"Walls that wet\"); set walls.pressure = neumann".into(),
+            );
+        }
 
         self.check_derived_scales(dx, &tensions, ctx)?;
         let physics = Physics {
@@ -428,10 +455,14 @@ impl Scene {
             if let Err(TensionError::InvalidParameter { field, rule }) = params.validate() {
                 return Err(ctx.invalid(format!("csf.{field}"), rule, None));
             }
-            Some(
-                SurfaceTension::new(tensions.clone(), params, &densities, dx)
-                    .map_err(|e| ctx.invalid("tension", e.to_string(), None))?,
-            )
+            let model = SurfaceTension::new(tensions.clone(), params, &densities, dx)
+                .map_err(|e| ctx.invalid("tension", e.to_string(), None))?;
+            Some(match wetting.clone() {
+                None => model,
+                Some(w) => {
+                    model.with_wetting(w).map_err(|e| ctx.invalid("contact_angle", e.to_string(), None))?
+                }
+            })
         };
         let simulation = if restoring {
             Simulation::restore(physics, numerics, state, restored_first_dt)
@@ -491,6 +522,7 @@ impl Scene {
             simulation,
             tension,
             tensions,
+            wetting,
             phase_names: names,
             particles_per_phase,
             output_every,
@@ -625,6 +657,15 @@ impl Scene {
                     ),
                 ));
             }
+            if p.name == WALL {
+                return Err(ctx.invalid(
+                    format!("phases[{k}].name"),
+                    format!("`{WALL}` names the solid, not a fluid"),
+                    Some(format!(
+                        "rename the phase; `tension: {{\"{WALL}\": {{...}}}}` gives the wall's tensions with the fluids"
+                    )),
+                ));
+            }
             if names[..k].contains(&p.name) {
                 return Err(ctx.invalid(
                     format!("phases[{k}].name"),
@@ -649,9 +690,18 @@ impl Scene {
         let phase_index = |name: &str, field: String| phase_index(names, ctx, name, field);
         // Tensions.
         let mut tensions = TensionTable::new(names.len());
-        for (a, row) in &self.tension {
+        for (a, row) in self.tension.iter().filter(|(a, _)| *a != WALL) {
             let ia = phase_index(a, format!("tension.{a}"))?;
             for (b, &g) in row {
+                if b == WALL {
+                    return Err(ctx.invalid(
+                        format!("tension.{a}.{b}"),
+                        format!("the wall's tension with `{a}` is given inside `{a}`'s row"),
+                        Some(format!(
+                            "give the wall's tensions in its own row: `\"{WALL}\": {{\"{a}\": {g}}}`"
+                        )),
+                    ));
+                }
                 let field = format!("tension.{a}.{b}");
                 let ib = phase_index(b, field.clone())?;
                 let before = tensions.get(ia, ib);
@@ -700,6 +750,99 @@ impl Scene {
             ));
         }
         Ok(tensions)
+    }
+
+    /// The contact angles of the walls, from `contact_angle` and from the wall's row of
+    /// `tension` (Young's law), refused where a pair is given both ways, names an unknown phase,
+    /// lies outside 0° … 180° or has no tension; a wall-tension gap beyond the pair's tension
+    /// (complete wetting) is warned about and taken as 0° or 180°. `None`: neutral walls.
+    fn wetting(
+        &self,
+        ctx: &Ctx<'_>,
+        names: &[String],
+        tensions: &TensionTable,
+        warnings: &mut Vec<String>,
+    ) -> Result<Option<Wetting>, SceneError> {
+        let phase_index = |name: &str, field: String| phase_index(names, ctx, name, field);
+        let mut wall = vec![None; names.len()];
+        if let Some(row) = self.tension.get(WALL) {
+            for (b, &g) in row {
+                let field = format!("tension.{WALL}.{b}");
+                let ib = phase_index(b, field.clone())?;
+                if !(g.is_finite() && g >= 0.0) {
+                    return Err(ctx.invalid(
+                        field,
+                        format!("tension must be zero or positive, got {g}"),
+                        None,
+                    ));
+                }
+                wall[ib] = Some(g);
+            }
+        }
+        let (mut wetting, spreading) = Wetting::from_wall_tensions(tensions, &wall)
+            .map_err(|e| ctx.invalid(format!("tension.{WALL}"), e.to_string(), None))?;
+        for (a, b, c) in spreading {
+            warnings.push(format!(
+                "the wall's tensions make cos θ = {c:.4} for `{}` against `{}`, beyond ±1: `{}` spreads over the wall (taken as {}°)",
+                names[a],
+                names[b],
+                if c > 0.0 { &names[a] } else { &names[b] },
+                if c > 0.0 { 0 } else { 180 }
+            ));
+        }
+        if wall.iter().any(Option::is_some) {
+            for (a, b) in (0..names.len()).flat_map(|a| (a + 1..names.len()).map(move |b| (a, b))) {
+                if tensions.get(a, b) > 0.0 && (wall[a].is_some() != wall[b].is_some()) {
+                    let missing = if wall[a].is_none() { &names[a] } else { &names[b] };
+                    return Err(ctx.invalid(
+                        format!("tension.{WALL}"),
+                        format!("the wall's tension with `{missing}` is missing, so the `{}|{}` contact angle is undefined", names[a], names[b]),
+                        Some(format!("add `\"{missing}\": γ` to the wall's row, or give the angle in `contact_angle`")),
+                    ));
+                }
+            }
+        }
+        for (pair, &deg) in &self.contact_angle {
+            let field = format!("contact_angle.{pair}");
+            let Some((a, b)) = pair.split_once('|') else {
+                return Err(ctx.invalid(
+                    field,
+                    format!("`{pair}` is not a pair"),
+                    Some("name the pair as \"inside|outside\", the angle measured inside the first".into()),
+                ));
+            };
+            let (ia, ib) = (phase_index(a, field.clone())?, phase_index(b, field.clone())?);
+            if ia == ib {
+                return Err(ctx.invalid(field, format!("`{a}` paired with itself"), None));
+            }
+            if !(deg.is_finite() && (0.0..=180.0).contains(&deg)) {
+                return Err(ctx.invalid(
+                    field,
+                    format!("contact angle {deg}° outside 0° … 180°"),
+                    Some("give the angle in degrees, measured inside the first phase of the pair".into()),
+                ));
+            }
+            if wetting.cos(ia, ib).is_some() {
+                return Err(ctx.invalid(
+                    field,
+                    format!("the `{a}|{b}` angle is given twice (here and by the wall's tensions, or as `{b}|{a}`)"),
+                    Some("give each pair's angle once".into()),
+                ));
+            }
+            if tensions.get(ia, ib) <= 0.0 {
+                return Err(ctx.invalid(
+                    field,
+                    format!(
+                        "`{a}` and `{b}` have no tension, so their contact angle has no force to act through"
+                    ),
+                    Some(format!("set `tension: {{\"{a}\": {{\"{b}\": γ}}}}`")),
+                ));
+            }
+            wetting
+                .set_angle(ia, ib, deg.to_radians())
+                .map_err(|e| ctx.invalid(field, e.to_string(), None))?;
+        }
+        Ok((!wetting.is_neutral()).then_some(wetting))
     }
 
     /// The fluid particles' positions, phases and reference volumes (from the lattice painted by
@@ -1026,6 +1169,16 @@ impl Scene {
                 Diagnostic::Bubble { phase } => {
                     DiagnosticPlan::Bubble { phase: phase_index(phase, field("phase"))? }
                 }
+                Diagnostic::Sessile { phase } => {
+                    if !self.wall_sides(ctx)?.bottom {
+                        return Err(ctx.invalid(
+                            field("phase"),
+                            "a drop on the floor of a box without a floor wall",
+                            Some("the sessile diagnostic measures against the wall y = domain.min.y: add the bottom wall".into()),
+                        ));
+                    }
+                    DiagnosticPlan::Sessile { phase: phase_index(phase, field("phase"))? }
+                }
             });
         }
         let columns = crate::rows::column_names(&diagnostics, names);
@@ -1311,6 +1464,13 @@ mod tests {
         let (pts, v) = hexagonal_lattice(&d, 0.02);
         assert!((pts.len() as f64 * v - 1.0).abs() < 1e-12);
         assert!((v / 4e-4 - 1.0).abs() < 0.05, "{v}");
+    }
+
+    #[test]
+    fn locate_gives_up_on_an_empty_key() {
+        let t = "(\n tension: {\"a\": {\"\": 1.0}},\n)";
+        // Returns (no span) instead of searching for "" for ever.
+        assert_eq!(locate(t, "tension.a."), None);
     }
 
     #[test]

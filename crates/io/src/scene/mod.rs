@@ -65,6 +65,13 @@ pub struct Scene {
     /// Default: none.
     #[serde(default)]
     pub tension: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Contact angles at the walls, in degrees inside the first phase of each pair:
+    /// `{"drop|outer": 60}`. The same angles may come from the wall's tensions with the fluids,
+    /// `tension: {"wall": {"drop": 0.5, "outer": 1.0}}`, by Young's law
+    /// cos θ = (γ_wall,outer − γ_wall,drop)/γ_drop,outer; a pair takes one or the other. Every
+    /// wall of the box wets alike. Default: none, neutral walls (90°, no wall force).
+    #[serde(default)]
+    pub contact_angle: BTreeMap<String, f64>,
     /// Regions painted in order over the background phase, later ones winning.
     #[serde(default)]
     pub regions: Vec<Region>,
@@ -908,6 +915,14 @@ pub enum Diagnostic {
     /// reads 1.034 at R/Δx = 5 and 1.006 at 10.
     Bubble {
         /// The bubble phase.
+        phase: String,
+    },
+    /// A drop of `phase` resting on the floor of the box (y = domain.min.y): its contact angle
+    /// where a circle fitted to the cap meets the floor (`sessile_angle`, and per side), height,
+    /// base and wetted length, against the circular segment of the same area that meets the
+    /// floor at the scene's contact angle (`sessile_theory_*`). Angles in degrees.
+    Sessile {
+        /// The drop phase.
         phase: String,
     },
 }
