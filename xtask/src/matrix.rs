@@ -111,7 +111,9 @@ impl Metric {
             }
             Self::RestSpeed => "the largest spurious speed of the run, relative to √(gH)".into(),
             Self::ContactAngle { over } => {
-                format!("contact angle of the fitted cap against the walls', mean over the last {over} time units")
+                format!(
+                    "contact angle of the fitted cap against the walls', mean over the last {over} time units"
+                )
             }
         }
     }

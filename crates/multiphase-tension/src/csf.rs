@@ -185,8 +185,9 @@ impl Csf {
     }
 
     /// The model with contact angles at the walls (module `wetting`): wall particles near a
-    /// contact line then carry the normal that makes the angle, and the curvature of the fluid
-    /// next to them includes it. Neutral angles leave the model as it was. Refuses a table of
+    /// contact line then take the colour and the normal of the interface continued into the
+    /// wall at the angle, which the smoothed colour and the curvature of the fluid next to them
+    /// include. Neutral angles leave the model as it was. Refuses a table of
     /// another phase count or more than [`MAX_WETTING_PHASES`] phases.
     pub fn with_wetting(mut self, wetting: Wetting) -> Result<Self, TensionError> {
         let n = self.table.n_phases();
@@ -431,6 +432,37 @@ fn colour_field(disc: &Discretisation<'_>, phase: &[u8], a: usize, c: &mut Vec<f
     c.extend_from_slice(walls);
 }
 
+/// The contact angle's cosine cos θ_ab that boundary particle `w` sees for phase `a`: b is the
+/// other phase of largest Shepard weight among its fluid neighbours; `None` unless both a and
+/// b are there and the pair has an angle. `each` sees every fluid neighbour (row entry k,
+/// index j, weight V_j W_wj) on the way.
+fn contact_cos(
+    disc: &Discretisation<'_>,
+    phase: &[u8],
+    a: usize,
+    wetting: &Wetting,
+    w: usize,
+    mut each: impl FnMut(usize, usize, f64),
+) -> Option<f64> {
+    let nf = disc.n_updated;
+    let mut weight = [0.0f64; MAX_WETTING_PHASES];
+    for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
+        let j = j as usize;
+        if j < nf {
+            let vw = disc.volumes[j] * disc.pairs.w[k];
+            weight[phase[j] as usize] += vw;
+            each(k, j, vw);
+        }
+    }
+    if weight[a] == 0.0 {
+        return None;
+    }
+    let b = (0..wetting.n_phases())
+        .filter(|&b| b != a && weight[b] > 0.0)
+        .max_by(|&x, &y| weight[x].total_cmp(&weight[y]))?;
+    wetting.cos(a, b)
+}
+
 /// Overwrites the colour of every boundary particle that sees phase `a` and a phase b with an
 /// angle θ_ab among its fluid neighbours with the colour of the interface continued into the
 /// wall at that angle: the contact point x_c along the wall is read from the first fluid layer
@@ -453,27 +485,17 @@ fn wall_contact_colours(
         let continued = || {
             let nw = wall_normals[w - nf];
             let t0 = Vec2::new(-nw.y, nw.x);
-            let mut weight = [0.0f64; MAX_WETTING_PHASES];
             let (mut moment, mut lowest) = (0.0, f64::INFINITY);
-            for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
-                let j = j as usize;
-                if j >= nf {
-                    continue;
-                }
-                let vw = disc.volumes[j] * disc.pairs.w[k];
-                weight[phase[j] as usize] += vw;
+            let cos = contact_cos(disc, phase, a, wetting, w, |k, j, vw| {
+                // r_ij = r_w − r_j: the neighbour's offset from the wall particle is −r_ij.
                 let r = -disc.pairs.r_ij[k];
                 let inside = if phase[j] as usize == a { 1.0 } else { -1.0 };
                 moment += inside * vw * r.dot(&t0);
                 lowest = lowest.min(r.dot(&nw));
-            }
-            if weight[a] == 0.0 || moment == 0.0 {
+            })?;
+            if moment == 0.0 {
                 return None;
             }
-            let b = (0..wetting.n_phases())
-                .filter(|&b| b != a && weight[b] > 0.0)
-                .max_by(|&x, &y| weight[x].total_cmp(&weight[y]))?;
-            let cos = wetting.cos(a, b)?;
             let t = t0 * moment.signum();
             let dx = disc.volumes[w].sqrt();
             // The first fluid layer: its a-particles' and others' positions along the wall.
@@ -594,26 +616,12 @@ fn wall_contact_normals(
     let fluid = &normal[..nf];
     walls.clear();
     walls.par_extend((nf..n).into_par_iter().map(|w| {
-        let mut weight = [0.0f64; MAX_WETTING_PHASES];
         let mut towards = Vec2::zeros();
-        for (k, &j) in disc.row(w).zip(disc.neighbors_of(w)) {
-            let j = j as usize;
-            if j >= nf {
-                continue;
-            }
-            let vw = disc.volumes[j] * disc.pairs.w[k];
-            weight[phase[j] as usize] += vw;
+        let cos = contact_cos(disc, phase, a, wetting, w, |_, j, vw| {
             if let Some(nj) = fluid[j] {
                 towards += nj * vw;
             }
-        }
-        if weight[a] == 0.0 {
-            return None;
-        }
-        let b = (0..wetting.n_phases())
-            .filter(|&b| b != a && weight[b] > 0.0)
-            .max_by(|&x, &y| weight[x].total_cmp(&weight[y]))?;
-        let cos = wetting.cos(a, b)?;
+        })?;
         crate::wetting::wall_normal(wall_normals[w - nf], towards, cos)
     }));
     normal.extend_from_slice(walls);
