@@ -946,8 +946,14 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     todo.sort_by_key(|j| std::cmp::Reverse(j.resolution));
     // Rows measured by one invocation share its batch number.
     let batch = earlier.iter().filter_map(|r| r["batch"].as_u64()).max().unwrap_or(0) + 1;
-    // Rows of knobs or resolutions the matrix no longer has are dropped.
-    let known: Vec<String> = jobs(Tier::Full, &[]).iter().map(Job::key).collect();
+    // Rows of knobs or resolutions the matrix no longer has, in any tier, are dropped (a coarse
+    // knob runs at each tier's own coarsest resolution, so the full tier alone does not list
+    // every row the others measure).
+    let known: Vec<String> = [Tier::Quick, Tier::Default, Tier::Full]
+        .into_iter()
+        .flat_map(|t| jobs(t, &[]))
+        .map(|j| j.key())
+        .collect();
     let mut rows: Vec<Value> = earlier
         .into_iter()
         .filter(|r| known.contains(&stored_key(r)) && !todo.iter().any(|j| j.key() == stored_key(r)))
