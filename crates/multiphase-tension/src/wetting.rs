@@ -74,7 +74,10 @@ impl Wetting {
             if let Some(g) = *g
                 && !(g.is_finite() && g >= 0.0)
             {
-                return Err(TensionError::NegativePairTension { a, b: n, gamma: g });
+                return Err(TensionError::InvalidParameter {
+                    field: "wall tension",
+                    rule: format!("the wall's tension with phase {a} must be zero or positive, got {g}"),
+                });
             }
         }
         for a in 0..n {
@@ -160,6 +163,13 @@ mod tests {
         let (w, spreading) = Wetting::from_wall_tensions(&table, &[Some(0.0), Some(1.5)]).unwrap();
         assert_eq!(spreading.len(), 1);
         assert_eq!(w.cos(0, 1), Some(1.0));
+    }
+
+    #[test]
+    fn a_negative_wall_tension_is_refused() {
+        let table = TensionTable::from_pairs(2, &[(0, 1, 1.0)]).unwrap();
+        let e = Wetting::from_wall_tensions(&table, &[Some(-0.5), Some(1.0)]).unwrap_err();
+        assert!(e.to_string().contains("phase 0"), "{e}");
     }
 
     #[test]
