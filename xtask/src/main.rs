@@ -38,8 +38,8 @@ commands:
   validate --tier quick|default|full [CASE...] [--fresh | --missing] [--report] [--jobs N]
            [--out DIR [--dev]]
              the speed–accuracy matrix: every case of the matrix (taylor-green, static-drop,
-             lens-crude, lens-asymmetric, oscillating-drop, rising-bubble, poiseuille,
-             stratified, diamond, lens-relaxed) over its resolution ladder and with each knob
+             lens-crude, lens-asymmetric, oscillating-drop, rising-bubble, sessile-drop,
+             poiseuille, stratified, diamond, lens-relaxed) over its resolution ladder and with each knob
              changed alone or in the combinations listed; rows are kept in docs/matrix.json and
              reused while the code and settings are the same (--fresh recomputes them;
              --missing runs only rows never stored and keeps those of earlier code, each naming

@@ -285,7 +285,8 @@ struct StartsFrom {
 /// 0.8) within 1 % at 100² (−0.77 % measured, its scene's comment), the oscillating drop's
 /// period within 3 % at 100² (the capillary study's goal) and the rising bubble's worst
 /// quantity within 4 % at 80 across (3.6 %, the circularity; Hysing et al.'s 1 % is not met,
-/// docs/stability.md); the Poiseuille profile within 1 % at 40 across (the projection study's
+/// docs/stability.md); the sessile drop's contact angle within 5 % at 100² (3° at 60°, the
+/// wetting goal); the Poiseuille profile within 1 % at 40 across (the projection study's
 /// goal) and the fluids at rest below 1e-8 √(gH), the speed the PPE's relative tolerance of
 /// 1e-8 allows; the diamond's Laplace jump within 2 % at 100², as the drop's, and the lens from
 /// the relaxed diamond within 0.5 % at 100², as the crude lens.

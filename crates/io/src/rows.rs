@@ -186,6 +186,19 @@ impl<'a> RowContext<'a> {
         }
     }
 
+    /// The points of every interface between `phase` and the other phases
+    /// ([`idiag::interface_points`] on `phase`'s smoothed colour).
+    fn interface_points(&self, phase: usize) -> Vec<Vec2> {
+        let s = self.s;
+        let c = idiag::smoothed_colour(self.disc, &s.phase, phase);
+        (0..self.setup.phase_names.len())
+            .filter(|&b| b != phase)
+            .flat_map(|other| {
+                idiag::interface_points(self.disc, &s.position, &s.phase, &c, phase, other, self.dx)
+            })
+            .collect()
+    }
+
     /// The perimeter of `phase` ([`idiag::phase_perimeter`]).
     fn perimeter(&self, phase: usize) -> f64 {
         let corr = self.correction.get_or_init(|| GradientCorrection::new(self.disc));
@@ -254,15 +267,11 @@ fn lens_row(ctx: &RowContext<'_>, top: usize, bottom: usize, lens: usize) -> [f6
 /// The drop's fitted radius and circularity, its mode-2 deformation, the pressure jump against
 /// Laplace's and the spurious capillary number μ max|v|/γ ([`DROP_COLUMNS`]).
 fn drop_row(ctx: &RowContext<'_>, phase: usize) -> [f64; DROP_COLUMNS.len()] {
-    let (s, disc, h) = (ctx.s, ctx.disc, ctx.h);
+    let (s, h) = (ctx.s, ctx.h);
     let sim = &ctx.setup.simulation;
     let nf = s.n_fluid;
     let n_phases = ctx.setup.phase_names.len();
-    let mut pts = Vec::new();
-    let c = idiag::smoothed_colour(disc, &s.phase, phase);
-    for other in (0..n_phases).filter(|&b| b != phase) {
-        pts.extend(idiag::interface_points(disc, &s.position, &s.phase, &c, phase, other, ctx.dx));
-    }
+    let pts = ctx.interface_points(phase);
     let radius = (ctx.areas[phase] / std::f64::consts::PI).sqrt();
     let gamma = (0..n_phases)
         .map(|b| if b == phase { 0.0 } else { ctx.setup.tensions.get(phase, b) })
@@ -301,15 +310,11 @@ const SESSILE_COLUMNS: [&str; 9] = [
 /// length from its particles in the first layer, and the circular segment of its area at the
 /// scene's angle against the phase it meets with the largest tension ([`SESSILE_COLUMNS`]).
 fn sessile_row(ctx: &RowContext<'_>, phase: usize) -> [f64; SESSILE_COLUMNS.len()] {
-    let (s, disc, h, dx) = (ctx.s, ctx.disc, ctx.h, ctx.dx);
+    let (s, h, dx) = (ctx.s, ctx.h, ctx.dx);
     let nf = s.n_fluid;
     let n_phases = ctx.setup.phase_names.len();
     let floor = ctx.setup.simulation.physics().domain.min[1];
-    let c = idiag::smoothed_colour(disc, &s.phase, phase);
-    let mut pts = Vec::new();
-    for other in (0..n_phases).filter(|&b| b != phase) {
-        pts.extend(idiag::interface_points(disc, &s.position, &s.phase, &c, phase, other, dx));
-    }
+    let pts = ctx.interface_points(phase);
     let m = idiag::measure_sessile(&pts, floor, 3.0 * h, ctx.contour_shift);
     let t = &ctx.setup.tensions;
     let partner =
